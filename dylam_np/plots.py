@@ -1,0 +1,160 @@
+"""Figures drawn from run directories' CSV files (never from live training state).
+
+``plot_run(dir)`` draws one run: return and success rate against steps (like Fig. 15) and
+the weights against steps (like Figs. 14 and 16). ``plot_groups`` draws several groups of
+runs (e.g. DyLam and scalar PPO over 3 seeds) as mean curves with the standard error
+shaded, the way the thesis shows every result.
+"""
+import csv
+import os
+
+import numpy as np
+
+
+def load_csv(path):
+    """A CSV written by ``runs.Run`` as a dict of float columns (empty cells are NaN)."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    header, body = rows[0], rows[1:]
+    cols = {h: np.full(len(body), np.nan) for h in header}
+    for j, row in enumerate(body):
+        for h, cell in zip(header, row):
+            if cell != "":
+                cols[h][j] = float(cell)
+    return cols
+
+
+def running_mean(x, window=100):
+    """Mean of the last ``window`` values at each index (fewer at the start)."""
+    x = np.asarray(x, dtype=np.float64)
+    if x.size == 0:
+        return x
+    c = np.cumsum(np.insert(x, 0, 0.0))
+    idx = np.arange(1, x.size + 1)
+    lo = np.maximum(idx - window, 0)
+    return (c[idx] - c[lo]) / (idx - lo)
+
+
+def episode_return(metrics):
+    """The original return where the env has one, else the sum of the components."""
+    orig = metrics.get("original_return")
+    if orig is not None and orig.size and not np.all(np.isnan(orig)):
+        return orig
+    comps = [v for k, v in metrics.items() if k.startswith("return_")]
+    return np.sum(comps, axis=0)
+
+
+def success_column(metrics):
+    for key in ("landed", "goal"):
+        if key in metrics:
+            return key
+    return None
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_run(run_dir, window=100):
+    """Draw ``return.png`` and ``weights.png`` in ``run_dir``; returns the paths written."""
+    plt = _plt()
+    written = []
+    metrics = load_csv(os.path.join(run_dir, "metrics.csv"))
+    succ = success_column(metrics)
+    if metrics["step"].size:
+        n_panels = 2 if succ else 1
+        fig, axes = plt.subplots(1, n_panels, figsize=(5.5 * n_panels, 3.8), squeeze=False)
+        ax = axes[0, 0]
+        ax.plot(metrics["step"], running_mean(episode_return(metrics), window))
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(f"episode return (mean of last {window})")
+        if "original_return" in metrics and not np.all(np.isnan(metrics["original_return"])):
+            ax.axhline(200, color="grey", ls="--", lw=0.8)
+        ax.grid(alpha=0.3)
+        if succ:
+            ax = axes[0, 1]
+            ax.plot(metrics["step"], running_mean(metrics[succ], window))
+            ax.set_xlabel("environment steps")
+            ax.set_ylabel({"landed": "landing rate", "goal": "goal score"}[succ]
+                          + f" (mean of last {window})")
+            ax.grid(alpha=0.3)
+        fig.suptitle(os.path.basename(os.path.normpath(run_dir)), fontsize=9)
+        fig.tight_layout()
+        path = os.path.join(run_dir, "return.png")
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    weights = load_csv(os.path.join(run_dir, "weights.csv"))
+    if weights["step"].size:
+        fig, ax = plt.subplots(figsize=(6.5, 3.8))
+        for name, col in weights.items():
+            if name.startswith("lambda_"):
+                ax.plot(weights["step"], col, label=name[len("lambda_"):])
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("lambda")
+        ax.legend(fontsize=7, ncol=2)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        path = os.path.join(run_dir, "weights.png")
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def curve_on_grid(steps, values, grid, window=100):
+    """A run's running-mean curve, sampled at ``grid`` (NaN before its first point)."""
+    y = running_mean(values, window)
+    out = np.interp(grid, steps, y) if len(steps) else np.full(len(grid), np.nan)
+    if len(steps):
+        out[grid < steps[0]] = np.nan
+        out[grid > steps[-1]] = np.nan
+    return out
+
+
+def mean_and_stderr(curves):
+    """Mean over runs and standard error (std / sqrt(n), ddof=1), ignoring NaN."""
+    curves = np.asarray(curves, dtype=np.float64)
+    n = np.sum(~np.isnan(curves), axis=0)
+    mean = np.nanmean(curves, axis=0) if curves.size else curves
+    std = np.nanstd(curves, axis=0, ddof=1) if curves.shape[0] > 1 else np.zeros(curves.shape[1])
+    return mean, np.where(n > 1, std / np.sqrt(np.maximum(n, 1)), 0.0)
+
+
+def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, hline=None,
+                source="metrics.csv", title=None):
+    """Mean over seeds with the standard error shaded, one curve per group.
+
+    ``groups`` maps a label to a list of run directories; ``column`` is a CSV column
+    (``"original_return"``, ``"landed"``, ``"lambda_X"``, ...) of ``source``.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for label, dirs in groups.items():
+        data = [load_csv(os.path.join(d, source)) for d in dirs]
+        data = [d for d in data if d["step"].size]
+        if not data:
+            continue
+        top = max(d["step"][-1] for d in data)
+        grid = np.linspace(0, top, grid_points)
+        w = window if source == "metrics.csv" else 1
+        ys = [curve_on_grid(d["step"], episode_return(d) if column == "return" else d[column],
+                            grid, w) for d in data]
+        mean, se = mean_and_stderr(ys)
+        ax.plot(grid, mean, label=f"{label} (n={len(data)})")
+        ax.fill_between(grid, mean - se, mean + se, alpha=0.25)
+    if hline is not None:
+        ax.axhline(hline, color="grey", ls="--", lw=0.8)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+    return out_path

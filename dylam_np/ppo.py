@@ -1,0 +1,322 @@
+"""PPO with reward weighting: Algorithms 2 and 4 of the thesis, in one implementation.
+
+Key equations (Section 2.6 and 4.3)::
+
+    r_t(theta) = pi_theta(a_t | s_t) / pi_theta_old(a_t | s_t)                     (2.12)
+    Rhat_t     = sum_i lambda_i A_t,i                                              (4.12)
+    L^CLIP     = E_t[ min(r_t Rhat_t, clip(r_t, 1 - eps, 1 + eps) Rhat_t) ]        (4.13, 2.14)
+
+Scalar PPO (Algorithm 2) is the case N = 1, lambda = [1]. The critic is one MLP with N
+linear heads, ``V_i(s)``, trained on each component's own GAE return with the clipped value
+loss averaged over heads; the actor sees only the weighted advantage ``Rhat``. The weights
+come from ``weighting.py`` and move once per rollout, before the update epochs.
+
+Shapes: ``T`` steps per rollout, ``K`` environments, ``N`` components, ``A`` actions,
+``M`` valid transitions in the rollout, ``B`` a minibatch.
+
+=================  ===========  ==============================================
+array              shape        meaning
+=================  ===========  ==============================================
+``obs``            [B, obs]     observations
+``logits``         [B, A]       actor output
+``values``         [B, N]       critic output, one column per component
+``advantages``     [B, N]       per-component GAE
+``rhat``           [B]          ``advantages @ lambda`` (Eq. 4.12)
+=================  ===========  ==============================================
+
+All gradients are written out by hand; each is checked against finite differences in
+``tests/test_ppo.py``.
+"""
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .buffers import RolloutBuffer, gae
+from .distributions import Categorical
+from .nn import MLP, SQRT2
+from .optim import Adam, clip_grad_norm
+from .runs import EpisodeTracker
+
+ADV_NORMS = ("weighted", "joint", "none")
+
+
+@dataclass
+class PPOConfig:
+    """PPO hyperparameters; the defaults are Table 3 of the thesis."""
+
+    learning_rate: float = 2.5e-4
+    """Adam step size for actor and critic (Table 3: 0.00025)."""
+    anneal_lr: bool = True
+    """Decay the learning rate linearly to 0 over the run."""
+    adam_eps: float = 1e-5
+    """Adam's epsilon (the reference PPO implementation's 1e-5)."""
+    num_envs: int = 4
+    """Concurrent environments (Table 3: 4)."""
+    num_steps: int = 128
+    """Steps per environment per rollout (Table 3: 128)."""
+    num_minibatches: int = 4
+    """Minibatches per epoch (Table 3: 4)."""
+    update_epochs: int = 4
+    """Passes over each rollout (Table 3: 4)."""
+    gamma: float = 0.99
+    """Discount factor (Table 3: 0.99)."""
+    gae_lambda: float = 0.95
+    """GAE's lambda (Table 3: 0.95)."""
+    clip_coef: float = 0.2
+    """PPO's clipping epsilon, for the ratio and the value loss (Table 3: 0.2)."""
+    clip_vloss: bool = True
+    """Clip the value loss around the rollout's old values."""
+    ent_coef: float = 0.01
+    """Entropy bonus coefficient (Table 3: 0.01)."""
+    vf_coef: float = 0.5
+    """Value loss coefficient (Table 3: 0.5)."""
+    max_grad_norm: float = 0.5
+    """Global gradient-norm bound (Table 3: 0.5)."""
+    adv_norm: str = "weighted"
+    """Advantage normalisation: "weighted" (of Rhat, per minibatch; this project's default),
+    "joint" (one mean/std over the [B, N] advantages, as the author code), or "none"."""
+    hidden: tuple = field(default=(64, 64))
+    """Hidden widths of actor and critic (Table 3: 64 x 64, tanh)."""
+
+    def __post_init__(self):
+        if self.adv_norm not in ADV_NORMS:
+            raise ValueError(f"adv_norm must be one of {ADV_NORMS}, got {self.adv_norm!r}")
+        for name in ("num_envs", "num_steps", "num_minibatches", "update_epochs"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        self.hidden = tuple(int(h) for h in self.hidden)
+
+    def to_dict(self):
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+
+def normalise(x):
+    """``(x - mean) / (std + 1e-8)`` over all entries (PPO's advantage normalisation)."""
+    return (x - x.mean()) / (x.std() + 1e-8)
+
+
+def weighted_advantage(advantages, lam, adv_norm="weighted"):
+    """``Rhat = sum_i lambda_i A_i``, Eq. (4.12), with the chosen normalisation.
+
+    "weighted" normalises ``Rhat`` itself, exactly as scalar PPO normalises its advantage,
+    so static lambda on N components is scalar PPO on the composed reward (Theorem 4.1).
+    "joint" normalises the ``[B, N]`` array with one mean and std, then weights it.
+    """
+    if adv_norm == "joint":
+        return normalise(advantages) @ lam
+    rhat = advantages @ lam
+    return normalise(rhat) if adv_norm == "weighted" else rhat
+
+
+def clipped_surrogate(new_log_prob, old_log_prob, rhat, clip_coef):
+    """The clipped surrogate loss ``-L^CLIP`` (Eq. 4.13) and its gradient w.r.t. log pi.
+
+    ``loss = mean(max(-rhat * r, -rhat * clip(r, 1 - eps, 1 + eps)))`` with
+    ``r = exp(new_log_prob - old_log_prob)``. Where the unclipped term is the max,
+    ``d loss / d log pi = -rhat * r / B``; where the clipped term is strictly larger the
+    clip is active and the derivative is 0.
+    """
+    ratio = np.exp(new_log_prob - old_log_prob)
+    loss1 = -rhat * ratio
+    loss2 = -rhat * np.clip(ratio, 1.0 - clip_coef, 1.0 + clip_coef)
+    loss = np.maximum(loss1, loss2)
+    grad = np.where(loss1 >= loss2, -rhat * ratio, 0.0) / len(rhat)
+    return loss.mean(), grad, ratio
+
+
+def clipped_value_loss(new_values, old_values, returns, clip_coef, clip=True):
+    """``0.5 * mean over batch and heads of max((V - G)^2, (V_clip - G)^2)`` and ``dL/dV``.
+
+    ``V_clip = V_old + clip(V - V_old, -eps, eps)``; where the clipped error is strictly
+    larger the clip is active and the gradient is 0. Without ``clip`` it is plain MSE / 2.
+    """
+    err = new_values - returns
+    sq = err * err
+    count = new_values.size
+    if not clip:
+        return 0.5 * sq.mean(), err / count
+    v_clip = old_values + np.clip(new_values - old_values, -clip_coef, clip_coef)
+    sq_clip = (v_clip - returns) ** 2
+    loss = 0.5 * np.maximum(sq, sq_clip).mean()
+    grad = np.where(sq >= sq_clip, err, 0.0) / count
+    return loss, grad
+
+
+class PPO:
+    """PPO + reward weighting on a Gymnasium vector env with a vector reward ``[K, N]``.
+
+    ``iterate()`` runs one rollout of ``num_steps`` in each of ``num_envs`` environments,
+    updates lambda once, and trains ``update_epochs`` epochs of ``num_minibatches``.
+    """
+
+    loss_names = ("policy_loss", "value_loss", "entropy", "approx_kl", "clipfrac",
+                  "grad_norm", "learning_rate")
+
+    def __init__(self, envs, weighting, config, seed, total_steps, success_key=None):
+        self.envs, self.weighting, self.cfg = envs, weighting, config
+        self.total_steps = int(total_steps)
+        self.seed = int(seed)
+        obs_dim = int(np.prod(envs.single_observation_space.shape))
+        n_actions = int(envs.single_action_space.n)
+        self.n_components = weighting.n
+        init_rng = np.random.default_rng([self.seed, 0])
+        hidden = list(config.hidden)
+        self.actor = MLP([obs_dim, *hidden, n_actions], "tanh", hidden_gain=SQRT2,
+                         output_gain=0.01, rng=init_rng)
+        self.critic = MLP([obs_dim, *hidden, self.n_components], "tanh", hidden_gain=SQRT2,
+                          output_gain=1.0, rng=init_rng)
+        self.optimizer = Adam(self.actor.params() + self.critic.params(),
+                              self.actor.grads() + self.critic.grads(),
+                              lr=config.learning_rate, eps=config.adam_eps)
+        self.act_rng = np.random.default_rng([self.seed, 1])
+        self.batch_rng = np.random.default_rng([self.seed, 2])
+        K, T = config.num_envs, config.num_steps
+        self.buffer = RolloutBuffer(T, K, obs_dim, self.n_components)
+        self.tracker = EpisodeTracker(K, self.n_components, success_key)
+        self.global_step = 0
+        self.iteration = 0
+        self._episodes = []
+        self._weight_updates = []
+        self.reset_envs(self.seed)
+
+    # ---------------------------------------------------------------- environment
+    def reset_envs(self, seed):
+        """Reset every sub-environment (seeded); their episode sums start from zero."""
+        obs, _ = self.envs.reset(seed=int(seed))
+        self.next_obs = np.asarray(obs, dtype=np.float64).reshape(self.cfg.num_envs, -1)
+        self.next_done = np.zeros(self.cfg.num_envs, dtype=bool)
+        self.tracker = EpisodeTracker(self.cfg.num_envs, self.n_components, self.tracker.success_key)
+
+    def act(self, obs, greedy=True):
+        """Actions for a batch of observations: the most probable one, or a sample."""
+        dist = Categorical(self.actor.forward(np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)))
+        return dist.mode() if greedy else dist.sample(self.act_rng)
+
+    def collect(self):
+        """One rollout into the buffer (Algorithm 4, "Run policy ... for T steps")."""
+        buf, K = self.buffer, self.cfg.num_envs
+        for t in range(self.cfg.num_steps):
+            obs = self.next_obs
+            buf.obs[t] = obs
+            buf.valid[t] = ~self.next_done  # the step after a done is Gymnasium's reset step
+            dist = Categorical(self.actor.forward(obs))
+            action = dist.sample(self.act_rng)
+            buf.actions[t] = action
+            buf.log_probs[t] = dist.log_prob(action)
+            buf.values[t] = self.critic.forward(obs)
+            obs, reward, term, trunc, infos = self.envs.step(action)
+            self.global_step += int(buf.valid[t].sum())
+            buf.rewards[t] = np.asarray(reward, dtype=np.float64).reshape(K, -1)
+            buf.terminated[t], buf.truncated[t] = term, trunc
+            for ep in self.tracker.step(buf.rewards[t], term, trunc, infos, buf.valid[t],
+                                        self.global_step):
+                self.weighting.add_episode(ep["returns"])  # the reward queue RQ
+                self._episodes.append(ep)
+            self.next_obs = np.asarray(obs, dtype=np.float64).reshape(K, -1)
+            self.next_done = term | trunc
+        buf.values[self.cfg.num_steps] = self.critic.forward(self.next_obs)
+
+    # ---------------------------------------------------------------- learning
+    def loss_and_grads(self, mb, lam):
+        """Total loss on one minibatch; fills the actor's and critic's gradients.
+
+        ``loss = -L^CLIP - ent_coef * H + vf_coef * L^V`` (Eq. 4.13 with PPO's usual terms).
+        Returns a dict of the loss terms.
+        """
+        cfg = self.cfg
+        rhat = weighted_advantage(mb["advantages"], lam, cfg.adv_norm)
+        self.actor.zero_grad()
+        self.critic.zero_grad()
+        dist = Categorical(self.actor.forward(mb["obs"]))
+        new_log_prob = dist.log_prob(mb["actions"])
+        pg_loss, d_logp, ratio = clipped_surrogate(new_log_prob, mb["log_probs"], rhat,
+                                                   cfg.clip_coef)
+        entropy = dist.entropy()
+        d_logits = (d_logp[:, None] * dist.grad_log_prob(mb["actions"])
+                    - cfg.ent_coef / len(entropy) * dist.grad_entropy())
+        self.actor.backward(d_logits)
+        new_values = self.critic.forward(mb["obs"])
+        v_loss, d_values = clipped_value_loss(new_values, mb["values"], mb["returns"],
+                                              cfg.clip_coef, cfg.clip_vloss)
+        self.critic.backward(cfg.vf_coef * d_values)
+        log_ratio = new_log_prob - mb["log_probs"]
+        return {
+            "loss": pg_loss - cfg.ent_coef * entropy.mean() + cfg.vf_coef * v_loss,
+            "policy_loss": pg_loss,
+            "value_loss": v_loss,
+            "entropy": float(entropy.mean()),
+            "approx_kl": float(((ratio - 1.0) - log_ratio).mean()),
+            "clipfrac": float((np.abs(ratio - 1.0) > cfg.clip_coef).mean()),
+        }
+
+    def learn(self, data, lam):
+        """``update_epochs`` passes of minibatch updates over the rollout's valid samples."""
+        cfg = self.cfg
+        m = len(data["actions"])
+        grads = self.actor.grads() + self.critic.grads()
+        sums = {}
+        count = 0
+        for _ in range(cfg.update_epochs):
+            order = self.batch_rng.permutation(m)
+            for idx in np.array_split(order, cfg.num_minibatches):
+                if len(idx) < 2:
+                    continue
+                mb = {k: v[idx] for k, v in data.items()}
+                terms = self.loss_and_grads(mb, lam)
+                terms["grad_norm"] = clip_grad_norm(grads, cfg.max_grad_norm)
+                self.optimizer.step()
+                for k, v in terms.items():
+                    sums[k] = sums.get(k, 0.0) + float(v)
+                count += 1
+        return {k: v / max(count, 1) for k, v in sums.items()}
+
+    def iterate(self):
+        """Collect one rollout, move lambda once, train on it; returns the mean losses."""
+        cfg = self.cfg
+        if cfg.anneal_lr:
+            self.optimizer.lr = cfg.learning_rate * max(1.0 - self.global_step / self.total_steps, 0.0)
+        self.collect()
+        lam = np.array(self.weighting.update(), dtype=np.float64)
+        self._weight_updates.append((self.global_step, lam.copy()))
+        buf = self.buffer
+        advantages, returns = gae(buf.rewards, buf.values, buf.terminated, buf.truncated,
+                                  buf.valid, cfg.gamma, cfg.gae_lambda)
+        losses = self.learn(buf.flat_valid(advantages, returns), lam)
+        losses["learning_rate"] = self.optimizer.lr
+        self.iteration += 1
+        return losses
+
+    def pop_episodes(self):
+        eps, self._episodes = self._episodes, []
+        return eps
+
+    def pop_weights(self):
+        w, self._weight_updates = self._weight_updates, []
+        return w
+
+    # ---------------------------------------------------------------- checkpoints
+    def state_dict(self):
+        return {
+            "actor": self.actor.state_dict(),
+            "critic": self.critic.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "weighting": self.weighting.state_dict(),
+            "act_rng": self.act_rng.bit_generator.state,
+            "batch_rng": self.batch_rng.bit_generator.state,
+            "global_step": self.global_step,
+            "iteration": self.iteration,
+        }
+
+    def load_state_dict(self, state):
+        """Restore networks, optimiser, weights and RNGs. The environments cannot be
+        restored mid-episode (Box2D state is not serialisable), so they are reset with a
+        seed derived from the run's seed and the restored step."""
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.weighting.load_state_dict(state["weighting"])
+        self.act_rng.bit_generator.state = state["act_rng"]
+        self.batch_rng.bit_generator.state = state["batch_rng"]
+        self.global_step = int(state["global_step"])
+        self.iteration = int(state["iteration"])
+        self.reset_envs(self.seed + 7919 * (self.iteration + 1))
