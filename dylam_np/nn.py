@@ -179,13 +179,19 @@ class MLP:
                 for name, p in zip(("W", "b"), layer.params())}
 
     def load_state_dict(self, state):
-        for i, layer in enumerate(self.linears):
+        pairs = []
+        for i, layer in enumerate(self.linears):  # check every array before loading any
             for name, p in zip(("W", "b"), layer.params()):
-                value = np.asarray(state[f"{i}.{name}"])
+                key = f"{i}.{name}"
+                if key not in state:
+                    raise ValueError(f"parameter {key} is missing from the state")
+                value = np.asarray(state[key])
                 if value.shape != p.shape:
-                    raise ValueError(f"parameter {i}.{name} has shape {value.shape}, "
+                    raise ValueError(f"parameter {key} has shape {value.shape}, "
                                      f"the network expects {p.shape}")
-                p[...] = value
+                pairs.append((p, value))
+        for p, value in pairs:
+            p[...] = value
 
 
 def soft_update(target, source, tau):
@@ -196,9 +202,11 @@ def soft_update(target, source, tau):
     """
     if not 0.0 <= tau <= 1.0:
         raise ValueError(f"tau must be in [0, 1], got {tau}")
-    for p_t, p_s in zip(target.params(), source.params()):
-        if p_t.shape != p_s.shape:
-            raise ValueError(f"networks differ in shape: {p_t.shape} vs {p_s.shape}")
+    targets, sources = target.params(), source.params()
+    shapes_t, shapes_s = [p.shape for p in targets], [p.shape for p in sources]
+    if shapes_t != shapes_s:  # checked before anything changes
+        raise ValueError(f"networks differ in shape: {shapes_t} vs {shapes_s}")
+    for p_t, p_s in zip(targets, sources):
         p_t *= 1.0 - tau
         p_t += tau * p_s
 
@@ -222,6 +230,8 @@ def _flatten(state, prefix=""):
             flat.update(_flatten(value, name + "/"))
         elif isinstance(value, np.ndarray):
             flat[name] = value
+        elif isinstance(value, np.generic):  # numpy scalars: as 0-d arrays, type kept
+            flat[name] = np.asarray(value)
         else:  # scalars, lists, RNG states (big ints): stored as a JSON string
             flat["json:" + name] = np.array(json.dumps(value))
     return flat

@@ -49,6 +49,12 @@ class Adam:
                 "v": {str(i): v.copy() for i, v in enumerate(self.v)}}
 
     def load_state_dict(self, state):
+        for key in ("m", "v"):  # check every array before loading any
+            for i, p in enumerate(self.params):
+                shape = np.shape(state[key][str(i)])
+                if shape != p.shape:
+                    raise ValueError(f"Adam state {key}[{i}] has shape {shape}, "
+                                     f"the parameter has {p.shape}")
         self.t, self.lr = int(state["t"]), float(state["lr"])
         for i, (m, v) in enumerate(zip(self.m, self.v)):
             m[...] = state["m"][str(i)]

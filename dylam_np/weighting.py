@@ -31,7 +31,7 @@ import numpy as np
 
 
 def _vector(name, value, n=None):
-    arr = np.asarray(value, dtype=np.float64)
+    arr = np.array(value, dtype=np.float64)  # a copy: callers may reuse their array
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError(f"{name} must be a non-empty 1-D sequence, got {value!r}")
     if n is not None and arr.size != n:
@@ -79,7 +79,7 @@ class StaticWeights:
         _vector("episode returns", returns, self.n)
 
     def update(self):
-        return self.weights
+        return self.weights.copy()
 
     def state_dict(self):
         return {"weights": self.weights.copy()}
@@ -104,7 +104,8 @@ class DyLam:
         r_min = _vector("r_min", r_min)
         r_max = _vector("r_max", r_max)
         if r_min.size != r_max.size:
-            raise ValueError(f"r_min has {r_min.size} components but r_max has {r_max.size}")
+            raise ValueError(f"r_min has {r_min.size} components ({r_min.tolist()}) but r_max "
+                             f"has {r_max.size} ({r_max.tolist()})")
         bad = np.flatnonzero(r_max <= r_min)
         if bad.size:
             i = int(bad[0])
@@ -139,7 +140,7 @@ class DyLam:
             self.weights = dynamic_weights(zeta, self.eps)
         if self.keep_history:
             self.history.append(self.weights.copy())
-        return self.weights
+        return self.weights.copy()
 
     def state_dict(self):
         return {
