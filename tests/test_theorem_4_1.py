@@ -1,0 +1,99 @@
+"""Theorem 4.1.1 (Extended Policy Gradient theorem, Eq. 4.1) and its premise, Russell-Zimdars.
+
+Theorem 4.1.1 says: plugging the weighted sum of per-component action values
+sum_i lambda_i Q_i(s, a) into the Policy Gradient theorem gives the gradient of the composed
+objective, the J of the reward sum_i lambda_i r_i.
+"""
+import numpy as np
+import pytest
+
+from dylam_np import theory as T
+
+# =============================================================================================
+# Theorem 4.1.1, tabular and exact (dylam_np.theory): no sampling, no networks
+#
+# Tolerances. The weighted gradient (Eq. 4.1, right side) and the composed gradient (left
+# side) are two exact computations that differ only in the order of floating-point sums, so
+# they agree to ~1e-15 relative; we allow 1e-12. Against a centred finite difference of J
+# (policy evaluation alone, no gradient formula) with h = 1e-5 the error is the truncation
+# O(h^2 J''') ~ 1e-10 plus round-off ~ 1e-16 * |J| / h ~ 1e-11, so we ask for a relative
+# error (in the Euclidean norm over all of theta) below 1e-8: two orders of margin, and far
+# below what a wrong formula gives (a missing p_pi, a missing baseline term or a wrong
+# lambda are all O(1) relative errors).
+# =============================================================================================
+
+RTOL_EXACT = 1e-12
+RTOL_FINITE_DIFFERENCE = 1e-8
+
+
+def _rel(a, b):
+    return np.linalg.norm(a - b) / max(1e-300, np.linalg.norm(b))
+
+
+def _finite_difference_gradient(mdp, theta, lam, h=1e-5):
+    """Centred differences of J(theta) = sum_i lam_i mu0 @ V_i, from policy evaluation only."""
+    grad = np.zeros_like(theta)
+    for s in range(theta.shape[0]):
+        for a in range(theta.shape[1]):
+            e = np.zeros_like(theta)
+            e[s, a] = h
+            grad[s, a] = (T.J(mdp, theta + e, lam) - T.J(mdp, theta - e, lam)) / (2 * h)
+    return grad
+
+
+def _cases():
+    """(name, mdp, theta, lam): random MDPs, Fig. 3 and Fig. 5, random policies and weights."""
+    rng = np.random.default_rng(41)
+    cases = []
+    for k in range(4):
+        mdp = T.random_mdp(rng, n_states=5 + k, n_actions=2 + k % 2, n_components=2 + k,
+                           gamma=(0.5, 0.9, 0.95, 0.99)[k], n_terminal=k % 2)
+        cases.append((f"random{k}", mdp))
+    cases.append(("fig3", T.fig3_mdp()))
+    cases.append(("fig5", T.grid_world_fig5(gamma=0.9)))
+    cases.append(("fig5_slip", T.grid_world_fig5(gamma=0.9, slip=0.2)))
+    out = []
+    for name, mdp in cases:
+        theta = rng.normal(size=(mdp.n_states, mdp.n_actions))
+        lam = rng.uniform(-1, 2, size=mdp.n_components)  # any real weights, not only the simplex
+        out.append(pytest.param(mdp, theta, lam, id=name))
+    return out
+
+
+@pytest.mark.parametrize("mdp, theta, lam", _cases())
+def test_theorem_4_1_tabular_weighted_gradient_equals_composed_gradient(mdp, theta, lam):
+    weighted = T.weighted_policy_gradient(mdp, theta, lam)  # Eq. (4.1): sum_i lam_i Q_i inside
+    composed = T.policy_gradient(T.compose_rewards(mdp, lam), theta)[0]  # Eq. (2.8) on sum_i lam_i r_i
+    assert _rel(weighted, composed) < RTOL_EXACT
+    # ... and it is the same lambda-combination of the per-component gradients grad J_i.
+    assert _rel(weighted, np.tensordot(lam, T.policy_gradient(mdp, theta), axes=1)) < RTOL_EXACT
+
+
+@pytest.mark.parametrize("mdp, theta, lam", _cases())
+def test_theorem_4_1_tabular_gradient_equals_finite_difference_of_J(mdp, theta, lam):
+    numeric = _finite_difference_gradient(mdp, theta, lam)
+    for form in ("integral", "score"):  # both lines of Eq. (2.8) / (4.4)
+        weighted = T.weighted_policy_gradient(mdp, theta, lam, form=form)
+        assert _rel(weighted, numeric) < RTOL_FINITE_DIFFERENCE
+        composed = T.policy_gradient(T.compose_rewards(mdp, lam), theta, form=form)[0]
+        assert _rel(composed, numeric) < RTOL_FINITE_DIFFERENCE
+
+
+@pytest.mark.parametrize("mdp, theta, lam", _cases())
+def test_theorem_4_1_tabular_russell_zimdars_decomposition(mdp, theta, lam):
+    """Q_pi of the composed reward sum_i lam_i r_i is sum_i lam_i Q_i_pi (the proof's Eq. 4.3 step)."""
+    pi = T.softmax_policy(theta)
+    composed = T.compose_rewards(mdp, lam)
+    np.testing.assert_allclose(T.Q_pi(composed, pi)[0], np.tensordot(lam, T.Q_pi(mdp, pi), axes=1),
+                               rtol=RTOL_EXACT, atol=RTOL_EXACT)
+    np.testing.assert_allclose(T.V_pi(composed, pi)[0], np.tensordot(lam, T.V_pi(mdp, pi), axes=1),
+                               rtol=RTOL_EXACT, atol=RTOL_EXACT)
+
+
+def test_theorem_4_1_tabular_check_can_fail():
+    """The finite-difference check notices a wrong weighting (lambda applied to the wrong Q_i)."""
+    mdp = T.random_mdp(np.random.default_rng(3), n_components=2)
+    theta = np.random.default_rng(4).normal(size=(mdp.n_states, mdp.n_actions))
+    lam = np.array([0.3, 1.2])
+    wrong = T.weighted_policy_gradient(mdp, theta, lam[::-1])
+    assert _rel(wrong, _finite_difference_gradient(mdp, theta, lam)) > 1e-2

@@ -1,0 +1,202 @@
+"""Tests of dylam_np/theory.py: value functions and the Policy Gradient theorem of Chapter 2.
+
+Each exact quantity is checked against an independent computation: explicit loops over the
+Bellman equation, iteration to a fixed point, a power series, Monte Carlo, finite differences.
+"""
+import numpy as np
+import pytest
+
+from dylam_np import theory as T
+
+
+def _mdp(seed, **kw):
+    return T.random_mdp(np.random.default_rng(seed), **kw)
+
+
+def _random_policy(rng, mdp):
+    return rng.dirichlet(np.ones(mdp.n_actions), size=mdp.n_states)
+
+
+# ---- value functions, Eqs. (2.1)-(2.3) -----------------------------------------------------
+
+
+@pytest.mark.parametrize("n_terminal", [0, 2])
+def test_V_pi_satisfies_the_bellman_equation_2_3_written_as_loops(n_terminal):
+    mdp = _mdp(0, n_states=5, n_actions=3, n_components=2, n_terminal=n_terminal)
+    pi = _random_policy(np.random.default_rng(1), mdp)
+    V = T.V_pi(mdp, pi)
+    for i in range(mdp.n_components):
+        for s in range(mdp.n_states):
+            # V(s) = sum_a pi(a|s) sum_s' p(s'|s, a) [r + gamma V(s')]
+            rhs = sum(pi[s, a] * mdp.P[s, a, s2] * (mdp.R[i, s, a, s2] + mdp.gamma * V[i, s2])
+                      for a in range(mdp.n_actions) for s2 in range(mdp.n_states))
+            assert V[i, s] == pytest.approx(rhs, abs=1e-12)
+
+
+def test_V_pi_matches_iterative_policy_evaluation():
+    mdp = _mdp(2)
+    pi = _random_policy(np.random.default_rng(3), mdp)
+    V = np.zeros((mdp.n_components, mdp.n_states))
+    for _ in range(600):  # gamma^600 = 0.9^600 ~ 1e-28: the fixed point to round-off
+        V = np.einsum("xa,xaz,ixaz->ix", pi, mdp.P, mdp.R + mdp.gamma * V[:, None, None, :])
+    np.testing.assert_allclose(T.V_pi(mdp, pi), V, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("n_terminal", [0, 1])
+def test_V_pi_matches_monte_carlo_discounted_returns(n_terminal):
+    mdp = _mdp(4, n_states=5, n_actions=2, n_components=2, n_terminal=n_terminal)
+    pi = _random_policy(np.random.default_rng(5), mdp)
+    G = T.sample_episode_returns(mdp, pi, np.random.default_rng(6), 20_000,
+                                 discount=mdp.gamma, max_steps=400)  # 0.9^400 ~ 5e-19
+    standard_error = G.std(axis=0) / np.sqrt(len(G))
+    # 4 standard errors: a correct implementation fails this with probability ~1e-4 per seed.
+    assert np.all(np.abs(G.mean(axis=0) - T.V_pi(mdp, pi) @ mdp.mu0) < 4 * standard_error)
+
+
+def test_Q_pi_averages_to_V_pi():
+    mdp = _mdp(7)
+    pi = _random_policy(np.random.default_rng(8), mdp)
+    np.testing.assert_allclose(np.einsum("xa,ixa->ix", pi, T.Q_pi(mdp, pi)), T.V_pi(mdp, pi),
+                               rtol=0, atol=1e-12)
+
+
+def test_expected_episode_return_matches_monte_carlo_and_the_gamma_to_1_limit():
+    mdp = _mdp(9, n_states=6, n_actions=2, n_components=2, n_terminal=1)
+    pi = _random_policy(np.random.default_rng(10), mdp)
+    expected = T.expected_episode_return(mdp, pi)
+    G = T.sample_episode_returns(mdp, pi, np.random.default_rng(11), 20_000)
+    assert np.all(np.abs(G.mean(axis=0) - expected) < 4 * G.std(axis=0) / np.sqrt(len(G)))
+    # V_gamma -> V_1 as gamma -> 1 on an episodic MDP; the difference is O(1 - gamma).
+    nearly_undiscounted = T.FiniteMDP(mdp.P, mdp.R, mdp.mu0, 1 - 1e-9, mdp.terminal)
+    np.testing.assert_allclose(T.V_pi(nearly_undiscounted, pi) @ mdp.mu0, expected, atol=1e-6)
+
+
+# ---- optimal values, Eqs. (2.4)-(2.6) --------------------------------------------------------
+
+
+def test_value_iteration_dominates_every_policy_and_satisfies_eq_2_6():
+    mdp = _mdp(12, n_states=6, n_actions=3, n_components=3)
+    rng = np.random.default_rng(13)
+    lam = rng.uniform(0, 2, size=3)
+    V_star, Q_star = T.value_iteration(mdp, lam)
+    composed = T.compose_rewards(mdp, lam)
+    for _ in range(50):  # Eq. (2.4): V* >= V_pi for every policy
+        assert np.all(V_star >= T.V_pi(composed, _random_policy(rng, mdp))[0] - 1e-10)
+    r = np.einsum("i,xaz,ixaz->xa", lam, mdp.P, mdp.R)
+    np.testing.assert_allclose(Q_star, r + mdp.gamma * mdp.P @ V_star, atol=1e-10)  # Eq. (2.6)
+    np.testing.assert_allclose(V_star, Q_star.max(axis=1), atol=1e-10)
+    greedy = np.eye(mdp.n_actions)[Q_star.argmax(axis=1)]  # V* is attained by a greedy policy
+    np.testing.assert_allclose(T.V_pi(composed, greedy)[0], V_star, atol=1e-9)
+
+
+# ---- p_pi and the Policy Gradient theorem, Eq. (2.8) ----------------------------------------
+
+
+def test_discounted_state_distribution_is_the_power_series():
+    mdp = _mdp(14)
+    pi = _random_policy(np.random.default_rng(15), mdp)
+    P_pi = np.einsum("xa,xaz->xz", pi, mdp.P)
+    p, d = np.zeros(mdp.n_states), mdp.mu0.copy()
+    for t in range(400):  # sum_t gamma^t mu0^T P_pi^t, truncated where 0.9^t < 1e-18
+        p += mdp.gamma**t * d
+        d = d @ P_pi
+    p_pi = T.discounted_state_distribution(mdp, pi)
+    np.testing.assert_allclose(p_pi, p, rtol=0, atol=1e-12)
+    assert p_pi.sum() == pytest.approx(1 / (1 - mdp.gamma), rel=1e-12)  # unnormalised
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_both_integral_forms_of_eq_2_8_agree_and_match_finite_differences(seed):
+    mdp = _mdp(seed, n_states=5, n_actions=3, n_components=2, n_terminal=seed % 2)
+    theta = np.random.default_rng(100 + seed).normal(size=(mdp.n_states, mdp.n_actions))
+    g_integral = T.policy_gradient(mdp, theta, form="integral")
+    g_score = T.policy_gradient(mdp, theta, form="score")
+    np.testing.assert_allclose(g_integral, g_score, rtol=0, atol=1e-13)
+    h, numeric = 1e-5, np.zeros_like(g_integral)
+    for s in range(mdp.n_states):
+        for a in range(mdp.n_actions):
+            e = np.zeros_like(theta)
+            e[s, a] = h
+            numeric[:, s, a] = (T.J(mdp, theta + e) - T.J(mdp, theta - e)) / (2 * h)
+    # Centred differences: truncation O(h^2) ~ 1e-10, round-off ~ 1e-16 / h ~ 1e-11.
+    assert np.linalg.norm(g_integral - numeric) / np.linalg.norm(g_integral) < 1e-8
+
+
+def test_softmax_policy_is_a_distribution_even_for_huge_logits():
+    pi = T.softmax_policy([[1000.0, 0.0], [-1000.0, -1000.0]])
+    np.testing.assert_allclose(pi, [[1.0, 0.0], [0.5, 0.5]])
+
+
+# ---- constructors ----------------------------------------------------------------------------
+
+
+def test_fig3_mdp_has_four_states_two_actions_and_an_absorbing_terminal_state():
+    mdp = T.fig3_mdp()
+    assert (mdp.n_states, mdp.n_actions, mdp.n_components) == (4, 2, 2)
+    assert mdp.state_names[3] == "S_F" and mdp.terminal.tolist() == [False, False, False, True]
+    np.testing.assert_array_equal(mdp.P[3], [[0, 0, 0, 1], [0, 0, 0, 1]])
+    # Every ending pays exactly one of the two components: the returns sum to 1.
+    pi = np.full((4, 2), 0.5)
+    assert T.expected_episode_return(mdp, pi).sum() == pytest.approx(1.0, abs=1e-12)
+
+
+def test_grid_world_fig5_rewards_are_potential_differences_with_returns_in_0_1():
+    mdp = T.grid_world_fig5()
+    cells, start, goal = T.grid_cells()
+    phi = T.grid_potentials()
+    assert mdp.n_actions == 4 and mdp.n_states == len(cells) == 21
+    assert phi.min() == -1 and np.all(phi[goal] == 0) and np.all(phi[start] == -1)
+    np.testing.assert_array_equal(T.grid_return_ranges(), [[0, 1], [0, 1]])
+    # A shortest path (right x4, up x4) earns return (1, 1), the top of both ranges.
+    s, episode_return = start, np.zeros(2)
+    for a in [1] * 4 + [0] * 4:
+        s_next = int(np.argmax(mdp.P[s, a]))
+        assert mdp.P[s, a, s_next] == 1.0  # deterministic (slip = 0)
+        episode_return += mdp.R[:, s, a, s_next]
+        s = s_next
+    assert s == goal
+    np.testing.assert_allclose(episode_return, [1.0, 1.0], atol=1e-12)
+
+
+# ---- validation: errors name the bad value ---------------------------------------------------
+
+
+def _parts():
+    mdp = T.fig3_mdp()
+    return dict(P=mdp.P.copy(), R=mdp.R.copy(), mu0=mdp.mu0.copy(), gamma=0.9,
+                terminal=mdp.terminal.copy())
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["P"].__setitem__((1, 0, 0), 0.5), r"P\[1, 0, :\] sums to 1\.1"),
+    (lambda d: d["P"].__setitem__((0, 1, 1), -0.2), r"P\[0, 1, 1\] = -0\.2"),
+    (lambda d: d.__setitem__("R", d["R"][:, :3]), r"R must have shape \(N, 4, 2, 4\), got \(2, 3, 2, 4\)"),
+    (lambda d: d["R"].__setitem__((1, 2, 0, 3), np.nan), r"R\[1, 2, 0, 3\] = nan"),
+    (lambda d: d.__setitem__("mu0", np.array([0.5, 0.6, 0, 0])), r"mu0 must be a probability vector.*sum 1\.1"),
+    (lambda d: d.__setitem__("gamma", 1.0), r"gamma=1\.0"),
+    (lambda d: d.__setitem__("gamma", -0.1), r"gamma=-0\.1"),
+    (lambda d: d["terminal"].__setitem__(0, True), r"terminal state 0 is not absorbing"),
+    (lambda d: d["R"].__setitem__((0, 3, 1, 3), 1.0), r"terminal state 3 has non-zero reward"),
+])
+def test_finite_mdp_validation_names_the_bad_value(change, message):
+    parts = _parts()
+    change(parts)
+    with pytest.raises(ValueError, match=message):
+        T.FiniteMDP(**parts)
+
+
+def test_other_validation_errors_name_the_bad_value():
+    mdp = T.fig3_mdp()
+    with pytest.raises(ValueError, match=r"pi\[2, :\] = \[0\.3 0\.3\]"):
+        T.V_pi(mdp, [[0.5, 0.5], [0.5, 0.5], [0.3, 0.3], [0.5, 0.5]])
+    with pytest.raises(ValueError, match=r"lam must be 2 finite numbers"):
+        T.weighted_policy_gradient(mdp, np.zeros((4, 2)), [1.0, 2.0, 3.0])
+    with pytest.raises(ValueError, match=r"form='sum'"):
+        T.policy_gradient(mdp, np.zeros((4, 2)), form="sum")
+    with pytest.raises(ValueError, match=r"slip=1\.5"):
+        T.grid_world_fig5(slip=1.5)
+    with pytest.raises(ValueError, match="terminal state"):
+        T.sample_episode_returns(_mdp(0), np.full((6, 3), 1 / 3), np.random.default_rng(0), 5)
+    stay = np.array([[0.0, 1.0]] * 4)  # a1 shuttles S1 <-> S2 and never finishes
+    with pytest.raises(ValueError, match="does not reach a terminal state"):
+        T.expected_episode_return(mdp, stay)
