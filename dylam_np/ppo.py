@@ -112,33 +112,41 @@ def clipped_surrogate(new_log_prob, old_log_prob, rhat, clip_coef):
     """The clipped surrogate loss ``-L^CLIP`` (Eq. 4.13) and its gradient w.r.t. log pi.
 
     ``loss = mean(max(-rhat * r, -rhat * clip(r, 1 - eps, 1 + eps)))`` with
-    ``r = exp(new_log_prob - old_log_prob)``. Where the unclipped term is the max,
-    ``d loss / d log pi = -rhat * r / B``; where the clipped term is strictly larger the
-    clip is active and the derivative is 0.
+    ``r = exp(new_log_prob - old_log_prob)`` and ``d r / d log pi = r``. The gradient
+    follows whichever term is the max: ``-rhat * r / B`` through the unclipped one, and
+    the same times ``1[1 - eps < r < 1 + eps]`` through the clipped one (0 where it binds).
     """
     ratio = np.exp(new_log_prob - old_log_prob)
+    clipped = np.clip(ratio, 1.0 - clip_coef, 1.0 + clip_coef)
     loss1 = -rhat * ratio
-    loss2 = -rhat * np.clip(ratio, 1.0 - clip_coef, 1.0 + clip_coef)
+    loss2 = -rhat * clipped
     loss = np.maximum(loss1, loss2)
-    grad = np.where(loss1 >= loss2, -rhat * ratio, 0.0) / len(rhat)
+    inside = (ratio > 1.0 - clip_coef) & (ratio < 1.0 + clip_coef)
+    grad = np.where(loss1 >= loss2, -rhat * ratio, -rhat * ratio * inside) / len(rhat)
     return loss.mean(), grad, ratio
 
 
 def clipped_value_loss(new_values, old_values, returns, clip_coef, clip=True):
     """``0.5 * mean over batch and heads of max((V - G)^2, (V_clip - G)^2)`` and ``dL/dV``.
 
-    ``V_clip = V_old + clip(V - V_old, -eps, eps)``; where the clipped error is strictly
-    larger the clip is active and the gradient is 0. Without ``clip`` it is plain MSE / 2.
+    ``V_clip = V_old + clip(V - V_old, -eps, eps)``. The gradient follows whichever error
+    is the max: ``(V - G) / count`` through the unclipped one, ``(V_clip - G) / count``
+    times ``1[|V - V_old| < eps]`` through the clipped one. (Inside the clip ``V_clip``
+    equals ``V`` only up to rounding, so either branch may win there; both give the same
+    gradient.) Without ``clip`` it is plain MSE / 2.
     """
     err = new_values - returns
     sq = err * err
     count = new_values.size
     if not clip:
         return 0.5 * sq.mean(), err / count
-    v_clip = old_values + np.clip(new_values - old_values, -clip_coef, clip_coef)
-    sq_clip = (v_clip - returns) ** 2
+    delta = new_values - old_values
+    v_clip = old_values + np.clip(delta, -clip_coef, clip_coef)
+    err_clip = v_clip - returns
+    sq_clip = err_clip * err_clip
     loss = 0.5 * np.maximum(sq, sq_clip).mean()
-    grad = np.where(sq >= sq_clip, err, 0.0) / count
+    inside = np.abs(delta) < clip_coef
+    grad = np.where(sq >= sq_clip, err, err_clip * inside) / count
     return loss, grad
 
 
@@ -172,7 +180,7 @@ class PPO:
         self.batch_rng = np.random.default_rng([self.seed, 2])
         K, T = config.num_envs, config.num_steps
         self.buffer = RolloutBuffer(T, K, obs_dim, self.n_components)
-        self.tracker = EpisodeTracker(K, self.n_components, success_key)
+        self.tracker = EpisodeTracker(K, success_key)
         self.global_step = 0
         self.iteration = 0
         self._episodes = []
@@ -185,7 +193,7 @@ class PPO:
         obs, _ = self.envs.reset(seed=int(seed))
         self.next_obs = np.asarray(obs, dtype=np.float64).reshape(self.cfg.num_envs, -1)
         self.next_done = np.zeros(self.cfg.num_envs, dtype=bool)
-        self.tracker = EpisodeTracker(self.cfg.num_envs, self.n_components, self.tracker.success_key)
+        self.tracker = EpisodeTracker(self.cfg.num_envs, self.tracker.success_key)
 
     def act(self, obs, greedy=True):
         """Actions for a batch of observations: the most probable one, or a sample."""
@@ -210,7 +218,7 @@ class PPO:
             buf.terminated[t], buf.truncated[t] = term, trunc
             for ep in self.tracker.step(buf.rewards[t], term, trunc, infos, buf.valid[t],
                                         self.global_step):
-                self.weighting.add_episode(ep["returns"])  # the reward queue RQ
+                self.weighting.add_episode(ep["train_returns"])  # the reward queue RQ
                 self._episodes.append(ep)
             self.next_obs = np.asarray(obs, dtype=np.float64).reshape(K, -1)
             self.next_done = term | trunc

@@ -24,39 +24,44 @@ import numpy as np
 
 
 class EpisodeTracker:
-    """Sums each sub-environment's per-component rewards into episode returns.
+    """Sums each sub-environment's rewards into episode returns.
 
-    Feed it every vector-env step; it returns the episodes that ended at that step. The
-    component returns come from ``info["vector_reward"]`` when a wrapper has replaced the
-    training reward (scalar PPO on the original reward), otherwise from the reward itself.
-    The original (Gymnasium) return comes from ``info["original_reward"]`` when the env
-    provides it; the success flag from ``info[success_key]`` on the final step.
+    Feed it every vector-env step; it returns the episodes that ended at that step, each
+    with two return vectors: ``train_returns``, the sum of the reward the agent trains on
+    (what goes into DyLam's reward queue), and ``returns``, the logged components, taken
+    from ``info["vector_reward"]`` when a wrapper replaced the training reward (scalar PPO
+    on the original reward) and otherwise the same as ``train_returns``. The original
+    (Gymnasium) return comes from ``info["original_reward"]`` where the env provides it;
+    the success flag from ``info[success_key]`` on the final step.
     """
 
-    def __init__(self, n_envs, n_components, success_key=None):
-        self.returns = np.zeros((n_envs, n_components))
+    def __init__(self, n_envs, success_key=None):
+        self.n_envs = n_envs
+        self.success_key = success_key
+        self.train = self.comps = None
         self.original = np.zeros(n_envs)
         self.lengths = np.zeros(n_envs, dtype=np.int64)
-        self.success_key = success_key
         self.has_original = None
 
-    @staticmethod
-    def _info_array(infos, key, n):
+    def _info_array(self, infos, key):
         if key in infos:
-            return np.asarray(infos[key], dtype=np.float64).reshape(n, -1)
+            return np.asarray(infos[key], dtype=np.float64).reshape(self.n_envs, -1)
         return None
 
     def step(self, rewards, terminated, truncated, infos, valid, global_step):
-        n = len(valid)
-        comps = self._info_array(infos, "vector_reward", n)
-        comps = np.asarray(rewards, dtype=np.float64).reshape(n, -1) if comps is None else comps
-        original = self._info_array(infos, "original_reward", n)
-        if self.has_original is None:
+        rewards = np.asarray(rewards, dtype=np.float64).reshape(self.n_envs, -1)
+        comps = self._info_array(infos, "vector_reward")
+        comps = rewards if comps is None else comps
+        original = self._info_array(infos, "original_reward")
+        if self.train is None:
+            self.train = np.zeros_like(rewards)
+            self.comps = np.zeros_like(comps)
             self.has_original = original is not None
-        v = valid.astype(np.float64)
-        self.returns += comps * v[:, None]
+        v = valid.astype(np.float64)[:, None]
+        self.train += rewards * v
+        self.comps += comps * v
         if original is not None:
-            self.original += original[:, 0] * v
+            self.original += original[:, 0] * v[:, 0]
         self.lengths += valid
         finished = []
         for i in np.flatnonzero((terminated | truncated) & valid):
@@ -66,18 +71,15 @@ class EpisodeTracker:
             finished.append({
                 "step": int(global_step),
                 "original_return": float(self.original[i]) if self.has_original else np.nan,
-                "returns": self.returns[i].copy(),
+                "train_returns": self.train[i].copy(),
+                "returns": self.comps[i].copy(),
                 "length": int(self.lengths[i]),
                 "success": success,
             })
-            self.returns[i] = 0.0
+            self.train[i] = self.comps[i] = 0.0
             self.original[i] = 0.0
             self.lengths[i] = 0
         return finished
-
-    def state_dict(self):
-        return {"returns": self.returns.copy(), "original": self.original.copy(),
-                "lengths": self.lengths.copy()}
 
 
 def _fmt(x):

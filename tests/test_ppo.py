@@ -1,0 +1,143 @@
+"""PPO (Algorithms 2 and 4): hand-derived loss gradients against finite differences."""
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
+from dylam_np.ppo import (PPO, PPOConfig, clipped_surrogate, clipped_value_loss,
+                          weighted_advantage)
+from dylam_np.weighting import StaticWeights
+from envs.vector import make_vector_env
+from tests.gradcheck import numerical_grad, rel_error
+
+
+def make_agent(n_components=2, adv_norm="weighted", seed=0, **cfg):
+    env_id = "ToyVec-v0" if n_components == 2 else "ToyOne-v0"
+    config = PPOConfig(num_envs=2, num_steps=16, adv_norm=adv_norm, **cfg)
+    envs = make_vector_env(lambda: gym.make(env_id), 2, n_components)
+    weights = StaticWeights(np.full(n_components, 1.0 / n_components))
+    return PPO(envs, weights, config, seed=seed, total_steps=10_000)
+
+
+def away_from(rng, size, low, high, kinks, margin=0.02):
+    """Uniform draws in [low, high] kept ``margin`` away from each kink, so that the
+    finite-difference stencil never straddles a corner of the clipped losses."""
+    x = rng.uniform(low, high, size)
+    while True:
+        bad = np.any(np.abs(x[..., None] - np.asarray(kinks)) < margin, axis=-1)
+        if not bad.any():
+            return x
+        x[bad] = rng.uniform(low, high, bad.sum())
+
+
+def random_minibatch(agent, rng, B=24, ratio_spread=0.1):
+    obs_dim = agent.actor.sizes[0]
+    n = agent.n_components
+    clip = agent.cfg.clip_coef
+    obs = rng.normal(size=(B, obs_dim))
+    from dylam_np.distributions import Categorical
+    dist = Categorical(agent.actor.forward(obs))
+    actions = dist.sample(rng)
+    # log ratio = new - old: keep it off log(1 +- clip); keep V - V_old off +-clip
+    log_ratio = away_from(rng, B, -ratio_spread, ratio_spread, [np.log1p(clip), np.log1p(-clip)])
+    old_log_probs = dist.log_prob(actions) - log_ratio
+    old_values = agent.critic.forward(obs) - away_from(rng, (B, n), -0.6, 0.6, [-clip, clip])
+    return {
+        "obs": obs,
+        "actions": actions,
+        "log_probs": old_log_probs,
+        "values": old_values,
+        "advantages": rng.normal(size=(B, n)),
+        "returns": old_values + rng.normal(size=(B, n)),
+    }
+
+
+def finite_difference(agent, mb, lam, param):
+    return numerical_grad(lambda: agent.loss_and_grads(mb, lam)["loss"], param)
+
+
+@pytest.mark.parametrize("adv_norm", ["weighted", "joint", "none"])
+@pytest.mark.parametrize("ratio_spread", [0.1, 0.6])  # mostly unclipped / many clipped
+def test_ppo_loss_gradients_match_finite_differences(adv_norm, ratio_spread):
+    agent = make_agent(adv_norm=adv_norm, hidden=(16, 16))
+    # The policy head starts at gain 0.01, which makes every actor gradient ~100x smaller
+    # than the loss and leaves finite differences at the mercy of rounding; gain ~1 here.
+    agent.actor.linears[-1].W *= 100.0
+    rng = np.random.default_rng(3)
+    mb = random_minibatch(agent, rng, ratio_spread=ratio_spread)
+    lam = np.array([0.7, 0.3])
+    agent.loss_and_grads(mb, lam)
+    analytic = [g.copy() for g in agent.actor.grads() + agent.critic.grads()]
+    worst = 0.0
+    for p, a in zip(agent.actor.params() + agent.critic.params(), analytic):
+        n = finite_difference(agent, mb, lam, p)
+        worst = max(worst, rel_error(a, n))
+    print(f"PPO loss ({adv_norm}, spread {ratio_spread}): worst relative error {worst:.2e}")
+    # 1e-6, not the network core's 1e-7: the whole PPO loss sums three terms of different
+    # scales, and its smallest gradient entries (~1e-7 of the loss) sit at the stencil's
+    # rounding floor. A wrong derivative shows up as an error of order 1, not 1e-6.
+    assert worst < 1e-6
+
+
+def test_clipped_surrogate_gradient_is_zero_where_the_clip_binds():
+    rhat = np.array([1.0, 1.0, -1.0, -1.0])
+    old = np.zeros(4)
+    new = np.log(np.array([1.5, 0.5, 0.5, 1.5]))  # ratio out of [0.8, 1.2] on both sides
+    loss, grad, _ = clipped_surrogate(new, old, rhat, 0.2)
+    # A > 0, r = 1.5: clipped term 1.2 binds -> no gradient; r = 0.5: unclipped -0.5 binds.
+    # A < 0, r = 0.5: clipped 0.8 binds -> no gradient; r = 1.5: unclipped binds.
+    np.testing.assert_allclose(grad, np.array([0.0, -0.5, 0.0, 1.5]) / 4)
+    assert loss == pytest.approx(np.mean([-1.2, -0.5, 0.8, 1.5]))
+
+
+def test_clipped_value_loss_by_hand():
+    new = np.array([[1.0, 0.0]])
+    old = np.array([[0.0, 0.0]])
+    ret = np.array([[2.0, 1.0]])
+    loss, grad = clipped_value_loss(new, old, ret, 0.2)
+    # head 0: unclipped (1-2)^2 = 1, clipped (0.2-2)^2 = 3.24 -> 3.24, no gradient
+    # head 1: both (0-1)^2 = 1 -> gradient (0 - 1) / 2 elements
+    assert loss == pytest.approx(0.5 * (3.24 + 1.0) / 2)
+    np.testing.assert_allclose(grad, np.array([[0.0, -0.5]]))
+
+
+def test_weighted_normalisation_is_scalar_normalisation_of_rhat():
+    rng = np.random.default_rng(0)
+    adv = rng.normal(size=(50, 3))
+    lam = np.array([0.2, 0.5, 0.3])
+    rhat = adv @ lam
+    np.testing.assert_allclose(weighted_advantage(adv, lam, "weighted"),
+                               (rhat - rhat.mean()) / (rhat.std() + 1e-8))
+    joint = (adv - adv.mean()) / (adv.std() + 1e-8)
+    np.testing.assert_allclose(weighted_advantage(adv, lam, "joint"), joint @ lam)
+    np.testing.assert_allclose(weighted_advantage(adv, lam, "none"), rhat)
+
+
+def test_invalid_config_names_the_value():
+    with pytest.raises(ValueError, match="'bogus'"):
+        PPOConfig(adv_norm="bogus")
+    with pytest.raises(ValueError, match="num_steps"):
+        PPOConfig(num_steps=0)
+
+
+def test_rollout_masks_reset_steps_and_counts_only_real_steps():
+    agent = make_agent()
+    agent.collect()
+    buf = agent.buffer
+    done = buf.terminated | buf.truncated
+    # every step right after a done is Gymnasium's reset step: invalid, reward 0
+    assert np.array_equal(buf.valid[1:], ~done[:-1])
+    assert np.all(buf.rewards[~buf.valid] == 0)
+    assert agent.global_step == int(buf.valid.sum())
+
+
+def test_same_seed_same_parameters():
+    a, b = make_agent(seed=5), make_agent(seed=5)
+    for _ in range(3):
+        a.iterate()
+        b.iterate()
+    for p, q in zip(a.actor.params() + a.critic.params(), b.actor.params() + b.critic.params()):
+        assert np.array_equal(p, q)
+    c = make_agent(seed=6)
+    c.iterate()
+    assert not np.array_equal(c.actor.params()[0], a.actor.params()[0])
