@@ -1,0 +1,548 @@
+"""VSSStrat: reduced IEEE Very Small Size robot soccer with DyLam's four rewards (Section 5.1.1).
+
+The thesis trained DDPG on rSoccer's ``VSS-v0`` with its reward split into four unweighted
+components ("VSSStrat-v0"). This module rebuilds a reduced version of that environment on
+pymunk (2-D rigid bodies) so it runs without rSoccer's C++ simulator:
+
+* one controlled blue robot attacking the right goal (``x > 0``; origin at the field centre),
+  optionally ``n_teammates`` blue and ``n_opponents`` yellow robots driven by
+  Ornstein-Uhlenbeck random wheel commands, as rSoccer does for robots nobody controls;
+* the vector reward of the project's thesis notes (NOTES.md, Section 5), in the order of
+  :data:`REWARD_NAMES`::
+
+      Move   = (d(robot, ball)_{t-1} - d(robot, ball)_t) / 0.55
+      Ball   = (d(ball, goal)_{t-1}  - d(ball, goal)_t)  / 0.75
+      Energy = -(|w_left| + |w_right|) / 20000           (wheel speeds in rad/s)
+      Goal   = +1 scored, -1 conceded (terminal step only), 0 otherwise
+
+  where ``goal`` is the centre of the opponent's goal mouth, ``(0.75, 0)``. The two distance
+  terms are potential differences; the first potential is taken at reset, so the first
+  step's Move and Ball are true differences from the reset state.
+
+Geometry and robot (NOTES Section 5): field 1.5 m x 1.3 m, goals 0.40 m wide and 0.10 m deep,
+45-degree corner triangles with 0.07 m legs (IEEE VSS rules), ball radius 0.0215 m, robot a
+0.075 m cube with wheel radius 0.026 m and axle length 0.075 m, wheels at most 46 rad/s, so
+``v_max = 46 * 0.026 = 1.196 m/s`` and ``omega_max = 2 v_max / L = 31.9 rad/s``.
+Control step 0.025 s.
+
+**Physics.** Each robot is a *dynamic* body dragged by a kinematic "motor" body through a
+pivot joint and a gear joint with zero bias and bounded force/torque (pymunk's tank-demo
+pattern). Every physics sub-step the motor body is given the differential-drive velocity
+``v = r (w_l + w_r) / 2`` along the robot's *current* heading and ``omega = r (w_r - w_l) / L``;
+the solver then enforces that velocity together with the contacts. Walls are hard, so a
+robot cannot be pushed into or drive through them, and the force bound (12 N, 0.3 N m)
+lets a robot reach any commanded wheel speed within about one control step while robots
+pushing each other stall rather than explode. Setting a dynamic body's velocity directly
+each sub-step would instead overwrite the solver's contact response (tried: a robot driven
+that way goes straight through a 10 cm wall); a kinematic robot would not collide with
+walls or other robots at all. ``Space.collision_slop`` is set to 0.5 mm: pymunk's default
+of 0.1 assumes pixels and would allow 10 cm of overlap in metres. The ball is a dynamic disc (46 g) with viscous damping (half its speed lost per
+second) plus a constant rolling deceleration of 0.1 m/s^2, so it rolls to a stop (about
+1.3 m and 3 s from 1.2 m/s). Walls are solid convex polygons, not thin segments, so a fast
+ball cannot tunnel through them. 8 physics sub-steps per control step (3.1 ms each): at
+most 0.1 rad of heading change per sub-step at full turn rate, and the pymunk part costs
+about 25 us per control step.
+
+**Episode.** ``terminated`` when the ball's centre crosses a goal line inside the goal
+mouth (rSoccer's rule), checked once per control step (the ball would need > 6 m/s to
+cross the line and bounce back out of the 0.10 m deep goal within one step); ``truncated``
+at ``max_steps``. ``max_steps`` defaults to 400 (10 s) instead of rSoccer's 1200 (30 s):
+with DDPG's ``gamma = 0.95`` the effective horizon is ~20 steps, so a long tail of aimless
+steps after a missed push only fills the replay buffer. The scripted
+:func:`attacker_action` scores from 99.6% of 500 default starts, in a median of 53 steps
+(1.3 s; 99% within 85 steps, longest 215; ``benchmarks/env_speed.py``), so 10 s leaves a
+learner several times the scripted time to be clumsy, while random exploration (uniform,
+or DDPG's OU noise alone) scores in only about 1% of episodes, so the shaped components
+matter as in the thesis. A side effect worth knowing when choosing DyLam's ranges: the
+thesis's Energy range ``[-2, -1]`` was set for 1200-step episodes; at 400 steps the Energy
+return lies in ``[-1.84, 0]`` (full speed on both wheels for the whole episode gives
+``-(92 / 20000) * 400 = -1.84``; uniform random actions give about ``-0.92``, OU noise
+with sigma 0.8 about ``-1.36``, the scripted attacker about ``-0.24`` as it scores fast).
+
+**Initial state** (the default is chosen to be learnable, and is a departure from rSoccer,
+which places everything uniformly): the ball uniformly in the central box
+``|x| <= 0.3, |y| <= 0.3`` (so its distance to the target goal is 0.45-1.1 m and the Ball
+return of a goal is about 0.6-1.5); every robot uniformly in the field at least 0.1 m
+from the walls, with a uniform heading; all centres at least 0.15 m apart; everything at
+rest. ``ball_init_half_extent`` widens or narrows the ball's box; ``reset(options=...)``
+places objects exactly (see :meth:`VSSStrat.reset`).
+
+Observation (rSoccer's layout, float32, every entry clipped to ``[-1.2, 1.2]``)::
+
+    ball                          x/0.85, y/0.65, vx/v_max, vy/v_max
+    each blue robot (controlled   x/0.85, y/0.65, sin(theta), cos(theta),
+      first, then teammates)      vx/v_max, vy/v_max, omega/omega_max
+    each yellow robot             x/0.85, y/0.65, vx/v_max, vy/v_max, omega/omega_max
+
+Positions are normalised by the half field (the x half-length includes the goal depth),
+speeds by ``v_max`` and angular speeds by ``omega_max``; the default observation has 11
+entries. Action: ``[w_left, w_right]`` in ``[-1, 1]`` as a fraction of 46 rad/s (clipped).
+"""
+import math
+
+import gymnasium as gym
+import numpy as np
+import pymunk
+from gymnasium import spaces
+
+# --- Field (metres; origin at the field centre, the controlled team attacks x > 0) -----------
+FIELD_LENGTH = 1.5
+FIELD_WIDTH = 1.3
+GOAL_WIDTH = 0.40
+GOAL_DEPTH = 0.10
+CORNER_LEG = 0.07                       # the 45-degree corner triangles of the VSS field
+HALF_LENGTH = FIELD_LENGTH / 2          # 0.75: the goal lines
+HALF_WIDTH = FIELD_WIDTH / 2            # 0.65: the side walls
+GOAL_HALF_WIDTH = GOAL_WIDTH / 2        # 0.20
+PENALTY_DEPTH, PENALTY_WIDTH = 0.15, 0.70   # drawn only
+CENTER_CIRCLE_RADIUS = 0.20                 # drawn only
+WALL_THICKNESS = 0.10
+
+# --- Ball and robots --------------------------------------------------------------------------
+BALL_RADIUS = 0.0215
+BALL_MASS = 0.046
+BALL_DAMPING = 0.5          # fraction of the ball's speed kept after one second (viscous part)
+BALL_ROLL_DECEL = 0.1       # m/s^2, constant rolling deceleration (so the ball really stops)
+ROBOT_SIDE = 0.075
+ROBOT_MASS = 0.25
+WHEEL_RADIUS = 0.026
+AXLE_LENGTH = ROBOT_SIDE
+MAX_WHEEL_SPEED = 46.0                                    # rad/s (about 440 rpm)
+MAX_LINEAR_SPEED = MAX_WHEEL_SPEED * WHEEL_RADIUS         # 1.196 m/s
+MAX_ANGULAR_SPEED = 2 * MAX_LINEAR_SPEED / AXLE_LENGTH    # 31.9 rad/s
+MOTOR_MAX_FORCE = 12.0      # N: reaches v_max from rest in ~one control step
+MOTOR_MAX_TORQUE = 0.3      # N m: reaches omega_max from rest in ~one control step
+
+# --- Time -------------------------------------------------------------------------------------
+CONTROL_DT = 0.025
+N_SUBSTEPS = 8
+SUB_DT = CONTROL_DT / N_SUBSTEPS
+COLLISION_SLOP = 0.0005     # m of overlap the solver tolerates (pymunk's default 0.1 assumes pixels)
+
+# --- Reward (NOTES Section 5) -----------------------------------------------------------------
+REWARD_NAMES = ("Move", "Ball", "Energy", "Goal")
+MOVE_SCALE = 0.55           # metres of robot-ball approach per unit of Move
+BALL_SCALE = 0.75           # metres of ball-goal approach per unit of Ball
+ENERGY_SCALE = 20000.0      # (rad/s of wheel speed) per unit of Energy
+REWARD_RANGES = np.array([[0.0, 0.5], [0.0, 1.0], [-2.0, -1.0], [0.0, 1.0]])  # thesis, on returns
+TARGET_GOAL = (HALF_LENGTH, 0.0)        # centre of the goal mouth the blue team attacks
+
+# --- Observation ------------------------------------------------------------------------------
+OBS_CLIP = 1.2
+POS_X_NORM = HALF_LENGTH + GOAL_DEPTH   # 0.85
+POS_Y_NORM = HALF_WIDTH                 # 0.65
+
+# --- Initial state ----------------------------------------------------------------------------
+SPAWN_WALL_MARGIN = 0.10
+MIN_SEPARATION = 0.15
+
+# --- Ornstein-Uhlenbeck wheel commands of the uncontrolled robots -----------------------------
+OU_THETA = 0.15
+OU_SIGMA = 0.2
+
+
+def _box(x0, y0, x1, y1):
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+
+
+def wall_polygons():
+    """The static walls as convex polygons (metres): field ends, side walls, goal boxes, corners."""
+    L, W, G, D, T, C = HALF_LENGTH, HALF_WIDTH, GOAL_HALF_WIDTH, GOAL_DEPTH, WALL_THICKNESS, CORNER_LEG
+    outer = L + D + T
+    polys = [_box(-outer, W, outer, W + T), _box(-outer, -W - T, outer, -W)]    # side walls
+    for s in (1.0, -1.0):   # s = +1: right end, s = -1: left end (mirror in x)
+        ends = [_box(L, G, L + D + T, W),            # end wall above the mouth + goal's upper side
+                _box(L, -W, L + D + T, -G),          # end wall below the mouth + goal's lower side
+                _box(L + D, -G, L + D + T, G),       # back of the goal
+                [(L, W), (L - C, W), (L, W - C)],    # corner triangles
+                [(L, -W), (L, -W + C), (L - C, -W)]]
+        polys += [[(s * x, y) for x, y in p] for p in ends]
+    return polys
+
+
+def wheel_speeds_to_body(w_left, w_right):
+    """Differential drive: ``v = r (w_l + w_r) / 2`` (m/s), ``omega = r (w_r - w_l) / L`` (rad/s)."""
+    return (WHEEL_RADIUS * 0.5 * (w_left + w_right),
+            WHEEL_RADIUS * (w_right - w_left) / AXLE_LENGTH)
+
+
+def vss_reward(d_robot_ball, d_robot_ball_prev, d_ball_goal, d_ball_goal_prev, w_left, w_right, goal):
+    """The 4 VSSStrat components of one step (Section 5.1.1; formulas of NOTES Section 5).
+
+    ``Move = (d_rb_prev - d_rb) / 0.55``, ``Ball = (d_bg_prev - d_bg) / 0.75`` (distances in m),
+    ``Energy = -(|w_l| + |w_r|) / 20000`` (rad/s), ``Goal = goal`` in {-1, 0, 1}.
+    """
+    return np.array([(d_robot_ball_prev - d_robot_ball) / MOVE_SCALE,
+                     (d_ball_goal_prev - d_ball_goal) / BALL_SCALE,
+                     -(abs(w_left) + abs(w_right)) / ENERGY_SCALE,
+                     float(goal)])
+
+
+def attacker_action(robot_pose, ball_xy, goal_xy=TARGET_GOAL):
+    """A scripted attacker: reach a point behind the ball on the ball-goal line, then push.
+
+    Not part of the thesis; it exists to show the task is solvable within the time limit and to
+    drive tests. Proportional control on the heading error to a target point; the robot is a
+    square, so it drives backwards when the target is behind it. Returns ``[w_l, w_r]`` in
+    ``[-1, 1]``.
+    """
+    x, y, th = robot_pose
+    bx, by = ball_xy
+    gx, gy = goal_xy
+    ux, uy = gx - bx, gy - by
+    n = math.hypot(ux, uy) or 1.0
+    ux, uy = ux / n, uy / n                         # unit vector ball -> goal
+    rx, ry = x - bx, y - by
+    along = rx * ux + ry * uy                       # < 0: robot is behind the ball
+    lateral = ry * ux - rx * uy                     # signed offset from the ball-goal line
+    contact = ROBOT_SIDE / 2 + BALL_RADIUS
+    if along < -0.5 * contact:
+        # behind the ball: aim behind it by an amount that shrinks to zero as the robot reaches
+        # the ball-goal line, and then 5 cm *through* the ball, so approach turns into a push
+        behind = min(0.25, 2.0 * abs(lateral)) - 0.05
+        tx, ty = bx - behind * ux, by - behind * uy
+    else:                                           # ahead of the ball: go round it on our side
+        side = 1.0 if lateral >= 0 else -1.0
+        off = contact + 0.08
+        tx = bx - off * ux - side * off * uy
+        ty = by - off * uy + side * off * ux
+    err = math.atan2(ty - y, tx - x) - th
+    err = (err + math.pi) % (2 * math.pi) - math.pi
+    direction = 1.0
+    if abs(err) > math.pi / 2:                      # drive backwards
+        direction = -1.0
+        err = (err + 2 * math.pi) % (2 * math.pi) - math.pi
+    v = direction * MAX_LINEAR_SPEED * max(0.0, math.cos(err))
+    omega = 12.0 * err
+    w_l = (v - omega * AXLE_LENGTH / 2) / WHEEL_RADIUS
+    w_r = (v + omega * AXLE_LENGTH / 2) / WHEEL_RADIUS
+    scale = max(1.0, abs(w_l) / MAX_WHEEL_SPEED, abs(w_r) / MAX_WHEEL_SPEED)
+    return np.array([w_l, w_r]) / (MAX_WHEEL_SPEED * scale)
+
+
+class VSSStrat(gym.Env):
+    """Reduced VSS soccer with a 4-component vector reward (Move, Ball, Energy, Goal).
+
+    See the module docstring for the physics, reward formulas, observation layout and the
+    reasons for the default ``max_steps`` and initial distribution.
+
+    Args:
+        render_mode: None, "rgb_array" or "human".
+        max_steps: episode time limit in control steps (0.025 s each); ``truncated`` is set here.
+        n_teammates: extra blue robots driven by Ornstein-Uhlenbeck random wheel commands.
+        n_opponents: yellow robots (defending the right goal), driven the same way.
+        ball_init_half_extent: half-sizes (m) of the central box the ball starts in.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 40}
+    reward_names = REWARD_NAMES
+    reward_dim = 4
+
+    def __init__(self, render_mode=None, max_steps=400, n_teammates=0, n_opponents=0,
+                 ball_init_half_extent=(0.3, 0.3)):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        if int(max_steps) < 1 or int(n_teammates) < 0 or int(n_opponents) < 0:
+            raise ValueError("need max_steps >= 1 and n_teammates, n_opponents >= 0")
+        self.render_mode = render_mode
+        self.max_steps = int(max_steps)
+        self.n_blue = 1 + int(n_teammates)
+        self.n_yellow = int(n_opponents)
+        hx, hy = ball_init_half_extent
+        self.ball_init_half_extent = (float(hx), float(hy))
+
+        obs_dim = 4 + 7 * self.n_blue + 5 * self.n_yellow
+        self.observation_space = spaces.Box(-OBS_CLIP, OBS_CLIP, (obs_dim,), np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        step_max = np.array([1.0, 1.0, 0.0, 1.0])      # loose bounds of a single step's reward
+        step_min = np.array([-1.0, -1.0, -2 * MAX_WHEEL_SPEED / ENERGY_SCALE, -1.0])
+        self.reward_space = spaces.Box(step_min, step_max, (4,), np.float64)
+        self.reward_ranges = REWARD_RANGES.copy()
+
+        self._obs_scale = np.array(
+            [POS_X_NORM, POS_Y_NORM, MAX_LINEAR_SPEED, MAX_LINEAR_SPEED]
+            + [POS_X_NORM, POS_Y_NORM, 1.0, 1.0, MAX_LINEAR_SPEED, MAX_LINEAR_SPEED,
+               MAX_ANGULAR_SPEED] * self.n_blue
+            + [POS_X_NORM, POS_Y_NORM, MAX_LINEAR_SPEED, MAX_LINEAR_SPEED,
+               MAX_ANGULAR_SPEED] * self.n_yellow)
+        self._space = None
+        self._background = None
+        self._figure = None
+        self._steps = 0
+
+    # ------------------------------------------------------------------ physics construction
+    def _build_space(self):
+        """A fresh pymunk space each reset, so an episode never depends on the previous one."""
+        space = pymunk.Space()
+        space.damping = BALL_DAMPING
+        space.collision_slop = COLLISION_SLOP   # pymunk's default, 0.1, would be 10 cm here
+        for verts in wall_polygons():
+            wall = pymunk.Poly(space.static_body, verts)
+            wall.elasticity, wall.friction = 0.7, 0.1
+            space.add(wall)
+        ball = pymunk.Body(BALL_MASS, pymunk.moment_for_circle(BALL_MASS, 0, BALL_RADIUS))
+        ball_shape = pymunk.Circle(ball, BALL_RADIUS)
+        ball_shape.elasticity, ball_shape.friction = 0.8, 0.2
+        space.add(ball, ball_shape)
+        robots, motors = [], []
+        for _ in range(self.n_blue + self.n_yellow):
+            body = pymunk.Body(ROBOT_MASS, pymunk.moment_for_box(ROBOT_MASS, (ROBOT_SIDE, ROBOT_SIDE)))
+            shape = pymunk.Poly.create_box(body, (ROBOT_SIDE, ROBOT_SIDE))
+            shape.elasticity, shape.friction = 0.5, 0.3
+            motor = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            pivot = pymunk.PivotJoint(motor, body, (0, 0), (0, 0))
+            pivot.max_bias, pivot.max_force = 0.0, MOTOR_MAX_FORCE
+            gear = pymunk.GearJoint(motor, body, 0.0, 1.0)
+            gear.max_bias, gear.max_force = 0.0, MOTOR_MAX_TORQUE
+            space.add(body, shape, motor, pivot, gear)
+            robots.append(body)
+            motors.append(motor)
+        self._space, self._ball, self._robots, self._motors = space, ball, robots, motors
+
+    def _sample_positions(self, n):
+        """Ball in the central box, robots anywhere (0.1 m off the walls), centres >= 0.15 m apart."""
+        rng = self.np_random
+        hx, hy = self.ball_init_half_extent
+        rx, ry = HALF_LENGTH - SPAWN_WALL_MARGIN, HALF_WIDTH - SPAWN_WALL_MARGIN
+        while True:
+            pts = np.empty((n + 1, 2))
+            pts[0] = rng.uniform((-hx, -hy), (hx, hy))
+            pts[1:] = rng.uniform((-rx, -ry), (rx, ry), size=(n, 2))
+            gaps = np.linalg.norm(pts[:, None] - pts[None], axis=-1) + np.eye(n + 1) * 1e9
+            if gaps.min() >= MIN_SEPARATION:
+                return pts[0], pts[1:], rng.uniform(-np.pi, np.pi, size=n)
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(self, *, seed=None, options=None):
+        """Start an episode. ``options`` may fix the state exactly (metres, radians):
+
+        ``{"ball": (x, y) or (x, y, vx, vy), "blue": [(x, y, theta), ...],
+        "yellow": [(x, y, theta), ...]}``; anything not given is sampled as usual.
+        """
+        super().reset(seed=seed)
+        n = self.n_blue + self.n_yellow
+        ball_xy, robot_xy, robot_th = self._sample_positions(n)
+        ball_v = (0.0, 0.0)
+        options = options or {}
+        if "ball" in options:
+            b = [float(v) for v in options["ball"]]
+            ball_xy, ball_v = b[:2], (tuple(b[2:4]) if len(b) >= 4 else (0.0, 0.0))
+        poses = np.column_stack([robot_xy, robot_th])
+        if "blue" in options:
+            poses[:self.n_blue] = np.asarray(options["blue"], dtype=np.float64).reshape(self.n_blue, 3)
+        if "yellow" in options and self.n_yellow:
+            poses[self.n_blue:] = np.asarray(options["yellow"], dtype=np.float64).reshape(self.n_yellow, 3)
+
+        self._build_space()
+        self._ball.position = (float(ball_xy[0]), float(ball_xy[1]))
+        self._ball.velocity = ball_v
+        for body, (x, y, th) in zip(self._robots, poses):
+            body.position, body.angle = (float(x), float(y)), float(th)
+        self._ou = np.zeros((n - 1, 2))      # wheel commands of the uncontrolled robots
+        self._steps = 0
+        self._d_robot_ball, self._d_ball_goal = self._potentials()
+        if self.render_mode == "human":
+            self._render_human()
+        return self._observation(), {"goal": 0}
+
+    def step(self, action):
+        """Apply wheel commands ``action`` (clipped to [-1, 1]) for one 0.025 s control step."""
+        a_l = min(1.0, max(-1.0, float(action[0])))
+        a_r = min(1.0, max(-1.0, float(action[1])))
+        w_l, w_r = a_l * MAX_WHEEL_SPEED, a_r * MAX_WHEEL_SPEED
+        commands = [wheel_speeds_to_body(w_l, w_r)]
+        if len(self._ou):
+            # x <- x + theta (0 - x) + sigma N(0, 1), clipped to the wheel limits
+            self._ou += -OU_THETA * self._ou + OU_SIGMA * self.np_random.standard_normal(self._ou.shape)
+            np.clip(self._ou, -1.0, 1.0, out=self._ou)
+            commands += [wheel_speeds_to_body(l * MAX_WHEEL_SPEED, r * MAX_WHEEL_SPEED)
+                         for l, r in self._ou.tolist()]
+        drives = list(zip(self._robots, self._motors, commands))
+        for motor, (_, omega) in zip(self._motors, commands):
+            motor.angular_velocity = omega
+        space_step, cos, sin = self._space.step, math.cos, math.sin
+        for _ in range(N_SUBSTEPS):
+            for body, motor, (v, _) in drives:
+                th = body.angle
+                motor.velocity = (v * cos(th), v * sin(th))
+            space_step(SUB_DT)
+        self._roll_ball()
+        self._steps += 1
+
+        bx, by = self._ball.position
+        goal = 0
+        if abs(by) < GOAL_HALF_WIDTH:
+            goal = 1 if bx > HALF_LENGTH else (-1 if bx < -HALF_LENGTH else 0)
+        d_rb, d_bg = self._potentials()
+        reward = vss_reward(d_rb, self._d_robot_ball, d_bg, self._d_ball_goal, w_l, w_r, goal)
+        self._d_robot_ball, self._d_ball_goal = d_rb, d_bg
+        terminated = goal != 0
+        truncated = not terminated and self._steps >= self.max_steps
+        if self.render_mode == "human":
+            self._render_human()
+        return self._observation(), reward, terminated, truncated, {"goal": goal}
+
+    def _roll_ball(self):
+        """Constant rolling deceleration, applied once per control step (viscous part: space.damping)."""
+        vx, vy = self._ball.velocity
+        speed = math.hypot(vx, vy)
+        if speed > 0.0:
+            k = max(0.0, speed - BALL_ROLL_DECEL * CONTROL_DT) / speed
+            self._ball.velocity = (vx * k, vy * k)
+
+    def _potentials(self):
+        """(distance controlled robot -> ball, distance ball -> target goal-mouth centre), metres."""
+        bx, by = self._ball.position
+        rx, ry = self._robots[0].position
+        return math.hypot(bx - rx, by - ry), math.hypot(TARGET_GOAL[0] - bx, TARGET_GOAL[1] - by)
+
+    def _observation(self):
+        ball = self._ball
+        vals = [*ball.position, *ball.velocity]
+        for i, body in enumerate(self._robots):
+            th = body.angle
+            if i < self.n_blue:
+                vals += [*body.position, math.sin(th), math.cos(th), *body.velocity, body.angular_velocity]
+            else:
+                vals += [*body.position, *body.velocity, body.angular_velocity]
+        obs = np.array(vals) / self._obs_scale
+        return np.clip(obs, -OBS_CLIP, OBS_CLIP).astype(np.float32)
+
+    # ------------------------------------------------------------------ state in metres
+    @property
+    def ball_position(self):
+        """Ball centre (x, y) in metres."""
+        return np.array(self._ball.position)
+
+    @property
+    def ball_velocity(self):
+        """Ball velocity (vx, vy) in m/s."""
+        return np.array(self._ball.velocity)
+
+    @property
+    def robot_pose(self):
+        """Controlled robot's (x, y, theta): metres and radians in [-pi, pi)."""
+        return self.robot_poses[0]
+
+    @property
+    def robot_poses(self):
+        """(n_blue + n_yellow, 3) array of (x, y, theta); blue robots first, controlled one at 0."""
+        return np.array([(*b.position, (b.angle + math.pi) % (2 * math.pi) - math.pi)
+                         for b in self._robots])
+
+    @property
+    def elapsed_steps(self):
+        return self._steps
+
+    # ------------------------------------------------------------------ rendering
+    PIXELS_PER_METRE = 400
+    VIEW_MARGIN = 0.05
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            return self._render_frame()
+        if self.render_mode == "human":
+            self._render_human()
+        return None
+
+    def _pixel_grid(self):
+        ext_x = HALF_LENGTH + GOAL_DEPTH + WALL_THICKNESS / 2 + self.VIEW_MARGIN
+        ext_y = HALF_WIDTH + WALL_THICKNESS / 2 + self.VIEW_MARGIN
+        w, h = int(round(2 * ext_x * self.PIXELS_PER_METRE)), int(round(2 * ext_y * self.PIXELS_PER_METRE))
+        xs = (np.arange(w) + 0.5) / self.PIXELS_PER_METRE - ext_x
+        ys = ext_y - (np.arange(h) + 0.5) / self.PIXELS_PER_METRE        # image rows go down
+        return xs, ys
+
+    def _draw_background(self):
+        """Static layer: black field, white lines, grey walls. Built once, on the first render."""
+        xs, ys = self._pixel_grid()
+        X, Y = np.meshgrid(xs, ys)
+        img = np.empty((len(ys), len(xs), 3), np.uint8)
+        img[:] = (20, 20, 20)
+        lw = 1.5 / self.PIXELS_PER_METRE
+        L, W = HALF_LENGTH, HALF_WIDTH
+        px, pw = PENALTY_DEPTH, PENALTY_WIDTH / 2
+        segments = [((0, -W), (0, W)), ((-L, -W), (L, -W)), ((-L, W), (L, W)),
+                    ((L, -W), (L, W)), ((-L, -W), (-L, W))]
+        for s in (1, -1):
+            segments += [((s * L, pw), (s * (L - px), pw)), ((s * (L - px), pw), (s * (L - px), -pw)),
+                         ((s * (L - px), -pw), (s * L, -pw))]
+        for p, q in segments:
+            img[_segment_distance(X, Y, p, q) <= lw] = (230, 230, 230)
+        ring = np.abs(np.hypot(X, Y) - CENTER_CIRCLE_RADIUS) <= lw
+        img[ring] = (230, 230, 230)
+        for verts in wall_polygons():
+            img[_inside_convex(X, Y, verts)] = (110, 110, 110)
+        self._background = img
+
+    def _render_frame(self):
+        if self._background is None:
+            self._draw_background()
+        img = self._background.copy()
+        xs, ys = self._pixel_grid()
+        ppm = self.PIXELS_PER_METRE
+        for i, (x, y, th) in enumerate(self.robot_poses):
+            colour = (40, 90, 255) if i < self.n_blue else (250, 220, 0)
+            r = ROBOT_SIDE * 0.75
+            cols, rows = _window(xs, x, r), _window(ys, y, r)
+            X, Y = np.meshgrid(xs[cols], ys[rows])
+            u = (X - x) * math.cos(th) + (Y - y) * math.sin(th)        # robot frame: u forward
+            v = -(X - x) * math.sin(th) + (Y - y) * math.cos(th)
+            half = ROBOT_SIDE / 2
+            body = (np.abs(u) <= half) & (np.abs(v) <= half)
+            patch = img[rows, cols]
+            patch[body] = colour
+            patch[body & (u > half * 0.35) & (np.abs(v) <= half * 0.35)] = (255, 255, 255)  # nose
+            if i == 0:
+                patch[body & (np.hypot(u, v) <= half * 0.3)] = (255, 60, 60)                # controlled
+            img[rows, cols] = patch
+        bx, by = self._ball.position
+        cols, rows = _window(xs, bx, BALL_RADIUS * 1.5), _window(ys, by, BALL_RADIUS * 1.5)
+        X, Y = np.meshgrid(xs[cols], ys[rows])
+        patch = img[rows, cols]
+        patch[np.hypot(X - bx, Y - by) <= max(BALL_RADIUS, 1.0 / ppm)] = (255, 140, 0)
+        img[rows, cols] = patch
+        return img
+
+    def _render_human(self):
+        import matplotlib
+        import matplotlib.pyplot as plt
+        if self._figure is None:
+            if matplotlib.get_backend().lower() in ("agg", "pdf", "svg", "ps", "cairo", "template"):
+                raise RuntimeError(
+                    "render_mode='human' needs an interactive matplotlib backend (a display); "
+                    f"the current backend is {matplotlib.get_backend()!r}. Use render_mode='rgb_array'.")
+            self._figure = plt.figure("VSSStrat")
+            self._image = self._figure.add_subplot().imshow(self._render_frame())
+            self._figure.axes[0].set_axis_off()
+        else:
+            self._image.set_data(self._render_frame())
+        plt.pause(1.0 / self.metadata["render_fps"])
+
+    def close(self):
+        if self._figure is not None:
+            import matplotlib.pyplot as plt
+            plt.close(self._figure)
+            self._figure = None
+
+
+def _window(coords, centre, radius):
+    """Slice of a sorted-or-reversed pixel-coordinate vector within ``radius`` of ``centre``."""
+    idx = np.flatnonzero(np.abs(coords - centre) <= radius)
+    return slice(idx.min(), idx.max() + 1) if len(idx) else slice(0, 0)
+
+
+def _segment_distance(X, Y, p, q):
+    px, py = p
+    dx, dy = q[0] - px, q[1] - py
+    t = np.clip(((X - px) * dx + (Y - py) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
+    return np.hypot(X - px - t * dx, Y - py - t * dy)
+
+
+def _inside_convex(X, Y, verts):
+    """Mask of grid points inside a convex polygon given counter-clockwise or clockwise."""
+    v = np.asarray(verts, dtype=np.float64)
+    cross = [(v[(k + 1) % len(v), 0] - v[k, 0]) * (Y - v[k, 1])
+             - (v[(k + 1) % len(v), 1] - v[k, 1]) * (X - v[k, 0]) for k in range(len(v))]
+    cross = np.stack(cross)
+    return np.all(cross >= 0, axis=0) | np.all(cross <= 0, axis=0)

@@ -1,0 +1,334 @@
+"""Tests of envs/vss_strat.py: API, determinism, reward formulas, physics bounds, rendering.
+
+Expected numbers are recomputed here from the specification (NOTES Section 5) and from the
+env's public pose/ball properties, not taken from the env's own earlier output.
+"""
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs  # noqa: F401  (registers dylam/VSSStrat-v0)
+from envs.vss_strat import VSSStrat, attacker_action
+from envs.wrappers import ScalarizeReward
+
+# Specification numbers, typed in independently of the module's constants.
+MAX_WHEEL = 46.0            # rad/s
+WHEEL_R = 0.026
+AXLE = 0.075
+BALL_R = 0.0215
+GOAL = np.array([0.75, 0.0])
+PEN_TOL = 0.003             # m of ball-wall overlap tolerated (solver slop is 0.5 mm)
+
+
+def run_episode(env, policy, seed, options=None):
+    """Return (n_steps, 4) rewards, the final info, start/end ball and robot positions."""
+    env.reset(seed=seed, options=options)
+    start = env.ball_position, env.robot_pose[:2]
+    rewards = []
+    for _ in range(env.max_steps):
+        _, r, terminated, truncated, info = env.step(policy(env))
+        rewards.append(r)
+        if terminated or truncated:
+            break
+    assert terminated or truncated, "episode did not end by max_steps"
+    return np.array(rewards), info, start, (env.ball_position, env.robot_pose[:2]), terminated
+
+
+def scripted(env):
+    return attacker_action(env.robot_pose, env.ball_position)
+
+
+def wall_clearance(p):
+    """Distance from the ball centre to the nearest wall, from the field spec (negative inside).
+
+    Walls (by symmetry, in |x|, |y|): side walls y >= 0.65, end walls x >= 0.75 with y >= 0.20
+    (the goal's side walls are the same region), goal back x >= 0.85. The corner triangles only
+    make the field smaller, so ignoring them makes this check looser, never wrongly stricter.
+    """
+    x, y = abs(p[0]), abs(p[1])
+    side = 0.65 - y
+    back = 0.85 - x
+    if x >= 0.75 and y >= 0.20:
+        end = -min(x - 0.75, y - 0.20)
+    else:
+        end = math.hypot(max(0.0, 0.75 - x), max(0.0, 0.20 - y))
+    return min(side, back, end)
+
+
+# ------------------------------------------------------------------------------ API
+def test_check_env_passes_on_scalarized_env():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # "env is wrapped" notice from check_env
+        check_env(ScalarizeReward(VSSStrat()), skip_render_check=True)
+
+
+def test_spaces_and_reward_metadata():
+    env = VSSStrat()
+    assert env.observation_space.shape == (4 + 7,) and env.observation_space.dtype == np.float32
+    assert np.all(env.observation_space.high == 1.2) and np.all(env.observation_space.low == -1.2)
+    assert env.action_space.shape == (2,)
+    assert env.reward_dim == 4 and env.reward_space.shape == (4,)
+    assert env.reward_names == ("Move", "Ball", "Energy", "Goal")
+    np.testing.assert_array_equal(env.reward_ranges, [[0, 0.5], [0, 1], [-2, -1], [0, 1]])
+    obs, info = env.reset(seed=0)
+    assert obs.dtype == np.float32 and info == {"goal": 0}
+    _, r, _, _, info = env.step(env.action_space.sample())
+    assert r.dtype == np.float64 and r.shape == (4,) and info["goal"] == 0
+    big = VSSStrat(n_teammates=1, n_opponents=2)
+    assert big.observation_space.shape == (4 + 7 * 2 + 5 * 2,)
+    assert big.reset(seed=0)[0].shape == (28,)
+
+
+def test_observation_layout_and_normalisation():
+    env = VSSStrat(n_opponents=1)
+    obs, _ = env.reset(seed=0, options={"ball": (0.34, -0.26), "blue": [(-0.425, 0.13, 0.5)],
+                                        "yellow": [(0.5, 0.5, 0.0)]})
+    expected = [0.34 / 0.85, -0.26 / 0.65, 0, 0,
+                -0.425 / 0.85, 0.13 / 0.65, math.sin(0.5), math.cos(0.5), 0, 0, 0,
+                0.5 / 0.85, 0.5 / 0.65, 0, 0, 0]
+    np.testing.assert_allclose(obs, expected, atol=1e-6)
+    # driving straight: the velocity entries are v / v_max along the heading
+    for _ in range(20):
+        obs, *_ = env.step([1.0, 1.0])
+    th = env.robot_pose[2]
+    np.testing.assert_allclose(obs[8:10], [math.cos(th), math.sin(th)], atol=0.02)
+
+
+def test_gym_make_truncates_at_max_steps():
+    env = gym.make("dylam/VSSStrat-v0")
+    assert env.unwrapped.max_steps == 400
+    env = gym.make("dylam/VSSStrat-v0", max_steps=30)
+    env.reset(seed=3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")     # passive checker: "reward must be a float"
+        for t in range(1, 31):
+            _, _, terminated, truncated, _ = env.step(np.zeros(2, np.float32))
+            assert not terminated
+            assert truncated == (t == 30)
+
+
+# ------------------------------------------------------------------------------ determinism
+def _trajectory(seed, n=150):
+    env = VSSStrat(n_teammates=1, n_opponents=1)
+    actions = np.random.default_rng(123).uniform(-1, 1, size=(n, 2))
+    obs = [env.reset(seed=seed)[0]]
+    rews = []
+    for a in actions:
+        o, r, terminated, truncated, _ = env.step(a)
+        obs.append(o)
+        rews.append(r)
+        if terminated or truncated:
+            break
+    return np.array(obs), np.array(rews)
+
+
+def test_same_seed_same_trajectory_different_seed_differs():
+    o1, r1 = _trajectory(7)
+    o2, r2 = _trajectory(7)
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(r1, r2)
+    o3, _ = _trajectory(8)
+    assert not np.allclose(o1[0], o3[0])
+
+
+def test_reseeding_a_used_env_reproduces_the_episode():
+    env = VSSStrat()
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(200, 2))
+    runs = []
+    for _ in range(2):
+        env.reset(seed=11)
+        runs.append(np.array([env.step(a)[1] for a in actions[:100]]))
+        for a in actions[100:]:             # play on, so the second reset follows a used space
+            env.step(a)
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+# ------------------------------------------------------------------------------ rewards
+@pytest.mark.parametrize("action", [(0.0, 0.0), (1.0, 1.0), (-0.3, 0.7), (0.25, -1.0), (3.0, -2.0)])
+def test_energy_component_formula(action):
+    env = VSSStrat()
+    env.reset(seed=0)
+    _, r, *_ = env.step(np.array(action))
+    a = np.clip(action, -1, 1)
+    assert r[2] == pytest.approx(-(abs(a[0]) + abs(a[1])) * MAX_WHEEL / 20000, abs=1e-15)
+
+
+def test_potential_components_telescope_to_start_minus_end_distances():
+    """Move and Ball summed over an episode equal (d_start - d_end) / scale, first step included."""
+    env = VSSStrat()
+    for seed in (0, 1, 2):
+        rewards, _, (b0, p0), (b1, p1), _ = run_episode(env, scripted, seed)
+        move = (np.linalg.norm(b0 - p0) - np.linalg.norm(b1 - p1)) / 0.55
+        ball = (np.linalg.norm(GOAL - b0) - np.linalg.norm(GOAL - b1)) / 0.75
+        assert rewards[:, 0].sum() == pytest.approx(move, abs=1e-9)
+        assert rewards[:, 1].sum() == pytest.approx(ball, abs=1e-9)
+    # the first step alone is a difference from the reset state
+    env.reset(seed=5)
+    b0, p0 = env.ball_position, env.robot_pose[:2]
+    _, r, *_ = env.step([1.0, 1.0])
+    b1, p1 = env.ball_position, env.robot_pose[:2]
+    assert r[0] == pytest.approx((np.linalg.norm(b0 - p0) - np.linalg.norm(b1 - p1)) / 0.55, abs=1e-12)
+    assert abs(r[0]) > 1e-3
+
+
+def test_scripted_attacker_scores_with_positive_move_and_ball():
+    env = VSSStrat()
+    seeds = range(10)
+    scored = 0
+    for seed in seeds:
+        rewards, info, *_, terminated = run_episode(env, scripted, seed)
+        ret = rewards.sum(axis=0)
+        if info["goal"] == 1:
+            scored += 1
+            assert terminated and rewards[-1, 3] == 1.0 and np.all(rewards[:-1, 3] == 0)
+            assert len(rewards) < env.max_steps
+            assert ret[0] > 0 and ret[1] > 0
+    assert scored >= 8
+
+
+def test_standing_still_earns_no_move_ball_or_energy():
+    env = VSSStrat()
+    for seed in (0, 1):
+        rewards, info, *_, terminated = run_episode(env, lambda e: np.zeros(2), seed)
+        assert len(rewards) == 400 and not terminated and info["goal"] == 0
+        ret = rewards.sum(axis=0)
+        assert abs(ret[0]) < 1e-6 and abs(ret[1]) < 1e-6
+        assert ret[2] == 0.0 and ret[3] == 0.0
+
+
+@pytest.mark.parametrize("side", [1, -1])
+def test_goal_terminates_with_plus_one_scored_minus_one_conceded(side):
+    env = VSSStrat()
+    env.reset(seed=0, options={"ball": (side * 0.6, 0.05, side * 1.0, 0.0), "blue": [(0.0, -0.5, 0.0)]})
+    for t in range(40):
+        _, r, terminated, truncated, info = env.step(np.zeros(2))
+        if terminated:
+            break
+        assert info["goal"] == 0 and r[3] == 0
+    assert terminated and not truncated
+    assert info["goal"] == side and r[3] == side
+    assert abs(env.ball_position[0]) > 0.75 and abs(env.ball_position[1]) < 0.2
+
+
+def test_ball_rolling_into_the_wall_beside_the_goal_is_no_goal():
+    env = VSSStrat()
+    env.reset(seed=0, options={"ball": (0.5, 0.4, 1.5, 0.0), "blue": [(0.0, -0.5, 0.0)]})
+    vx = []
+    for _ in range(60):
+        _, _, terminated, _, info = env.step(np.zeros(2))
+        assert not terminated and info["goal"] == 0
+        vx.append(env.ball_velocity[0])
+    assert min(vx) < 0          # it bounced back off the end wall
+    assert wall_clearance(env.ball_position) >= BALL_R - PEN_TOL
+
+
+# ------------------------------------------------------------------------------ physics
+def test_differential_drive_kinematics():
+    env = VSSStrat()
+    # straight: after the ~1-step acceleration, speed = r (w_l + w_r) / 2
+    env.reset(seed=0, options={"ball": (0.5, 0.5), "blue": [(-0.5, 0.0, 0.0)]})
+    for _ in range(10):
+        env.step([0.6, 0.6])
+    x0 = env.robot_pose[0]
+    for _ in range(10):
+        env.step([0.6, 0.6])
+    assert (env.robot_pose[0] - x0) / 0.25 == pytest.approx(0.6 * MAX_WHEEL * WHEEL_R, rel=1e-3)
+    assert abs(env.robot_pose[1]) < 1e-6
+    # spin in place: omega = r (w_r - w_l) / L, centre stays put
+    env.reset(seed=0, options={"ball": (0.5, 0.5), "blue": [(0.0, 0.0, 0.0)]})
+    for _ in range(5):
+        env.step([-0.4, 0.4])
+    th0, unwrapped = env.robot_pose[2], 0.0
+    for _ in range(5):
+        th_prev = env.robot_pose[2]
+        env.step([-0.4, 0.4])
+        unwrapped += (env.robot_pose[2] - th_prev + math.pi) % (2 * math.pi) - math.pi
+    assert unwrapped / 0.125 == pytest.approx(WHEEL_R * 0.8 * MAX_WHEEL / AXLE, rel=1e-3)
+    np.testing.assert_allclose(env.robot_pose[:2], [0.0, 0.0], atol=1e-6)
+
+
+@pytest.mark.parametrize("start, stop", [((0.5, 0.0, 0.0), (0.85 - 0.0375, 0.0)),            # goal back
+                                         ((0.0, 0.4, math.pi / 2), (0.0, 0.65 - 0.0375)),    # side wall
+                                         ((0.5, 0.4, 0.0), (0.75 - 0.0375, 0.4))])           # end wall
+def test_walls_stop_a_robot_driving_into_them(start, stop):
+    env = VSSStrat()
+    env.reset(seed=0, options={"ball": (-0.5, -0.5), "blue": [start]})
+    for _ in range(60):
+        env.step([1.0, 1.0])
+    np.testing.assert_allclose(env.robot_pose[:2], stop, atol=0.002)
+
+
+def test_ball_rolls_to_a_stop():
+    env = VSSStrat()
+    env.reset(seed=0, options={"ball": (-0.3, 0.0, 1.0, 0.0), "blue": [(0.0, -0.5, 0.0)]})
+    speeds = []
+    for _ in range(200):                 # 5 s
+        env.step(np.zeros(2))
+        speeds.append(np.linalg.norm(env.ball_velocity))
+    assert np.all(np.diff(speeds) <= 0) and speeds[-1] == 0.0
+    assert 0.2 < env.ball_position[0] + 0.3 < 1.05     # rolled some way, did not reach the goal
+
+
+@pytest.mark.parametrize("n_others", [0, 2])
+def test_ball_and_robots_stay_in_the_field(n_others):
+    env = VSSStrat(n_teammates=n_others, n_opponents=n_others)
+    rng = np.random.default_rng(0)
+    random_policy = lambda e: rng.uniform(-1, 1, size=2)    # noqa: E731
+    worst = np.inf
+    for policy, seeds in ((random_policy, range(4)), (scripted, range(4))):
+        for seed in seeds:
+            env.reset(seed=seed)
+            for _ in range(env.max_steps):
+                _, _, terminated, truncated, _ = env.step(policy(env))
+                worst = min(worst, wall_clearance(env.ball_position))
+                poses = env.robot_poses
+                assert np.all(np.abs(poses[:, 0]) < 0.85) and np.all(np.abs(poses[:, 1]) < 0.65)
+                if terminated or truncated:
+                    break
+    assert worst >= BALL_R - PEN_TOL
+
+
+def test_wall_clearance_helper_flags_escapes():
+    """The bound check itself can fail: points through the walls or past the goal are negative."""
+    assert wall_clearance((0.0, 0.0)) > 0.5
+    assert wall_clearance((0.80, 0.0)) == pytest.approx(0.05)        # inside the goal box
+    assert wall_clearance((0.0, 0.66)) < 0 and wall_clearance((0.76, 0.3)) < 0
+    assert wall_clearance((0.86, 0.0)) < 0
+
+
+# ------------------------------------------------------------------------------ rendering
+def test_rgb_array_render():
+    env = VSSStrat(render_mode="rgb_array")
+    env.reset(seed=0, options={"ball": (0.3, -0.2), "blue": [(-0.4, 0.25, 0.0)]})
+    img = env.render()
+    ppm = 400
+    ext_x, ext_y = 0.75 + 0.10 + 0.05 + 0.05, 0.65 + 0.05 + 0.05
+    assert img.dtype == np.uint8 and img.shape == (round(2 * ext_y * ppm), round(2 * ext_x * ppm), 3)
+
+    def pixel(x, y):
+        return img[int((ext_y - y) * ppm), int((x + ext_x) * ppm)]
+
+    ball, robot, field = pixel(0.3, -0.2), pixel(-0.4 - 0.03, 0.25 + 0.03), pixel(0.3, 0.4)
+    assert ball[0] > 200 and ball[2] < 50                  # orange ball
+    assert robot[2] > 200 and robot[0] < 100               # blue robot
+    assert field.max() < 60                                # dark field
+    assert VSSStrat().render() is None
+
+
+def test_bad_constructor_arguments():
+    with pytest.raises(ValueError):
+        VSSStrat(render_mode="ascii")
+    with pytest.raises(ValueError):
+        VSSStrat(max_steps=0)
+
+
+def test_human_render_without_a_display_raises_a_clear_error():
+    import matplotlib
+    matplotlib.use("Agg")
+    env = VSSStrat(render_mode="human")
+    with pytest.raises(RuntimeError, match="interactive matplotlib backend"):
+        env.reset(seed=0)
