@@ -121,7 +121,7 @@ class Run:
     """Writes a run directory as training goes (see the module docstring)."""
 
     def __init__(self, out_dir, config, reward_names, loss_names, success_key=None,
-                 resume_step=None):
+                 resume_step=None, weight_names=None):
         self.dir = out_dir
         os.makedirs(out_dir, exist_ok=True)
         self.reward_names = list(reward_names)
@@ -134,7 +134,8 @@ class Run:
                             ["step", "original_return"] + [f"return_{n}" for n in self.reward_names]
                             + ["length"] + success_cols, resume_step)
         self.weights = _Csv(os.path.join(out_dir, "weights.csv"),
-                            ["step"] + [f"lambda_{n}" for n in self.reward_names], resume_step)
+                            ["step"] + [f"lambda_{n}" for n in (weight_names or self.reward_names)],
+                            resume_step)
         self.losses = _Csv(os.path.join(out_dir, "losses.csv"), ["step"] + list(loss_names),
                            resume_step)
         self.loss_names = list(loss_names)

@@ -338,12 +338,12 @@ def train(config, resume=False, quiet=False, stop=None):
         agent.load_state_dict(load_state(os.path.join(config["out"], "checkpoint.npz")))
         resume_step = agent.global_step
     run = Run(config["out"], config, config["reward_names"], agent.loss_names,
-              config.get("success_key"), resume_step)
+              config.get("success_key"), resume_step, config["train_reward_names"])
     total = int(config["total_steps"])
     every = int(config["checkpoint_every"])
     next_ckpt = (agent.global_step // every + 1) * every
     stop = stop or _Stop()
-    old_handler = signal.signal(signal.SIGINT, stop) if _main_thread() else None
+    old_handler = signal.signal(signal.SIGINT, stop) if callable(stop) and _main_thread() else None
     last_print = 0.0
     try:
         while agent.global_step < total and not stop.requested:

@@ -97,3 +97,105 @@ def test_theorem_4_1_tabular_check_can_fail():
     lam = np.array([0.3, 1.2])
     wrong = T.weighted_policy_gradient(mdp, theta, lam[::-1])
     assert _rel(wrong, _finite_difference_gradient(mdp, theta, lam)) > 1e-2
+
+
+# =============================================================================================
+# Theorem 4.1.1 in the algorithms: PPO (Eqs. 4.12-4.13) with the project's real networks.
+# (DDPG's network-level check, Eq. 4.11, is test_theorem_4_1_ddpg_* in tests/test_ddpg.py.)
+#
+# With static weights, PPO on N components must be scalar PPO on the composed reward
+# r = sum_i lambda_i r_i with the critic V = sum_i lambda_i V_i: GAE is linear in (r, V), so
+# sum_i lambda_i A_i is the composed advantage, and with the default normalisation (of Rhat
+# itself) the actor sees the same numbers. Both sides are the same arithmetic in a different
+# order, so they agree to rounding (1e-12 relative).
+# =============================================================================================
+
+import tests.toy_envs  # noqa: E402,F401  (registers ToyVec-v0)
+from dylam_np.buffers import gae  # noqa: E402
+from dylam_np.ppo import PPO, PPOConfig  # noqa: E402
+from dylam_np.weighting import StaticWeights  # noqa: E402
+from envs.vector import make_vector_env  # noqa: E402
+
+
+def _ppo(n_components, lam, adv_norm, seed=0):
+    import gymnasium as gym
+    env_id = "ToyVec-v0" if n_components == 2 else "ToyOne-v0"
+    cfg = PPOConfig(num_envs=3, num_steps=32, adv_norm=adv_norm, hidden=(16, 16))
+    envs = make_vector_env(lambda: gym.make(env_id), 3, n_components)
+    return PPO(envs, StaticWeights(lam), cfg, seed=seed, total_steps=10_000)
+
+
+def _composed_twin(agent, lam):
+    """A scalar PPO whose actor is ``agent``'s and whose one-head critic is
+    ``sum_i lambda_i V_i``: the last layer's weights and bias combined by lambda."""
+    twin = _ppo(1, [1.0], agent.cfg.adv_norm)
+    twin.actor.load_state_dict(agent.actor.state_dict())
+    state = agent.critic.state_dict()
+    last = len(agent.critic.linears) - 1
+    state[f"{last}.W"] = state[f"{last}.W"] @ lam[:, None]
+    state[f"{last}.b"] = np.array([state[f"{last}.b"] @ lam])
+    twin.critic.load_state_dict(state)
+    return twin
+
+
+def _rollout_data(agent, lam):
+    agent.collect()
+    buf, cfg = agent.buffer, agent.cfg
+    adv, ret = gae(buf.rewards, buf.values, buf.terminated, buf.truncated, buf.valid,
+                   cfg.gamma, cfg.gae_lambda)
+    return buf, adv, ret
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_theorem_4_1_ppo_weighted_gae_equals_composed_gae(seed):
+    lam = np.array([0.8, 0.35])
+    agent = _ppo(2, lam, "weighted", seed)
+    twin = _composed_twin(agent, lam)
+    buf, adv, _ = _rollout_data(agent, lam)
+    assert (buf.terminated | buf.truncated).any() and not buf.valid.all()
+    composed_values = np.stack([twin.critic.forward(o) for o in
+                                np.concatenate([buf.obs, agent.next_obs[None]])])
+    np.testing.assert_allclose(composed_values[..., 0], buf.values @ lam, rtol=1e-12, atol=1e-13)
+    adv_c, _ = gae((buf.rewards @ lam)[..., None], composed_values, buf.terminated,
+                   buf.truncated, buf.valid, agent.cfg.gamma, agent.cfg.gae_lambda)
+    np.testing.assert_allclose(adv @ lam, adv_c[..., 0], rtol=1e-12, atol=1e-12)
+
+
+def _actor_grads(agent, mb, lam):
+    agent.loss_and_grads(mb, lam)
+    return [g.copy() for g in agent.actor.grads()]
+
+
+@pytest.mark.parametrize("adv_norm", ["weighted", "none"])
+def test_theorem_4_1_ppo_weighted_actor_gradient_equals_composed_actor_gradient(adv_norm):
+    lam = np.array([0.8, 0.35])
+    agent = _ppo(2, lam, adv_norm)
+    twin = _composed_twin(agent, lam)
+    buf, adv, ret = _rollout_data(agent, lam)
+    data = buf.flat_valid(adv, ret)
+    # the composed problem: rewards and values combined by lambda, one component
+    composed = dict(data, advantages=(data["advantages"] @ lam)[:, None],
+                    returns=(data["returns"] @ lam)[:, None],
+                    values=(data["values"] @ lam)[:, None])
+    g_weighted = _actor_grads(agent, data, lam)
+    g_composed = _actor_grads(twin, composed, np.array([1.0]))
+    for a, b in zip(g_weighted, g_composed):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-14)
+    assert max(np.abs(a).max() for a in g_weighted) > 1e-4  # a real, non-zero gradient
+
+
+def test_theorem_4_1_ppo_joint_normalisation_breaks_the_equivalence():
+    """The author code's joint normalisation (one mean/std over [B, N]) is not scalar PPO
+    on the composed reward: the reason this project normalises Rhat by default."""
+    lam = np.array([0.8, 0.35])
+    agent = _ppo(2, lam, "joint")
+    twin = _composed_twin(agent, lam)
+    buf, adv, ret = _rollout_data(agent, lam)
+    data = buf.flat_valid(adv, ret)
+    composed = dict(data, advantages=(data["advantages"] @ lam)[:, None],
+                    returns=(data["returns"] @ lam)[:, None],
+                    values=(data["values"] @ lam)[:, None])
+    g_joint = _actor_grads(agent, data, lam)
+    g_composed = _actor_grads(twin, composed, np.array([1.0]))
+    diff = max(np.abs(a - b).max() / np.abs(b).max() for a, b in zip(g_joint, g_composed))
+    assert diff > 1e-3

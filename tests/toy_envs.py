@@ -48,7 +48,7 @@ class ToyWalk(gym.Env):
         reward = np.array([(self.x - x_prev) / 4.0, -1.0 / self.max_steps])[: self.n]
         terminated = self.x == 4
         truncated = self.t >= self.max_steps and not terminated
-        info = {"original_reward": float(reward.sum()) + (1.0 if terminated else 0.0)}
+        info = {"original_reward": float(reward.sum())}
         return self._obs(), reward, terminated, truncated, info
 
 

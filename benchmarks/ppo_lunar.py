@@ -1,0 +1,96 @@
+"""PPO + DyLam against plain PPO on LunarLanderStrat: the thesis's Fig. 15, measured.
+
+    python benchmarks/ppo_lunar.py                 # 3 seeds each, 1M steps, 2 at a time
+    python benchmarks/ppo_lunar.py --seeds 1 2 --total-steps 500000 --workers 1
+
+Each run is the real command line (``python -m dylam_np.train lunar --weighting ...``) in
+its own process and run directory; finished runs are reused, so rerunning only redraws.
+Prints, per seed, the step at which the 100-episode mean original return first reaches
+200, the final 100-episode mean return and landing rate, then the medians, and draws the
+mean curves with standard-error bands (``ppo_lunar.png`` in the output directory).
+"""
+import argparse
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from dylam_np.plots import load_csv, plot_groups, running_mean  # noqa: E402
+
+
+def run_one(out_dir, weighting, seed, total_steps, extra):
+    done = os.path.join(out_dir, "return.png")
+    if os.path.exists(done):
+        return out_dir
+    cmd = [sys.executable, "-m", "dylam_np.train", "lunar", "--weighting", weighting,
+           "--seed", str(seed), "--total-steps", str(total_steps), "--quiet", *extra]
+    cmd += (["--resume", out_dir] if os.path.exists(os.path.join(out_dir, "checkpoint.npz"))
+            else ["--out", out_dir])
+    subprocess.run(cmd, cwd=ROOT, check=True)
+    return out_dir
+
+
+def summarise(run_dir, target=200.0, window=100):
+    m = load_csv(os.path.join(run_dir, "metrics.csv"))
+    ret = running_mean(m["original_return"], window)
+    landed = running_mean(m["landed"], window)
+    hit = np.flatnonzero((ret >= target) & (np.arange(len(ret)) >= window - 1))
+    return {
+        "first_200": int(m["step"][hit[0]]) if hit.size else None,
+        "final_return": float(ret[-1]),
+        "final_landed": float(landed[-1]),
+        "peak_return": float(ret[window - 1:].max()) if len(ret) >= window else float("nan"),
+    }
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--total-steps", type=int, default=1_000_000)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--weightings", nargs="+", default=["dylam", "scalar"])
+    p.add_argument("--out", default=os.path.join(ROOT, "runs", "bench_ppo_lunar"))
+    p.add_argument("--extra", default="", help="more train options, e.g. '--adv-norm joint'")
+    args = p.parse_args()
+    extra = args.extra.split()
+    jobs = [(os.path.join(args.out, f"{w}__{s}"), w, s) for w in args.weightings for s in args.seeds]
+    with ThreadPoolExecutor(args.workers) as pool:
+        list(pool.map(lambda j: run_one(*j, args.total_steps, extra), jobs))
+
+    print(f"LunarLanderStrat, PPO, {args.total_steps:,} steps per run, "
+          "100-episode means of the original return")
+    print(f"{'weighting':<10}{'seed':>5}{'first >= 200':>14}{'peak':>9}{'final':>9}{'landed':>8}")
+    groups = {}
+    for w in args.weightings:
+        rows = []
+        for s in args.seeds:
+            d = os.path.join(args.out, f"{w}__{s}")
+            r = summarise(d)
+            rows.append(r)
+            groups.setdefault(w, []).append(d)
+            first = f"{r['first_200']:,}" if r["first_200"] is not None else "never"
+            print(f"{w:<10}{s:>5}{first:>14}{r['peak_return']:9.1f}{r['final_return']:9.1f}"
+                  f"{r['final_landed']:8.2f}")
+        firsts = [r["first_200"] for r in rows]
+        reached = [f for f in firsts if f is not None]
+        med_first = (f"{int(np.median([f if f is not None else np.inf for f in firsts])):,}"
+                     if len(reached) * 2 > len(firsts) else "never")
+        print(f"{w:<10}{'med':>5}{med_first:>14}{np.median([r['peak_return'] for r in rows]):9.1f}"
+              f"{np.median([r['final_return'] for r in rows]):9.1f}"
+              f"{np.median([r['final_landed'] for r in rows]):8.2f}"
+              f"   reached 200 in {len(reached)}/{len(firsts)} seeds")
+    fig = plot_groups(groups, "original_return", os.path.join(args.out, "ppo_lunar.png"),
+                      "original return (mean of last 100 episodes)", hline=200,
+                      title="LunarLanderStrat: PPO + DyLam vs PPO (mean +- s.e. over seeds)")
+    plot_groups(groups, "landed", os.path.join(args.out, "ppo_lunar_landed.png"),
+                "landing rate (mean of last 100 episodes)")
+    print(f"figures: {fig}")
+
+
+if __name__ == "__main__":
+    main()

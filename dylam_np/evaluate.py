@@ -1,0 +1,145 @@
+"""Evaluate a trained run's greedy policy: ``python -m dylam_np.evaluate RUN_DIR``.
+
+    python -m dylam_np.evaluate runs/LunarLanderStrat-v0__ppo__dylam__1 --episodes 100
+    python -m dylam_np.evaluate runs/VSSStrat-v0__ddpg__dylam__1 --gif soccer.gif
+
+Reports the mean original return (Gymnasium's own reward where the env has one, else the
+sum of the components), its standard error, and the success rate (landing or goal score)
+over ``--episodes`` episodes of the deterministic policy (PPO: the most probable action;
+DDPG: the actor's output, no noise). For a discrete policy it also reports the *sampled*
+policy PPO trained: on Lunar Lander the two differ sharply, because the lander only counts
+as "at rest" once Box2D lets its body sleep, and an argmax policy that keeps one engine
+firing near the ground hovers until the time limit (see docs/errata.md). ``--policy``
+picks one of them; ``--gif FILE`` saves one episode of the first policy evaluated as an
+animation with matplotlib's Pillow writer.
+"""
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from .train import UsageError, _Parser, _positive_int, build_agent
+
+
+def _read_config(run_dir):
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.isfile(path):
+        raise UsageError(f"{run_dir!r} has no config.json (is it a run directory?)")
+    with open(path) as f:
+        return json.load(f)
+
+
+def load_policy(run_dir):
+    """The run's configuration and the agent (``agent.act(obs, greedy)`` is the policy)."""
+    from .nn import load_state
+    ckpt = os.path.join(run_dir, "checkpoint.npz")
+    if not os.path.isfile(ckpt):
+        raise UsageError(f"{run_dir!r} has no checkpoint.npz (is it a run directory?)")
+    config = _read_config(run_dir)
+    agent = build_agent(dict(config, algo_config=dict(config["algo_config"], num_envs=1)))
+    agent.load_state_dict(load_state(ckpt))
+    agent.envs.close()
+    return config, agent
+
+
+def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True):
+    """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate."""
+    import gymnasium as gym
+    import envs  # noqa: F401
+    config, agent = load_policy(run_dir)
+    policy = lambda obs: agent.act(obs, greedy=greedy)  # noqa: E731
+    env = gym.make(config["env"])
+    key = config.get("success_key")
+    returns, successes = [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        total, done, info = 0.0, False, {}
+        while not done:
+            action = policy(np.asarray(obs)[None])[0]
+            obs, reward, term, trunc, info = env.step(action)
+            total += float(info["original_reward"]) if "original_reward" in info else float(np.sum(reward))
+            done = term or trunc
+        returns.append(total)
+        if key:
+            successes.append(float(info.get(key, 0.0)))
+    env.close()
+    r = np.array(returns)
+    result = {
+        "policy": "greedy" if greedy else "sampled",
+        "episodes": episodes,
+        "mean_return": float(r.mean()),
+        "stderr": float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else 0.0,
+        "success_key": key,
+        "success_rate": float(np.mean(successes)) if successes else float("nan"),
+    }
+    if gif:
+        result["gif"] = save_gif(config["env"], policy, gif, seed)
+    return result
+
+
+def save_gif(env_id, policy, path, seed, fps=30, max_frames=1000):
+    """Render one greedy episode to an animated GIF (matplotlib + Pillow)."""
+    import gymnasium as gym
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    import envs  # noqa: F401
+    env = gym.make(env_id, render_mode="rgb_array")
+    obs, _ = env.reset(seed=seed)
+    frames, done = [env.render()], False
+    while not done and len(frames) < max_frames:
+        obs, _, term, trunc, _ = env.step(policy(np.asarray(obs)[None])[0])
+        frames.append(env.render())
+        done = term or trunc
+    env.close()
+    h, w = frames[0].shape[:2]
+    fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
+    ax = fig.add_axes([0, 0, 1, 1])
+    ax.axis("off")
+    image = ax.imshow(frames[0])
+    anim = FuncAnimation(fig, lambda k: [image.set_data(frames[k])], frames=len(frames))
+    anim.save(path, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    return path
+
+
+def main(argv=None):
+    p = _Parser(prog="python -m dylam_np.evaluate", description=__doc__.split("\n")[0])
+    p.add_argument("run_dir")
+    p.add_argument("--episodes", type=_positive_int, default=100)
+    p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
+    p.add_argument("--policy", choices=("greedy", "sampled", "both"), default="both",
+                   help="which policy to evaluate (sampled: discrete actions only)")
+    p.add_argument("--gif", metavar="FILE", help="save one episode as an animated GIF")
+    try:
+        args = p.parse_args(argv)
+        algo = _read_config(args.run_dir).get("algo")
+        modes = {"greedy": [True], "sampled": [False], "both": [True, False]}[args.policy]
+        if algo == "ddpg":
+            if args.policy == "sampled":
+                raise UsageError("--policy sampled needs a discrete (PPO) policy; DDPG's "
+                                 "policy is deterministic")
+            modes = [True]
+        results = [evaluate(args.run_dir, args.episodes, args.seed,
+                            args.gif if k == 0 else None, greedy) for k, greedy in enumerate(modes)]
+    except UsageError as e:
+        print(f"{p.prog}: error: {e}", file=sys.stderr)
+        return 2
+    for result in results:
+        line = (f"{result['policy']:>7} policy, {result['episodes']} episodes: mean return "
+                f"{result['mean_return']:.1f} +- {result['stderr']:.1f} (s.e.)")
+        if result["success_key"]:
+            label = {"landed": "landing rate", "goal": "goal score"}.get(
+                result["success_key"], result["success_key"])
+            line += f", {label} {result['success_rate']:.2f}"
+        print(line)
+    if args.gif:
+        print(f"wrote {results[0]['gif']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,238 @@
+"""The command line: smoke run, reproducibility, interrupt and resume, bad input."""
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyOne-v0)
+from dylam_np import train as train_cli
+from dylam_np.nn import load_state
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def run_cli(*argv, timeout=120):
+    return subprocess.run([sys.executable, "-m", "dylam_np.train", *argv], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_smoke_lunar_writes_every_file(tmp_path):
+    out = tmp_path / "run"
+    proc = run_cli("lunar", "--total-steps", "1200", "--seed", "3", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "steps/s" in proc.stdout and "lambda [" in proc.stdout
+    for name in ("config.json", "metrics.csv", "weights.csv", "losses.csv", "checkpoint.npz",
+                 "return.png", "weights.png"):
+        assert (out / name).is_file(), name
+    names = ["X", "Y", "Speed_X", "Speed_Y", "Angle", "Power_X", "Power_Y", "Leg_left",
+             "Leg_right", "Land"]
+    header, rows = read_csv(out / "metrics.csv")
+    assert header == ["step", "original_return"] + [f"return_{n}" for n in names] + ["length", "landed"]
+    assert len(rows) >= 5  # random landers crash within a few hundred steps
+    values = np.array(rows, dtype=float)
+    assert np.all(np.isfinite(values))
+    assert np.all(np.diff(values[:, 0]) >= 0) and values[-1, 0] <= 1200 + 4 * 128
+    assert set(values[:, -1]) <= {0.0, 1.0}
+    header, rows = read_csv(out / "weights.csv")
+    assert header == ["step"] + [f"lambda_{n}" for n in names]
+    w = np.array(rows, dtype=float)
+    iterations = int(np.ceil(1200 / 512))  # 4 envs x 128 steps, less the reset steps
+    assert len(w) in (iterations, iterations + 1)
+    assert np.all((w[:, 1:] >= 0) & (w[:, 1:] <= 1)) and np.all(w[:, 1:].sum(1) <= 1 + 1e-12)
+    header, rows = read_csv(out / "losses.csv")
+    assert header[0] == "step" and "policy_loss" in header and len(rows) == len(w)
+    assert np.all(np.isfinite(np.array(rows, dtype=float)))
+    state = load_state(out / "checkpoint.npz")
+    assert state["global_step"] == int(w[-1, 0])
+
+
+def _train(argv):
+    assert train_cli.main(argv + ["--quiet"]) == 0
+
+
+def test_same_seed_same_files(tmp_path):
+    a, b, c = (str(tmp_path / n) for n in "abc")
+    _train(["lunar", "--total-steps", "2000", "--seed", "7", "--out", a])
+    _train(["lunar", "--total-steps", "2000", "--seed", "7", "--out", b])
+    _train(["lunar", "--total-steps", "2000", "--seed", "8", "--out", c])
+    for name in ("metrics.csv", "weights.csv", "losses.csv"):
+        with open(os.path.join(a, name)) as fa, open(os.path.join(b, name)) as fb:
+            assert fa.read() == fb.read(), name
+    with open(os.path.join(a, "metrics.csv")) as fa, open(os.path.join(c, "metrics.csv")) as fc:
+        assert fa.read() != fc.read()
+
+
+def test_static_one_on_a_one_component_env_is_scalar_ppo(tmp_path):
+    s, p = str(tmp_path / "static"), str(tmp_path / "scalar")
+    env = ["--env", "tests.toy_envs:ToyOne-v0", "--total-steps", "3000", "--seed", "2"]
+    _train(env + ["--weighting", "static", "--weights", "1", "--out", s])
+    _train(env + ["--weighting", "scalar", "--out", p])
+    with open(os.path.join(s, "metrics.csv")) as fs, open(os.path.join(p, "metrics.csv")) as fp:
+        assert fs.read() == fp.read()
+    assert read_csv(os.path.join(s, "weights.csv"))[1] == read_csv(os.path.join(p, "weights.csv"))[1]
+    assert read_csv(os.path.join(s, "losses.csv"))[1] == read_csv(os.path.join(p, "losses.csv"))[1]
+    a, b = load_state(os.path.join(s, "checkpoint.npz")), load_state(os.path.join(p, "checkpoint.npz"))
+    for key in a["actor"]:
+        assert np.array_equal(a["actor"][key], b["actor"][key])
+
+
+class StopAfter:
+    """Stands in for Ctrl-C: asks the loop to stop after ``n`` iterations."""
+
+    def __init__(self, n):
+        self.n = n
+
+    @property
+    def requested(self):
+        self.n -= 1
+        return self.n < 0
+
+
+def test_interrupt_then_resume_restores_step_weights_and_optimiser(tmp_path, monkeypatch):
+    out = str(tmp_path / "run")
+    args = train_cli.build_parser().parse_args(
+        ["lunar", "--total-steps", "6000", "--seed", "4", "--out", out, "--checkpoint-every",
+         "100000"])
+    config = train_cli.resolve_config(args)
+    config["success_key"] = "landed"
+    assert train_cli.train(config, quiet=True, stop=StopAfter(5)) is False
+    saved = load_state(os.path.join(out, "checkpoint.npz"))
+    step = int(saved["global_step"])
+    assert 0 < step < 6000 and saved["weighting"]["queue"].shape[0] == 10
+    _, rows = read_csv(os.path.join(out, "weights.csv"))
+    assert int(rows[-1][0]) == step  # the CSVs were flushed up to the checkpoint
+
+    from dylam_np.ppo import PPO
+    seen = {}
+    original = PPO.iterate
+
+    def spy(self):
+        if not seen:  # the first iteration after the resume: state must be the saved one
+            seen["step"] = self.global_step
+            seen["actor"] = {k: v.copy() for k, v in self.actor.state_dict().items()}
+            seen["adam"] = (self.optimizer.t, [m.copy() for m in self.optimizer.m])
+            seen["weights"] = self.weighting.weights.copy()
+            seen["queue"] = np.array(self.weighting.queue)
+            seen["r_bar"] = self.weighting.r_bar.copy()
+            seen["rng"] = self.act_rng.bit_generator.state
+        return original(self)
+
+    monkeypatch.setattr(PPO, "iterate", spy)
+    assert train_cli.main(["--resume", out, "--quiet"]) == 0
+    assert seen["step"] == step
+    for k, v in saved["actor"].items():
+        assert np.array_equal(seen["actor"][k], v)
+    assert seen["adam"][0] == saved["optimizer"]["t"] > 0
+    for i, m in enumerate(seen["adam"][1]):
+        assert np.array_equal(m, saved["optimizer"]["m"][str(i)])
+    assert np.array_equal(seen["weights"], saved["weighting"]["weights"])
+    assert np.array_equal(seen["queue"], saved["weighting"]["queue"])
+    assert np.array_equal(seen["r_bar"], saved["weighting"]["r_bar"])
+    assert seen["rng"] == saved["act_rng"]
+    final = load_state(os.path.join(out, "checkpoint.npz"))
+    assert final["global_step"] >= 6000
+    _, rows = read_csv(os.path.join(out, "weights.csv"))
+    steps = [int(r[0]) for r in rows]
+    assert steps == sorted(steps) and steps[-1] >= 6000
+    assert (tmp_path / "run" / "return.png").is_file()
+
+
+def test_ctrl_c_writes_a_checkpoint_and_says_how_to_resume(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "dylam_np.train", "lunar", "--total-steps",
+                             "2000000", "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 60
+        while time.time() < deadline:  # wait for the first progress line
+            line = proc.stdout.readline()
+            if line.startswith("step"):
+                break
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert "--resume" in err
+    state = load_state(out / "checkpoint.npz")
+    _, rows = read_csv(out / "weights.csv")
+    assert int(rows[-1][0]) == int(state["global_step"]) > 0
+
+
+TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--env", "NoSuchEnv-v9"], "unknown environment 'NoSuchEnv-v9'"),
+    (["--env", "no_such_module:Thing-v0"], "unknown environment 'no_such_module:Thing-v0'"),
+    (["lunar", "--weighting", "static", "--weights", "0.5,0.5"],
+     "--weights gives 2 weights but 'dylam/LunarLanderStrat-v0' has 10 reward components"),
+    (TOY + ["--weighting", "static", "--weights", "0.5,nan"], "finite numbers, got '0.5,nan'"),
+    (TOY + ["--weighting", "static", "--weights", "0.5,x"], "comma-separated numbers, got '0.5,x'"),
+    (TOY + ["--weighting", "static"], "--weighting static needs --weights"),
+    (TOY + ["--ranges=0-1,0:1"], "each range must be lo:hi, got '0-1'"),
+    (TOY + ["--ranges=1:0,-1:0"], "range '1:0' is empty or inverted"),
+    (TOY + ["--ranges=0:1"], "--ranges gives 1 ranges but 'tests.toy_envs:ToyVec-v0' has a "
+                             "reward vector of length 2"),
+    (["lunar", "--total-steps", "0"], "expected a positive integer, got '0'"),
+    (["lunar", "--total-steps", "-5"], "expected a positive integer, got '-5'"),
+    (["lunar", "--num-envs", "0"], "expected a positive integer, got '0'"),
+    (["lunar", "--tau", "1.0"], "--tau must be in [0, 1), got 1.0"),
+    (["--env", "CartPole-v1"], "returns a scalar reward"),
+    ([], "name a preset"),
+])
+def test_bad_input_exits_2_with_one_line_and_writes_nothing(argv, message, tmp_path, capsys):
+    out = tmp_path / "never"
+    assert train_cli.main(argv + ["--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not out.exists()
+
+
+def test_resume_without_checkpoint_exits_2(tmp_path, capsys):
+    assert train_cli.main(["--resume", str(tmp_path)]) == 2
+    assert f"--resume '{tmp_path}': no checkpoint.npz" in capsys.readouterr().err
+
+
+def test_bad_input_from_the_real_command_line(tmp_path):
+    proc = run_cli("lunar", "--weights", "1,2", "--weighting", "static", "--out", str(tmp_path / "x"))
+    assert proc.returncode == 2
+    assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_negative_ranges_parse_and_module_form_trains(tmp_path):
+    out = str(tmp_path / "toy")
+    _train(TOY + ["--ranges=-1:0,-1.5:-0.5", "--out", out])
+    import json
+    with open(os.path.join(out, "config.json")) as f:
+        config = json.load(f)
+    assert config["ranges"] == [[-1.0, -1.5], [0.0, -0.5]] and config["algo"] == "ppo"
+
+
+def test_existing_run_is_not_overwritten(tmp_path, capsys):
+    out = str(tmp_path / "toy")
+    _train(TOY + ["--out", out])
+    assert train_cli.main(TOY + ["--out", out]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+
+
+def test_evaluate_reports_return_and_success(tmp_path, capsys):
+    from dylam_np import evaluate
+    out = str(tmp_path / "toy")
+    _train(TOY + ["--out", out])
+    assert evaluate.main([out, "--episodes", "3", "--policy", "greedy"]) == 0
+    assert "greedy policy, 3 episodes: mean return" in capsys.readouterr().out
+    assert evaluate.main([str(tmp_path), "--episodes", "3"]) == 2
+    assert evaluate.main([out, "--episodes", "0"]) == 2
