@@ -70,8 +70,6 @@ def build_parser():
     p.add_argument("--queue-len", type=_positive_int, help="DyLam reward queue length E")
     p.add_argument("--adv-norm", choices=("weighted", "joint", "none"),
                    help="PPO advantage normalisation (default weighted)")
-    p.add_argument("--vectorization", choices=("sync", "async"), default=None,
-                   help="how the environments step together (default sync)")
     p.add_argument("--checkpoint-every", type=_positive_int, default=None,
                    help="steps between checkpoints (default 100000)")
     p.add_argument("--out", help="run directory (default runs/<env>__<algo>__<weighting>__<seed>)")
@@ -238,7 +236,6 @@ def resolve_config(args):
         "queue_len": args.queue_len or preset.get("queue_len", DEFAULTS["queue_len"]),
         "total_steps": args.total_steps or preset.get("total_steps", DEFAULTS["total_steps"]),
         "seed": seed,
-        "vectorization": args.vectorization or "sync",
         "checkpoint_every": args.checkpoint_every or 100_000,
         "success_key": None,
     }
@@ -286,8 +283,7 @@ def build_agent(config):
     cfg = algo_config(config["algo"], saved=config["algo_config"])
     scalar = config["weighting"] == "scalar"
     n_train = len(config["train_reward_names"])
-    envs = make_vector_env(make_env_fn(config["env"], scalar), cfg.num_envs, n_train,
-                           config["vectorization"])
+    envs = make_vector_env(make_env_fn(config["env"], scalar), cfg.num_envs, n_train)
     weighting = make_weighting(config)
     success_key = config.get("success_key")
     if config["algo"] == "ppo":
@@ -295,7 +291,7 @@ def build_agent(config):
         agent = PPO(envs, weighting, cfg, config["seed"], config["total_steps"], success_key)
     else:
         from .ddpg import DDPG
-        agent = DDPG(envs, weighting, cfg, config["seed"])
+        agent = DDPG(envs, weighting, cfg, config["seed"], success_key)
     return agent
 
 

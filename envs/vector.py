@@ -1,9 +1,13 @@
 """Vector environments whose reward is a vector: ``step`` returns rewards of shape ``[K, N]``.
 
 Gymnasium's ``SyncVectorEnv`` keeps rewards in a ``[K]`` array, so it cannot carry a
-vector reward; ``VectorRewardSyncEnv`` only widens that array to ``[K, N]``.
-``AsyncVectorEnv`` stacks whatever the sub-environments return and needs no change.
-Both keep Gymnasium's default *next-step* autoreset (see ``dylam_np/buffers.py``).
+vector reward; ``VectorRewardSyncEnv`` only widens that array to ``[K, N]`` and keeps
+Gymnasium's default *next-step* autoreset (see ``dylam_np/buffers.py``).
+
+Why not ``AsyncVectorEnv``: on this project's 2-core reference machine it steps four Lunar
+Landers about 6x *slower* than ``SyncVectorEnv`` (``benchmarks/throughput.py`` prints both),
+because a pipe round trip per step costs far more than a 30-microsecond Box2D step, and the
+learner needs a core of its own anyway.
 """
 import gymnasium as gym
 import numpy as np
@@ -26,11 +30,6 @@ class VectorRewardSyncEnv(gym.vector.SyncVectorEnv):
         self._rewards = np.zeros((self.num_envs, int(n_components)), dtype=np.float64)
 
 
-def make_vector_env(make_env, num_envs, n_components, vectorization="sync"):
+def make_vector_env(make_env, num_envs, n_components):
     """``num_envs`` copies of ``make_env()`` stepping together, rewards ``[K, N]``."""
-    fns = [make_env] * int(num_envs)
-    if vectorization == "sync":
-        return VectorRewardSyncEnv(fns, n_components)
-    if vectorization == "async":
-        return gym.vector.AsyncVectorEnv(fns, context="fork")
-    raise ValueError(f"vectorization must be 'sync' or 'async', got {vectorization!r}")
+    return VectorRewardSyncEnv([make_env] * int(num_envs), n_components)

@@ -1,0 +1,518 @@
+"""DDPG with reward weighting: Algorithms 1 and 3 of the thesis in one implementation.
+
+Scalar DDPG (Algorithm 1, Section 2.5) is the case ``N = 1`` with ``lambda = [1]``.
+
+Key equations
+-------------
+The critic ``Q(s, a)`` is one MLP on ``concat(s, a)`` with ``N`` outputs, one Q-value per
+reward component; ``mu(s)`` is the actor, an MLP with a tanh output in ``[-1, 1]^A``; primes
+mark the target networks. For a minibatch of ``B`` transitions ``(s_i, a_i, r_i, s'_i, d_i)``
+(``d_i = 1`` if ``s'_i`` is terminal):
+
+* critic targets, Eq. (4.10):  ``y_ij = r_ij + gamma (1 - d_i) Q'_j(s'_i, mu'(s'_i))``
+* critic loss, Eq. (4.10):     ``L_Q = 1/(B N) sum_ij (y_ij - Q_j(s_i, a_i))^2``
+* actor loss, Eq. (4.11):      ``L_mu = -1/B sum_i sum_j lambda_j Q_j(s_i, mu(s_i))``, whose
+  gradient is ``-1/B sum_i sum_j lambda_j grad_a Q_j(s_i, a)|_{a = mu(s_i)} grad_theta mu(s_i)``
+  (Eq. 2.11 with the weighted sum of heads in place of the single Q)
+* targets, Section 2.5:        ``w' <- tau w + (1 - tau) w'``, ``theta' <- tau theta + (1 - tau) theta'``
+
+Pseudocode of one gradient step (``DDPG.update``)
+-------------------------------------------------
+1. sample a minibatch from the replay buffer ``D``;
+2. one Adam step on ``L_Q`` (the critic);
+3. ``lambda <- weighting.update()`` -- DyLam's Eqs. (4.5)-(4.7), between the critic and the
+   actor update, once per gradient step (NOTES section 3);
+4. one Adam step on ``L_mu`` (the actor), reading ``grad_a Q`` from the critic's *input*
+   gradient without touching the critic's parameter gradients;
+5. soft-update both target networks.
+
+Collection interleaves with it (``DDPG.iterate``): every vector step of the ``K`` envs
+stores its transitions, and each ``env_steps_per_update`` stored transitions entitle one
+gradient step once the buffer holds ``learning_starts`` transitions. Every finished episode's
+per-component undiscounted return goes into the reward queue (``weighting.add_episode``).
+
+Shapes
+------
+==================  ===================  ================================================
+``obs``             ``[B, obs_dim]``     observations (``s``)
+``action``          ``[B, A]``           actions in the actor's ``[-1, 1]^A`` scale
+``reward``          ``[B, N]``           one column per reward component
+``terminated``      ``[B]``              1.0 where ``s'`` is terminal (not truncated)
+``Q``, ``y``        ``[B, N]``           critic outputs and targets
+``lam``             ``[N]``              the weights lambda
+==================  ===================  ================================================
+
+Gymnasium 1.x vector envs autoreset on the *next* step: after a sub-environment ends, the
+following ``step`` returns its reset observation with reward 0 and ignores the action. That
+step is not a transition and is not stored; a time-limit truncation is stored with
+``terminated = False``, so its target is bootstrapped (the thesis code treated it as terminal).
+"""
+import copy
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .buffers import ReplayBuffer
+from .nn import MLP, SQRT2, soft_update
+from .noise import OrnsteinUhlenbeckNoise, SigmaSchedule
+from .optim import Adam, clip_grad_norm
+from .runs import EpisodeTracker
+
+
+@dataclass
+class DDPGConfig:
+    """Hyperparameters of DDPG with reward weighting (defaults: a small CPU-sized task)."""
+
+    actor_hidden: tuple = (256, 256)
+    """Hidden widths of the actor (ReLU); the output layer is tanh (Table 2: 5 x ReLU, 1 x tanh)."""
+    critic_hidden: tuple = (256, 256)
+    """Hidden widths of the critic (ReLU) on concat(obs, action); the output has N heads."""
+    actor_lr: float = 1e-4
+    """Adam learning rate of the actor (Table 2: alpha = 0.0001)."""
+    critic_lr: float = 1e-4
+    """Adam learning rate of the critic (Table 2: alpha = 0.0001)."""
+    adam_eps: float = 1e-8
+    """Adam's epsilon (PyTorch's default, as in the author code)."""
+    gamma: float = 0.95
+    """Discount factor (Table 2)."""
+    tau: float = 0.005
+    """Fraction of the online network taken by each soft target update, theta' <- tau theta
+    + (1 - tau) theta'. Table 2's "soft update 0.995" is what the target keeps, 1 - tau."""
+    batch_size: int = 256
+    """Minibatch size of each gradient step (Table 2)."""
+    buffer_size: int = 500_000
+    """Replay capacity in transitions (Table 2: 5M; here 1/10 of it for the reduced task)."""
+    learning_starts: int = 10_000
+    """Transitions stored before the first gradient step (Table 2: 100k, i.e. 1/50 of the
+    replay; the same ratio here)."""
+    env_steps_per_update: int = 4
+    """Stored transitions (summed over envs) per gradient step (Table 2: 20)."""
+    vector_steps_per_iteration: int = 50
+    """Vector-env steps per call of ``iterate`` (only sets how often losses are reported)."""
+    num_envs: int = 4
+    """Concurrent environments the command line creates (Table 2: 4)."""
+    noise_theta: float = 0.15
+    """Ornstein-Uhlenbeck mean-reversion rate (Table 2)."""
+    noise_mu: float = 0.0
+    """Ornstein-Uhlenbeck mean (Table 2)."""
+    sigma_init: float = 0.8
+    """Initial Ornstein-Uhlenbeck sigma (Table 2)."""
+    sigma_decay: float = 0.99
+    """Factor applied to sigma every ``sigma_decay_every`` gradient updates (Table 2)."""
+    sigma_decay_every: int = 3000
+    """Gradient updates between sigma decays (Table 2)."""
+    sigma_min: float = 0.15
+    """Floor of sigma (Table 2)."""
+    max_grad_norm: float = None
+    """Clip each network's gradient to this global norm before Adam; None disables (Table 2
+    has no clipping)."""
+    actor_output_gain: float = 0.01
+    """Orthogonal-init gain of the actor's last layer: small, so the first policy is near 0
+    and its tanh unsaturated (DDPG's own init draws that layer from +-3e-3)."""
+    critic_output_gain: float = 1.0
+    """Orthogonal-init gain of the critic's last layer (all N heads)."""
+    hidden_gain: float = SQRT2
+    """Orthogonal-init gain of hidden layers (sqrt 2 suits ReLU)."""
+    dtype: str = "float32"
+    """Floating type of networks and minibatches: "float32" (about twice as fast) or
+    "float64" (what the gradient checks use); the replay always stores float32."""
+    checkpoint_replay: bool = True
+    """Put the replay buffer in ``state_dict`` (needed for a bit-for-bit resume; large)."""
+
+    def __post_init__(self):
+        self.actor_hidden = tuple(int(h) for h in self.actor_hidden)
+        self.critic_hidden = tuple(int(h) for h in self.critic_hidden)
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
+        if not 0.0 < self.tau <= 1.0:
+            raise ValueError(f"tau must be in (0, 1], got {self.tau}")
+        for name in ("batch_size", "buffer_size", "env_steps_per_update",
+                     "vector_steps_per_iteration", "num_envs", "sigma_decay_every"):
+            if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
+                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        if self.learning_starts < 0:
+            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+        if self.dtype not in ("float64", "float32"):
+            raise ValueError(f"dtype must be 'float64' or 'float32', got {self.dtype!r}")
+
+    def to_dict(self):
+        return asdict(self)
+
+
+def table2_preset(**overrides):
+    """Table 2's DDPG hyperparameters (rSoccer): GPU-sized networks and replay.
+
+    Actor 256x256x512x512x256 (ReLU) then tanh; critic 512x512x1024x512x512 (ReLU) then N
+    linear heads; replay 5M, 100k transitions before training, 4 envs, 20 environment steps
+    per gradient step, and the other values as ``DDPGConfig``'s defaults. DyLam's own
+    parameters (reward queue 10, smoothing 0.99999) belong to ``weighting.DyLam``.
+    """
+    values = dict(actor_hidden=(256, 256, 512, 512, 256),
+                  critic_hidden=(512, 512, 1024, 512, 512),
+                  actor_lr=1e-4, critic_lr=1e-4, gamma=0.95, tau=1.0 - 0.995, batch_size=256,
+                  buffer_size=5_000_000, learning_starts=100_000, env_steps_per_update=20,
+                  num_envs=4, noise_theta=0.15, noise_mu=0.0, sigma_init=0.8,
+                  sigma_decay=0.99, sigma_decay_every=3000, sigma_min=0.15)
+    values.update(overrides)
+    return DDPGConfig(**values)
+
+
+# --------------------------------------------------------------------------------------
+# The equations, as functions of the networks
+# --------------------------------------------------------------------------------------
+
+def critic_targets(reward, terminated, q_next, gamma):
+    """Critic targets, Eq. (4.10): ``y_ij = r_ij + gamma (1 - d_i) Q'_j(s'_i, mu'(s'_i))``.
+
+    ``reward[B, N]``, ``terminated[B]`` (0/1), ``q_next[B, N]`` (the target critic at the next
+    state and the target actor's action). No bootstrap where ``s'`` is terminal.
+    """
+    return reward + gamma * (1.0 - terminated)[:, None] * q_next
+
+
+def critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma):
+    """Critic loss, Eq. (4.10), ``L_Q = mean_ij (y_ij - Q_j(s_i, a_i))^2``; returns
+    ``(L_Q, mean_ij Q_ij)`` and leaves ``dL_Q/dw`` in ``critic.grads()`` (zeroed first). The
+    targets ``y`` are constants: the target networks get no gradient.
+
+    The mean runs over the batch *and* the N heads, so each head's loss ``L_j`` of
+    Eq. (4.10) enters with weight ``1/N``: one Adam step on the sum of the per-head losses
+    scaled by ``1/N``.
+    """
+    obs, next_obs = batch["obs"], batch["next_obs"]
+    q_next = critic_target.forward(np.concatenate([next_obs, actor_target.forward(next_obs)], 1))
+    y = critic_targets(batch["reward"], batch["terminated"], q_next, gamma)
+    q = critic.forward(np.concatenate([obs, batch["action"]], axis=1))
+    diff = q - y
+    critic.zero_grad()
+    # d/dQ_ij of mean_ij (Q_ij - y_ij)^2 = 2 (Q_ij - y_ij) / (B N)
+    critic.backward(2.0 * diff / diff.size)
+    return float(np.mean(diff * diff)), float(np.mean(q))
+
+
+def actor_loss_and_grad(actor, critic, obs, lam):
+    """Actor loss, Eq. (4.11), ``L_mu = -mean_i sum_j lam_j Q_j(s_i, mu(s_i))``; returns the
+    loss and leaves ``dL_mu/dtheta`` in ``actor.grads()`` (zeroed first).
+
+    The chain rule of Eq. (2.11): ``dL/dQ_ij = -lam_j / B``; the critic's backward pass with
+    ``param_grads=False`` turns it into ``dL/d(s, a)`` without touching the critic's parameter
+    gradients; its action columns ``dL/da`` go through the actor's backward pass.
+    """
+    action = actor.forward(obs)
+    q = critic.forward(np.concatenate([obs, action], axis=1))
+    lam = np.asarray(lam, dtype=q.dtype)
+    grad_q = np.broadcast_to(-lam / q.shape[0], q.shape)
+    grad_input = critic.backward(grad_q, param_grads=False)
+    actor.zero_grad()
+    actor.backward(np.ascontiguousarray(grad_input[:, obs.shape[1]:]))
+    return float(-np.mean(q @ lam))
+
+
+# --------------------------------------------------------------------------------------
+# The agent
+# --------------------------------------------------------------------------------------
+
+def _single_info(infos, i):
+    """Environment ``i``'s entries of a Gymnasium vector-env info dict (``"_key"`` masks)."""
+    out = {}
+    for key, value in infos.items():
+        if key.startswith("_"):
+            continue
+        mask = infos.get("_" + key)
+        if mask is not None and not mask[i]:
+            continue
+        item = _single_info(value, i) if isinstance(value, dict) else value[i]
+        out[key] = item.item() if isinstance(item, np.generic) else item
+    return out
+
+
+def _rng_state(rng):
+    return rng.bit_generator.state
+
+
+def _tracker_state(tracker):
+    """The partial episode sums of a ``runs.EpisodeTracker`` (for ``restore_rollout``)."""
+    state = {"original": tracker.original.copy(), "lengths": tracker.lengths.copy()}
+    if tracker.train is not None:  # allocated at the first step
+        state.update(train=tracker.train.copy(), comps=tracker.comps.copy(),
+                     has_original=bool(tracker.has_original))
+    return state
+
+
+def _load_tracker_state(tracker, state):
+    tracker.original = np.array(state["original"], dtype=np.float64)
+    tracker.lengths = np.array(state["lengths"], dtype=np.int64)
+    if "train" in state:
+        tracker.train = np.array(state["train"], dtype=np.float64)
+        tracker.comps = np.array(state["comps"], dtype=np.float64)
+        tracker.has_original = bool(state["has_original"])
+
+
+class DDPG:
+    """DDPG with static or dynamic reward weights on a Gymnasium 1.x vector env.
+
+    ``envs`` is a ``gymnasium.vector.VectorEnv`` with a 1-D ``Box`` observation and a
+    ``Box`` action space of finite bounds, in next-step autoreset mode, whose ``step``
+    returns rewards of shape ``(K, N)`` (or ``(K,)`` when ``N = 1``); ``weighting`` is a
+    ``StaticWeights`` or ``DyLam`` with ``N`` components.
+
+    ``seed`` seeds three independent ``numpy`` Generators (spawned from one SeedSequence):
+    network initialisation, exploration noise and replay sampling; the envs are reset with
+    ``seed`` on the first ``iterate``. The same seed gives the same numbers, bit for bit.
+    ``success_key`` names the info flag of a successful episode (e.g. ``"goal"``).
+
+    Attributes read by the command line: ``global_step`` (environment transitions summed
+    over the K envs; the reset steps of the autoreset are not counted, as in ``PPO``),
+    ``n_updates`` (gradient steps), ``loss_names`` (the keys ``iterate`` returns).
+    ``pop_episodes`` gives the finished episodes as ``runs.EpisodeTracker`` makes them
+    (``step``, ``returns``, ``train_returns``, ``original_return``, ``length``,
+    ``success``) plus ``info``, the final step's info dict of that env; ``pop_weights`` the
+    ``(global_step, weights)`` pairs recorded once per iteration that made a gradient step.
+    """
+
+    loss_names = ("critic_loss", "actor_loss", "q_mean", "sigma", "updates", "buffer_size")
+
+    def __init__(self, envs, weighting, config=None, seed=0, success_key=None):
+        self.config = config = DDPGConfig() if config is None else config
+        self.envs, self.weighting, self.seed = envs, weighting, int(seed)
+        mode = getattr(envs, "metadata", {}).get("autoreset_mode")
+        if mode is not None and str(getattr(mode, "value", mode)) != "NextStep":
+            raise ValueError(f"DDPG expects next-step autoreset, the envs use {mode}")
+        obs_space, act_space = envs.single_observation_space, envs.single_action_space
+        if len(obs_space.shape) != 1 or len(act_space.shape) != 1:
+            raise ValueError("DDPG needs 1-D Box observation and action spaces, got "
+                             f"{obs_space} and {act_space}")
+        if not (np.all(np.isfinite(act_space.low)) and np.all(np.isfinite(act_space.high))):
+            raise ValueError(f"the action space needs finite bounds, got {act_space}")
+        self.num_envs = K = envs.num_envs
+        self.obs_dim, self.action_dim = obs_space.shape[0], act_space.shape[0]
+        self.n_components = N = weighting.n
+        self.action_low = np.asarray(act_space.low, dtype=np.float64)
+        self.action_high = np.asarray(act_space.high, dtype=np.float64)
+        self.dtype = np.dtype(config.dtype)
+
+        init_ss, noise_ss, replay_ss = np.random.SeedSequence(self.seed).spawn(3)
+        init_rng = np.random.default_rng(init_ss)
+        self.noise_rng = np.random.default_rng(noise_ss)
+        self.replay_rng = np.random.default_rng(replay_ss)
+
+        net = dict(activation="relu", hidden_gain=config.hidden_gain, rng=init_rng,
+                   dtype=self.dtype)
+        self.actor = MLP([self.obs_dim, *config.actor_hidden, self.action_dim],
+                         output_activation="tanh", output_gain=config.actor_output_gain, **net)
+        self.critic = MLP([self.obs_dim + self.action_dim, *config.critic_hidden, N],
+                          output_gain=config.critic_output_gain, **net)
+        self.actor_target = copy.deepcopy(self.actor)  # theta' <- theta, w' <- w
+        self.critic_target = copy.deepcopy(self.critic)
+        self.actor_opt = Adam(self.actor.params(), self.actor.grads(), lr=config.actor_lr,
+                              eps=config.adam_eps)
+        self.critic_opt = Adam(self.critic.params(), self.critic.grads(), lr=config.critic_lr,
+                               eps=config.adam_eps)
+
+        self.replay = ReplayBuffer(config.buffer_size, self.obs_dim, self.action_dim, N)
+        self.sigma_schedule = SigmaSchedule(config.sigma_init, config.sigma_decay,
+                                            config.sigma_decay_every, config.sigma_min)
+        self.noise = OrnsteinUhlenbeckNoise((K, self.action_dim), theta=config.noise_theta,
+                                            sigma=config.sigma_init, mu=config.noise_mu,
+                                            rng=self.noise_rng)
+
+        self.global_step = 0
+        self.n_updates = 0
+        self._update_credit = 0  # stored transitions not yet spent on gradient steps
+        self.episodes = []
+        self.weight_updates = []
+        # rollout state: the envs are reset lazily, on the first iterate()
+        self._obs = None
+        self._reset_seed = self.seed
+        self._autoreset = np.zeros(K, dtype=bool)
+        self.tracker = EpisodeTracker(K, success_key)
+
+    # ---- acting --------------------------------------------------------------------
+
+    def _to_env(self, action):
+        """Map actions from the actor's ``[-1, 1]`` to the env's ``[low, high]``."""
+        return self.action_low + 0.5 * (action + 1.0) * (self.action_high - self.action_low)
+
+    def _policy(self, obs):
+        return self.actor.forward(np.asarray(obs, dtype=self.dtype)).astype(np.float64)
+
+    def act(self, obs, greedy=True):
+        """Actions for ``obs[K, obs_dim]`` (or one ``obs[obs_dim]``) in the env's scale.
+
+        ``greedy=True``: the deterministic policy ``mu(s)`` (for evaluation; uses no
+        randomness). ``greedy=False``: ``clip(mu(s) + N_t, -1, 1)`` with the agent's OU
+        noise, which advances it (``obs`` must then hold K rows).
+        """
+        obs = np.asarray(obs)
+        single = obs.ndim == 1
+        action = self._policy(obs[None] if single else obs)
+        if not greedy:
+            action = np.clip(action + self.noise.sample(), -1.0, 1.0)
+        action = self._to_env(action)
+        return action[0] if single else action
+
+    # ---- learning ------------------------------------------------------------------
+
+    def update(self, batch=None):
+        """One gradient step of Algorithm 3 (see the module docstring); returns
+        ``(critic_loss, actor_loss, mean Q)``."""
+        cfg = self.config
+        if batch is None:
+            batch = self.replay.sample(cfg.batch_size, self.replay_rng, self.dtype)
+        critic_loss, q_mean = critic_loss_and_grad(self.critic, self.critic_target,
+                                                   self.actor_target, batch, cfg.gamma)
+        if cfg.max_grad_norm is not None:
+            clip_grad_norm(self.critic.grads(), cfg.max_grad_norm)
+        self.critic_opt.step()
+
+        lam = self.weighting.update()  # Eqs. (4.5)-(4.7): between critic and actor (NOTES 3)
+
+        actor_loss = actor_loss_and_grad(self.actor, self.critic, batch["obs"], lam)
+        if cfg.max_grad_norm is not None:
+            clip_grad_norm(self.actor.grads(), cfg.max_grad_norm)
+        self.actor_opt.step()
+
+        soft_update(self.critic_target, self.critic, cfg.tau)
+        soft_update(self.actor_target, self.actor, cfg.tau)
+        self.n_updates += 1
+        return critic_loss, actor_loss, q_mean
+
+    def _reset_envs(self, seed):
+        self._obs, _ = self.envs.reset(seed=seed)
+        self._autoreset[:] = False
+        self.tracker = EpisodeTracker(self.num_envs, self.tracker.success_key)
+        self.noise.reset()
+
+    def _env_step(self):
+        """One vector step with exploration noise; stores the real transitions and records
+        finished episodes. Returns how many transitions were stored."""
+        K, N = self.num_envs, self.n_components
+        obs = self._obs
+        self.noise.sigma = self.sigma_schedule(self.n_updates)
+        action = np.clip(self._policy(obs) + self.noise.sample(), -1.0, 1.0)
+        next_obs, reward, terminated, truncated, infos = self.envs.step(self._to_env(action))
+        reward = np.asarray(reward, dtype=np.float64)
+        if reward.shape != (K, N) and not (N == 1 and reward.shape == (K,)):
+            raise ValueError(f"the envs returned rewards of shape {reward.shape}; the "
+                             f"weighting has N = {N} components, so expected {(K, N)}")
+        reward = reward.reshape(K, N)
+        terminated, truncated = np.asarray(terminated, bool), np.asarray(truncated, bool)
+
+        valid = ~self._autoreset  # the reset step of a next-step autoreset is no transition
+        self.global_step += int(valid.sum())
+        self.replay.add(obs[valid], action[valid], reward[valid], next_obs[valid],
+                        terminated[valid])
+        ended = np.flatnonzero((terminated | truncated) & valid)
+        finished = self.tracker.step(reward, terminated, truncated, infos, valid,
+                                     self.global_step)
+        for i, episode in zip(ended, finished):  # the tracker reports them in env order
+            episode["info"] = _single_info(infos, i)
+            self.weighting.add_episode(episode["train_returns"])  # the reward queue RQ
+            self.episodes.append(episode)
+        # an env that has just been reset starts a new episode: restart its noise at mu
+        self.noise.reset(self._autoreset)
+        self._autoreset = terminated | truncated
+        self._obs = next_obs
+        return int(valid.sum())
+
+    def iterate(self):
+        """Run ``vector_steps_per_iteration`` vector steps, each followed by the gradient
+        steps its transitions entitle; returns the iteration's mean losses."""
+        cfg = self.config
+        if self._obs is None:
+            self._reset_envs(self._reset_seed)
+        critic_losses, actor_losses, q_means = [], [], []
+        for _ in range(cfg.vector_steps_per_iteration):
+            stored = self._env_step()
+            if len(self.replay) >= cfg.learning_starts:
+                self._update_credit += stored
+                while self._update_credit >= cfg.env_steps_per_update:
+                    self._update_credit -= cfg.env_steps_per_update
+                    critic_loss, actor_loss, q_mean = self.update()
+                    critic_losses.append(critic_loss)
+                    actor_losses.append(actor_loss)
+                    q_means.append(q_mean)
+        if critic_losses:
+            self.weight_updates.append((self.global_step,
+                                        np.array(self.weighting.weights, dtype=np.float64)))
+        mean = lambda xs: float(np.mean(xs)) if xs else float("nan")  # noqa: E731
+        return {"critic_loss": mean(critic_losses), "actor_loss": mean(actor_losses),
+                "q_mean": mean(q_means), "sigma": float(self.noise.sigma),
+                "updates": float(len(critic_losses)), "buffer_size": float(len(self.replay))}
+
+    def pop_episodes(self):
+        """The episodes finished since the last call (and forget them)."""
+        episodes, self.episodes = self.episodes, []
+        return episodes
+
+    def pop_weights(self):
+        """The ``(global_step, weights)`` records since the last call (and forget them)."""
+        records, self.weight_updates = self.weight_updates, []
+        return records
+
+    # ---- checkpoints ---------------------------------------------------------------
+
+    def state_dict(self, include_replay=None):
+        """Everything needed to resume: networks, targets, optimisers, noise, the three RNGs,
+        counters, the weighting and (if ``include_replay``, default
+        ``config.checkpoint_replay``) the replay buffer, plus the rollout in progress (the
+        envs' last observation and the partial episodes). A nested dict of arrays and
+        JSON-able values for ``nn.save_state``."""
+        include_replay = self.config.checkpoint_replay if include_replay is None else include_replay
+        state = {
+            "actor": self.actor.state_dict(), "critic": self.critic.state_dict(),
+            "actor_target": self.actor_target.state_dict(),
+            "critic_target": self.critic_target.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
+            "noise": self.noise.state_dict(),
+            "replay_rng": _rng_state(self.replay_rng),  # the noise's RNG is in "noise"
+            "weighting": self.weighting.state_dict(),
+            "counters": {"global_step": int(self.global_step), "n_updates": int(self.n_updates),
+                         "update_credit": int(self._update_credit), "seed": self.seed},
+        }
+        if self._obs is not None:
+            state["rollout"] = {"obs": np.array(self._obs), "autoreset": self._autoreset.copy(),
+                                "tracker": _tracker_state(self.tracker)}
+        if include_replay:
+            state["replay"] = self.replay.state_dict()
+        return state
+
+    def load_state_dict(self, state, restore_rollout=False):
+        """Restore what ``state_dict`` saved.
+
+        An environment's internal state is not part of the checkpoint, so the rollout in
+        progress can only be continued if the caller's envs are still in the state they had
+        when the checkpoint was taken (the same live envs): pass ``restore_rollout=True``,
+        and training continues bit for bit. Otherwise (a fresh process) the partial
+        episodes are dropped and the envs are reset on the next ``iterate`` with a seed
+        derived from ``(seed, global_step)``. Without a saved replay buffer the buffer
+        starts empty and learning waits for ``learning_starts`` new transitions.
+        """
+        self.actor.load_state_dict(state["actor"])
+        self.critic.load_state_dict(state["critic"])
+        self.actor_target.load_state_dict(state["actor_target"])
+        self.critic_target.load_state_dict(state["critic_target"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        self.noise.load_state_dict(state["noise"])  # with its Generator, self.noise_rng
+        self.replay_rng.bit_generator.state = state["replay_rng"]
+        self.weighting.load_state_dict(state["weighting"])
+        counters = state["counters"]
+        self.global_step = int(counters["global_step"])
+        self.n_updates = int(counters["n_updates"])
+        self._update_credit = int(counters["update_credit"])
+        if "replay" in state:
+            self.replay.load_state_dict(state["replay"])
+        else:
+            self.replay = ReplayBuffer(self.config.buffer_size, self.obs_dim, self.action_dim,
+                                       self.n_components)
+        if restore_rollout and "rollout" in state:
+            rollout = state["rollout"]
+            self._obs = np.array(rollout["obs"])
+            self._autoreset = np.array(rollout["autoreset"], dtype=bool)
+            _load_tracker_state(self.tracker, rollout["tracker"])
+        else:
+            self._obs = None
+            self._reset_seed = int(np.random.SeedSequence(
+                [self.seed, self.global_step]).generate_state(1)[0])
+        self.episodes, self.weight_updates = [], []
