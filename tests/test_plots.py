@@ -1,0 +1,56 @@
+"""Figures and the statistics drawn in them."""
+import os
+
+import numpy as np
+
+from dylam_np.plots import curve_on_grid, load_csv, mean_and_stderr, plot_groups, plot_run, running_mean
+from dylam_np.runs import Run
+
+
+def test_running_mean_matches_a_direct_window_average():
+    x = np.random.default_rng(0).normal(size=37)
+    expected = [x[max(0, i - 9): i + 1].mean() for i in range(len(x))]
+    np.testing.assert_allclose(running_mean(x, 10), expected, rtol=1e-12)
+
+
+def test_mean_and_stderr_by_hand():
+    curves = np.array([[1.0, 2.0], [3.0, 2.0], [5.0, np.nan]])
+    mean, se = mean_and_stderr(curves)
+    np.testing.assert_allclose(mean, [3.0, 2.0])
+    np.testing.assert_allclose(se, [2.0 / np.sqrt(3), 0.0])  # std([1,3,5], ddof=1) = 2
+
+
+def test_curve_on_grid_is_nan_outside_the_run():
+    y = curve_on_grid(np.array([10.0, 20.0]), np.array([1.0, 3.0]), np.array([0.0, 15.0, 30.0]), 1)
+    assert np.isnan(y[0]) and y[1] == 2.0 and np.isnan(y[2])
+
+
+def _fake_run(path, seed):
+    rng = np.random.default_rng(seed)
+    run = Run(str(path), {"seed": seed}, ["a", "b"], ["loss"], success_key="landed")
+    for k in range(1, 40):
+        run.log_episode({"step": 100 * k, "original_return": float(k + rng.normal()),
+                         "returns": rng.normal(size=2), "length": 10, "success": float(k > 20)})
+        run.log_weights(100 * k, [0.5, 0.4])
+        run.log_losses(100 * k, {"loss": 1.0 / k})
+    run.close()
+    return str(path)
+
+
+def test_plot_run_and_groups_write_figures(tmp_path):
+    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(3)]
+    assert sorted(os.path.basename(p) for p in plot_run(dirs[0])) == ["return.png", "weights.png"]
+    out = plot_groups({"x": dirs}, "original_return", str(tmp_path / "g.png"), "return")
+    assert os.path.getsize(out) > 1000
+    m = load_csv(os.path.join(dirs[0], "metrics.csv"))
+    assert m["landed"][-1] == 1.0 and len(m["step"]) == 39
+
+
+def test_resumed_run_drops_rows_written_after_the_checkpoint(tmp_path):
+    d = _fake_run(tmp_path / "r", 0)
+    run = Run(d, {}, ["a", "b"], ["loss"], success_key="landed", resume_step=1500)
+    run.log_weights(1600, [0.1, 0.2])
+    run.close()
+    w = load_csv(os.path.join(d, "weights.csv"))
+    assert w["step"].tolist() == [100.0 * k for k in range(1, 16)] + [1600.0]
+    assert load_csv(os.path.join(d, "metrics.csv"))["step"].max() == 1500
