@@ -7,7 +7,8 @@ Each run is the real command line (``python -m dylam_np.train lunar --weighting 
 its own process and run directory; finished runs are reused, so rerunning only redraws.
 Prints, per seed, the step at which the 100-episode mean original return first reaches
 200, the final 100-episode mean return and landing rate, then the medians, and draws the
-mean curves with standard-error bands (``ppo_lunar.png`` in the output directory).
+mean curves with standard-error bands (``ppo_lunar.png``, ``ppo_lunar_landed.png``) and
+the mean DyLam weights (``ppo_lunar_weights.png``) in the output directory.
 """
 import argparse
 import os
@@ -20,7 +21,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.plots import load_csv, plot_groups, running_mean  # noqa: E402
+from dylam_np.plots import load_csv, plot_groups, plot_weights_mean, running_mean  # noqa: E402
 
 
 def run_one(out_dir, weighting, seed, total_steps, extra):
@@ -89,7 +90,10 @@ def main():
                       title="LunarLanderStrat: PPO + DyLam vs PPO (mean +- s.e. over seeds)")
     plot_groups(groups, "landed", os.path.join(args.out, "ppo_lunar_landed.png"),
                 "landing rate (mean of last 100 episodes)")
-    print(f"figures: {fig}")
+    if "dylam" in groups:
+        plot_weights_mean(groups["dylam"], os.path.join(args.out, "ppo_lunar_weights.png"),
+                          "LunarLanderStrat: DyLam weights (mean +- s.e. over seeds)")
+    print(f"figures: {fig} (and _landed, _weights)")
 
 
 if __name__ == "__main__":

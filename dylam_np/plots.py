@@ -7,6 +7,7 @@ shaded, the way the thesis shows every result.
 """
 import csv
 import os
+import warnings
 
 import numpy as np
 
@@ -119,8 +120,10 @@ def mean_and_stderr(curves):
     """Mean over runs and standard error (std / sqrt(n), ddof=1), ignoring NaN."""
     curves = np.asarray(curves, dtype=np.float64)
     n = np.sum(~np.isnan(curves), axis=0)
-    mean = np.nanmean(curves, axis=0) if curves.size else curves
-    std = np.nanstd(curves, axis=0, ddof=1) if curves.shape[0] > 1 else np.zeros(curves.shape[1])
+    with warnings.catch_warnings():  # columns where no run has data yet are NaN, silently
+        warnings.simplefilter("ignore", RuntimeWarning)
+        mean = np.nanmean(curves, axis=0)
+        std = np.nanstd(curves, axis=0, ddof=1) if curves.shape[0] > 1 else np.zeros(curves.shape[1])
     return mean, np.where(n > 1, std / np.sqrt(np.maximum(n, 1)), 0.0)
 
 
@@ -138,7 +141,7 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
         data = [d for d in data if d["step"].size]
         if not data:
             continue
-        top = max(d["step"][-1] for d in data)
+        top = min(d["step"][-1] for d in data)  # the range every run covers
         grid = np.linspace(0, top, grid_points)
         w = window if source == "metrics.csv" else 1
         ys = [curve_on_grid(d["step"], episode_return(d) if column == "return" else d[column],
@@ -154,6 +157,32 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
         ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+    return out_path
+
+
+def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
+    """Each lambda_i over steps, mean over the runs with the standard error shaded
+    (the thesis's Figs. 14 and 16)."""
+    plt = _plt()
+    data = [load_csv(os.path.join(d, "weights.csv")) for d in dirs]
+    data = [d for d in data if d["step"].size]
+    if not data:
+        return None
+    grid = np.linspace(0, min(d["step"][-1] for d in data), grid_points)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name in [k for k in data[0] if k.startswith("lambda_")]:
+        mean, se = mean_and_stderr([curve_on_grid(d["step"], d[name], grid, 1) for d in data])
+        ax.plot(grid, mean, label=name[len("lambda_"):])
+        ax.fill_between(grid, mean - se, mean + se, alpha=0.2)
+    ax.set_xlabel("environment steps")
+    ax.set_ylabel("lambda")
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out_path, dpi=110)
     plt.close(fig)
