@@ -52,22 +52,23 @@ def success_column(metrics):
     return None
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def _figure(figsize, ncols=1):
+    """A figure and its axes, drawn off-screen without touching pyplot's global state
+    (so calling this from a notebook does not change the notebook's backend)."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize)
+    axes = fig.subplots(1, ncols, squeeze=False)
+    return fig, axes
 
 
 def plot_run(run_dir, window=100):
     """Draw ``return.png`` and ``weights.png`` in ``run_dir``; returns the paths written."""
-    plt = _plt()
     written = []
     metrics = load_csv(os.path.join(run_dir, "metrics.csv"))
     succ = success_column(metrics)
     if metrics["step"].size:
         n_panels = 2 if succ else 1
-        fig, axes = plt.subplots(1, n_panels, figsize=(5.5 * n_panels, 3.8), squeeze=False)
+        fig, axes = _figure((5.5 * n_panels, 3.8), n_panels)
         ax = axes[0, 0]
         ax.plot(metrics["step"], running_mean(episode_return(metrics), window))
         ax.set_xlabel("environment steps")
@@ -86,11 +87,11 @@ def plot_run(run_dir, window=100):
         fig.tight_layout()
         path = os.path.join(run_dir, "return.png")
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         written.append(path)
     weights = load_csv(os.path.join(run_dir, "weights.csv"))
     if weights["step"].size:
-        fig, ax = plt.subplots(figsize=(6.5, 3.8))
+        fig, ax = _figure((6.5, 3.8))
+        ax = ax[0, 0]
         for name, col in weights.items():
             if name.startswith("lambda_"):
                 ax.plot(weights["step"], col, label=name[len("lambda_"):])
@@ -101,7 +102,6 @@ def plot_run(run_dir, window=100):
         fig.tight_layout()
         path = os.path.join(run_dir, "weights.png")
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         written.append(path)
     return written
 
@@ -134,8 +134,8 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
     ``groups`` maps a label to a list of run directories; ``column`` is a CSV column
     (``"original_return"``, ``"landed"``, ``"lambda_X"``, ...) of ``source``.
     """
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig, ax = _figure((6.5, 4))
+    ax = ax[0, 0]
     for label, dirs in groups.items():
         data = [load_csv(os.path.join(d, source)) for d in dirs]
         data = [d for d in data if d["step"].size]
@@ -159,20 +159,19 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out_path, dpi=110)
-    plt.close(fig)
     return out_path
 
 
 def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     """Each lambda_i over steps, mean over the runs with the standard error shaded
     (the thesis's Figs. 14 and 16)."""
-    plt = _plt()
     data = [load_csv(os.path.join(d, "weights.csv")) for d in dirs]
     data = [d for d in data if d["step"].size]
     if not data:
         return None
     grid = np.linspace(0, min(d["step"][-1] for d in data), grid_points)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = _figure((7, 4))
+    ax = ax[0, 0]
     for name in [k for k in data[0] if k.startswith("lambda_")]:
         mean, se = mean_and_stderr([curve_on_grid(d["step"], d[name], grid, 1) for d in data])
         ax.plot(grid, mean, label=name[len("lambda_"):])
@@ -185,5 +184,4 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out_path, dpi=110)
-    plt.close(fig)
     return out_path
