@@ -38,6 +38,10 @@ PRESETS = {
         "total_steps": 1_000_000,
         "tau": 0.0,
         "queue_len": 10,
+        # Table 2 decays the exploration sigma every 3000 gradient updates, sized for runs of
+        # 8M+ steps; at this budget sigma would stay above 0.35 (OU spread ~1.9 sigma, i.e.
+        # mostly noise). Ten times faster reaches the 0.15 floor after ~50k updates.
+        "algo_config": {"sigma_decay_every": 300},
     },
 }
 DEFAULTS = {"total_steps": 1_000_000, "tau": 0.995, "queue_len": 10, "seed": 1}
@@ -240,7 +244,7 @@ def resolve_config(args):
         "success_key": None,
     }
     config["out"] = args.out or os.path.join("runs", run_name(env_id, algo, weighting, seed))
-    algo_cfg = algo_config(algo, args)
+    algo_cfg = algo_config(algo, args, saved=preset.get("algo_config"))
     config["algo_config"] = algo_cfg.to_dict()
     if os.path.isfile(os.path.join(config["out"], "checkpoint.npz")):
         raise UsageError(f"{config['out']!r} already holds a run; continue it with --resume "
