@@ -194,6 +194,32 @@ class MLP:
             p[...] = value
 
 
+def flatten_params(*modules):
+    """Move the parameters and gradients of ``modules`` into two flat vectors.
+
+    Every ``Linear`` layer's ``W``, ``b``, ``dW``, ``db`` become views into one parameter
+    vector and one gradient vector (values kept), so an optimiser can update all of them
+    with a handful of NumPy calls instead of a handful per array: for PPO's small networks
+    that is most of the cost of an Adam step. The layers work as before. Returns
+    ``(params, grads)``, 1-D arrays of equal length.
+    """
+    linears = [layer for m in modules for layer in m.linears]
+    total = sum(layer.W.size + layer.b.size for layer in linears)
+    dtype = np.result_type(*[layer.W for layer in linears])
+    params, grads = np.zeros(total, dtype=dtype), np.zeros(total, dtype=dtype)
+    offset = 0
+    for layer in linears:
+        for name, gname in (("W", "dW"), ("b", "db")):
+            value = getattr(layer, name)
+            n = value.size
+            view = params[offset:offset + n].reshape(value.shape)
+            view[...] = value
+            setattr(layer, name, view)
+            setattr(layer, gname, grads[offset:offset + n].reshape(value.shape))
+            offset += n
+    return params, grads
+
+
 def soft_update(target, source, tau):
     """Polyak update ``theta' <- tau * theta + (1 - tau) * theta'`` (Section 2.5, Algorithm 1).
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from .buffers import RolloutBuffer, gae
 from .distributions import Categorical
-from .nn import MLP, SQRT2
+from .nn import MLP, SQRT2, flatten_params
 from .optim import Adam, clip_grad_norm
 from .runs import EpisodeTracker
 
@@ -173,8 +173,10 @@ class PPO:
                          output_gain=0.01, rng=init_rng)
         self.critic = MLP([obs_dim, *hidden, self.n_components], "tanh", hidden_gain=SQRT2,
                           output_gain=1.0, rng=init_rng)
-        self.optimizer = Adam(self.actor.params() + self.critic.params(),
-                              self.actor.grads() + self.critic.grads(),
+        # one flat vector for all parameters (and one for their gradients): Adam and the
+        # global-norm clip then cost a few NumPy calls instead of a few per array
+        self.flat_params, self.flat_grads = flatten_params(self.actor, self.critic)
+        self.optimizer = Adam([self.flat_params], [self.flat_grads],
                               lr=config.learning_rate, eps=config.adam_eps)
         self.act_rng = np.random.default_rng([self.seed, 1])
         self.batch_rng = np.random.default_rng([self.seed, 2])
@@ -261,7 +263,7 @@ class PPO:
         """``update_epochs`` passes of minibatch updates over the rollout's valid samples."""
         cfg = self.cfg
         m = len(data["actions"])
-        grads = self.actor.grads() + self.critic.grads()
+        grads = [self.flat_grads]
         sums = {}
         count = 0
         for _ in range(cfg.update_epochs):

@@ -532,3 +532,23 @@ def test_mlp_load_state_dict_wrong_shape_names_the_parameter(key, value):
     state[key] = value
     with pytest.raises(ValueError, match=re.escape(f"parameter {key} has shape {value.shape}")):
         MLP([4, 6, 3], rng=np.random.default_rng(68)).load_state_dict(state)
+
+
+def test_flatten_params_keeps_values_and_shares_memory():
+    from dylam_np.nn import flatten_params
+    rng = np.random.default_rng(0)
+    a, b = MLP([3, 5, 2], rng=rng), MLP([3, 4, 4, 1], rng=rng)
+    x = rng.normal(size=(6, 3))
+    before = (a.forward(x).copy(), b.forward(x).copy(), [p.copy() for p in a.params() + b.params()])
+    params, grads = flatten_params(a, b)
+    assert params.size == a.n_params + b.n_params == grads.size
+    assert np.array_equal(params, np.concatenate([p.ravel() for p in before[2]]))
+    assert np.array_equal(a.forward(x), before[0]) and np.array_equal(b.forward(x), before[1])
+    a.zero_grad()
+    b.zero_grad()
+    a.forward(x)
+    a.backward(np.ones((6, 2)))
+    assert np.array_equal(grads[:a.n_params], np.concatenate([g.ravel() for g in a.grads()]))
+    assert np.all(grads[a.n_params:] == 0) and np.any(grads != 0)
+    params -= 1.0  # an optimiser step on the flat vector moves the layers' own arrays
+    assert np.array_equal(a.linears[0].W, before[2][0] - 1.0)
