@@ -126,9 +126,9 @@ class Run:
         os.makedirs(out_dir, exist_ok=True)
         self.reward_names = list(reward_names)
         self.success_key = success_key
-        if resume_step is None:
-            with open(os.path.join(out_dir, "config.json"), "w") as f:
-                json.dump(config, f, indent=2, sort_keys=True)
+        # written on resume too: a resumed run may have been given a new --total-steps
+        with open(os.path.join(out_dir, "config.json"), "w") as f:
+            json.dump(config, f, indent=2, sort_keys=True)
         success_cols = [success_key] if success_key else []
         self.metrics = _Csv(os.path.join(out_dir, "metrics.csv"),
                             ["step", "original_return"] + [f"return_{n}" for n in self.reward_names]

@@ -1,0 +1,286 @@
+"""The soccer figures of Chapter 5, drawn from a sweep's files: ``python -m dylam_np.plot``.
+
+Examples::
+
+    python -m dylam_np.plot runs/sweep_soccer_grid       # -> runs/sweep_soccer_grid/figures
+    python -m dylam_np.plot runs/sweep_soccer_grid runs/sweep_soccer_tau --out figures
+
+Reads whatever run directories ``SWEEP_DIR/<experiment>__<seed>`` exist (written by
+``python -m dylam_np.sweep``; several SWEEP_DIRs are merged) and draws, each curve the mean
+over seeds with the standard error shaded and each run first smoothed by a running mean of
+100 episodes (Section 5.1):
+
+=============================  ===========================================================
+``fig08_move.png``             goal score of Balanced, Move_double, Move_half, Move_null
+``fig09_ball.png``             the same for Ball
+``fig10_energy.png``           the same for Energy
+``fig11_energy_length.png``    episode length of the Energy experiments
+``fig12_goal.png``             goal score of the Goal experiments
+``fig13_dylam_vs_balanced.png``  goal score of Balanced and DyLam
+``fig14_dylam_weights.png``    DyLam's four weights over time
+``fig18a_smoothing_goal.png``  goal score of DyLam_tau0 and DyLam_smooth
+``fig18b_smoothing_policy_loss.png``  their actor (policy) loss, Eq. (4.11), over steps, and
+                               its rolling standard deviation
+=============================  ===========================================================
+
+The goal score of an episode is its ``goal`` column (+1 scored, -1 conceded, 0 neither),
+so the curve is the rate of Section 5.1.1. A figure whose runs are missing is skipped with
+a line saying which; one with some of its experiments missing is drawn without them (the
+line says which). The path of each figure written is printed.
+
+For Fig. 18b it also prints the variance of the actor loss of each of the two experiments
+(mean over seeds): over the whole run after the warm-up, and within windows of
+``--loss-window`` iterations (the rolling variance, which leaves out the slow drift of the
+loss as the Q-values grow). Section 6.1 reports about 80% less standard deviation of the
+DDPG policy loss with smoothing. Each ``actor_loss`` row of ``losses.csv`` is the mean over
+one iteration's gradient steps (about 50), not a single step's loss as in the thesis's plot,
+so the absolute values are smaller; the ratio between the two experiments is what compares.
+"""
+import argparse
+import os
+import re
+import sys
+
+import numpy as np
+
+from .plots import load_csv, mean_and_stderr, plot_groups, plot_weights_mean
+from .sweep import COMPONENTS, GOAL_WINDOW
+
+RUN_DIR = re.compile(r"^(?P<experiment>.+)__(?P<seed>\d+)$")
+GOAL_LABEL = f"goal score (mean of last {GOAL_WINDOW} episodes)"
+
+
+def discover(sweep_dirs):
+    """``{experiment: [run dirs, by seed]}`` of the run directories in ``sweep_dirs``."""
+    runs = {}
+    for sweep_dir in sweep_dirs:
+        for name in sorted(os.listdir(sweep_dir)):
+            m = RUN_DIR.match(name)
+            path = os.path.join(sweep_dir, name)
+            if m and os.path.isfile(os.path.join(path, "config.json")):
+                runs.setdefault(m["experiment"], []).append((int(m["seed"]), path))
+    return {e: [p for _, p in sorted(v)] for e, v in runs.items()}
+
+
+def with_rows(dirs, source):
+    """The run directories whose ``source`` CSV has at least one row."""
+    out = []
+    for d in dirs:
+        path = os.path.join(d, source)
+        if os.path.isfile(path) and load_csv(path)["step"].size:
+            out.append(d)
+    return out
+
+
+def rolling_std(x, window):
+    """Standard deviation (ddof=1) of each run of ``window`` consecutive values,
+    ``out[k] = std(x[k : k + window])``; empty if ``x`` is shorter than ``window``."""
+    x = np.asarray(x, dtype=np.float64)
+    if window < 2 or x.size < window:
+        return np.empty(0)
+    x = x - x.mean()  # a shift leaves the variance alone and keeps the sums small
+    c1 = np.cumsum(np.insert(x, 0, 0.0))
+    c2 = np.cumsum(np.insert(x * x, 0, 0.0))
+    s1 = c1[window:] - c1[:-window]
+    s2 = c2[window:] - c2[:-window]
+    var = (s2 - s1 * s1 / window) / (window - 1)  # sum (x - mean)^2 / (n - 1)
+    return np.sqrt(np.maximum(var, 0.0))
+
+
+def actor_loss_series(run_dir):
+    """``(steps, actor_loss)`` of a run's iterations that made a gradient step."""
+    path = os.path.join(run_dir, "losses.csv")
+    if not os.path.isfile(path):
+        return np.empty(0), np.empty(0)
+    losses = load_csv(path)
+    keep = np.isfinite(losses["actor_loss"])
+    return losses["step"][keep], losses["actor_loss"][keep]
+
+
+def policy_loss_variance(dirs, window):
+    """Per run: ``(variance over the whole run, mean variance within windows)`` of the
+    actor loss after the warm-up; NaN where a run has too few iterations."""
+    out = []
+    for d in dirs:
+        _, loss = actor_loss_series(d)
+        whole = float(np.var(loss, ddof=1)) if loss.size > 1 else np.nan
+        rolling = rolling_std(loss, window)
+        out.append((whole, float(np.mean(rolling ** 2)) if rolling.size else np.nan))
+    return np.array(out, dtype=np.float64).reshape(-1, 2)
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def plot_policy_loss(groups, out_path, window, grid_points=200):
+    """Fig. 18b: the actor loss (left) and its rolling standard deviation over ``window``
+    iterations (right) of each group, mean over seeds with the standard error shaded."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True)
+    for label, dirs in groups.items():
+        series = [actor_loss_series(d) for d in dirs]
+        series = [(s, y) for s, y in series if y.size >= max(window, 2)]
+        if not series:
+            continue
+        top = min(s[-1] for s, _ in series)
+        bottom = max(s[0] for s, _ in series)
+        grid = np.linspace(bottom, top, grid_points)
+        for ax, curves in (
+                (axes[0], [np.interp(grid, s, y) for s, y in series]),
+                # the window's deviation is drawn at the window's last step
+                (axes[1], [np.where(grid < s[window - 1], np.nan,
+                                    np.interp(grid, s[window - 1:], rolling_std(y, window)))
+                           for s, y in series])):
+            mean, se = mean_and_stderr(curves)
+            ax.plot(grid, mean, label=f"{label} (n={len(series)})")
+            ax.fill_between(grid, mean - se, mean + se, alpha=0.25)
+    axes[0].set_ylabel("actor loss, Eq. (4.11) (mean of an iteration)")
+    axes[1].set_ylabel(f"rolling std of the actor loss ({window} iterations)")
+    for ax in axes:
+        ax.set_xlabel("environment steps")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("Fig. 18b: DDPG policy loss with and without smoothing of lambda "
+                 "(mean +- s.e. over seeds)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out_path, dpi=110)
+    plt.close(fig)
+    return out_path
+
+
+def _goal_figures():
+    """``(file, reference, experiments, column, ylabel, title)`` of Figs. 8-13: a figure is
+    drawn if at least one of its experiments has episodes (the reference alone is not it)."""
+    figures = []
+    for number, comp in zip((8, 9, 10, 12), COMPONENTS):
+        names = [f"{comp}_{k}" for k in ("double", "half", "null")]
+        figures.append((f"fig{number:02d}_{comp.lower()}.png", "Balanced", names, "goal",
+                        GOAL_LABEL, f"Fig. {number}: static weights of Table 1, {comp} component"))
+        if comp == "Energy":
+            figures.append(("fig11_energy_length.png", "Balanced", names, "length",
+                            f"episode length (mean of last {GOAL_WINDOW} episodes)",
+                            "Fig. 11: episode length of the Energy experiments"))
+    figures.append(("fig13_dylam_vs_balanced.png", "Balanced", ["DyLam"], "goal", GOAL_LABEL,
+                    "Fig. 13: DyLam against Balanced static weights"))
+    return sorted(figures)
+
+
+def _groups(runs, names, source):
+    groups, missing = {}, []
+    for name in names:
+        dirs = with_rows(runs.get(name, []), source)
+        if dirs:
+            groups[name] = dirs
+        else:
+            missing.append(name)
+    return groups, missing
+
+
+def _report(path, missing):
+    note = f"  (without {', '.join(missing)}: no runs with data)" if missing else ""
+    print(f"wrote {path}{note}")
+
+
+def _skip(filename, names, source):
+    print(f"skipped {filename}: no runs with rows in {source} for {', '.join(names)}")
+
+
+def _draw_goal_figure(runs, out_dir, filename, reference, names, column, ylabel, title):
+    groups, missing = _groups(runs, ([reference] if reference else []) + names, "metrics.csv")
+    if not any(n in groups for n in names):
+        _skip(filename, names, "metrics.csv")
+        return None
+    path = plot_groups(groups, column, os.path.join(out_dir, filename), ylabel,
+                       window=GOAL_WINDOW, title=title + " (mean +- s.e. over seeds)")
+    _report(path, missing)
+    return path
+
+
+def draw_all(runs, out_dir, loss_window=50):
+    """Every figure the runs allow; returns the paths written."""
+    os.makedirs(out_dir, exist_ok=True)
+    written = []
+    for figure in _goal_figures():
+        path = _draw_goal_figure(runs, out_dir, *figure)
+        written += [path] if path else []
+
+    dylam = with_rows(runs.get("DyLam", []), "weights.csv")
+    if dylam:
+        path = plot_weights_mean(dylam, os.path.join(out_dir, "fig14_dylam_weights.png"),
+                                 "Fig. 14: DyLam's weights on VSSStrat (mean +- s.e. over seeds)")
+        _report(path, [])
+        written.append(path)
+    else:
+        _skip("fig14_dylam_weights.png", ["DyLam"], "weights.csv")
+
+    path = _draw_goal_figure(runs, out_dir, "fig18a_smoothing_goal.png", None,
+                             ["DyLam_tau0", "DyLam_smooth"], "goal", GOAL_LABEL,
+                             "Fig. 18a: DyLam with and without smoothing of lambda")
+    written += [path] if path else []
+
+    filename = "fig18b_smoothing_policy_loss.png"
+    groups = {}
+    for name in ("DyLam_tau0", "DyLam_smooth"):
+        dirs = [d for d in runs.get(name, []) if actor_loss_series(d)[1].size >= loss_window]
+        if dirs:
+            groups[name] = dirs
+    if len(groups) < 2:
+        print(f"skipped {filename}: needs runs of both DyLam_tau0 and DyLam_smooth with at "
+              f"least {loss_window} iterations of actor loss (have: "
+              f"{', '.join(groups) or 'neither'})")
+        return written
+    path = plot_policy_loss(groups, os.path.join(out_dir, filename), loss_window)
+    _report(path, [])
+    written.append(path)
+    print("actor (policy) loss after the warm-up, mean over seeds +- s.e.:")
+    windows = f"variance in {loss_window}-iteration windows"
+    print(f"{'experiment':<14}{'seeds':>6}{'variance':>24}{windows:>40}")
+    stats = {}
+    for name, dirs in groups.items():
+        v = policy_loss_variance(dirs, loss_window)
+        stats[name] = v.mean(axis=0)
+        cells = []
+        for col in range(2):
+            mean, se = mean_and_stderr(v[:, col:col + 1])
+            cells.append(f"{mean[0]:.4g} +- {se[0]:.2g}" if len(dirs) > 1 else f"{mean[0]:.4g}")
+        print(f"{name:<14}{len(dirs):>6}{cells[0]:>24}{cells[1]:>40}")
+    tau0, smooth = stats["DyLam_tau0"], stats["DyLam_smooth"]
+    for col, what in ((0, "whole run"), (1, f"{loss_window}-iteration windows")):
+        ratio = smooth[col] / tau0[col]
+        print(f"smoothing changes the policy-loss variance by {100 * (ratio - 1):+.0f}% "
+              f"and its standard deviation by {100 * (np.sqrt(ratio) - 1):+.0f}% "
+              f"({what}; Section 6.1 reports about -80% in the standard deviation)")
+    return written
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(prog="python -m dylam_np.plot", description=__doc__.split("\n")[0])
+    p.add_argument("sweep_dirs", nargs="+", metavar="SWEEP_DIR",
+                   help="directory of run directories <experiment>__<seed>")
+    p.add_argument("--out", help="where to write the figures (default SWEEP_DIR/figures)")
+    p.add_argument("--loss-window", type=int, default=50,
+                   help="iterations per window of the rolling policy-loss deviation (default 50)")
+    args = p.parse_args(argv)
+    for d in args.sweep_dirs:
+        if not os.path.isdir(d):
+            print(f"{p.prog}: error: {d!r} is not a directory", file=sys.stderr)
+            return 2
+    if args.loss_window < 2:
+        print(f"{p.prog}: error: --loss-window must be at least 2", file=sys.stderr)
+        return 2
+    runs = discover(args.sweep_dirs)
+    if not runs:
+        print(f"no run directories <experiment>__<seed> in {', '.join(args.sweep_dirs)}")
+        return 0
+    print("runs: " + ", ".join(f"{e} x{len(d)}" for e, d in runs.items()))
+    out = args.out or os.path.join(args.sweep_dirs[0], "figures")
+    draw_all(runs, out, args.loss_window)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
