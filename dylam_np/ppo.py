@@ -323,7 +323,13 @@ class PPO:
         seed derived from the run's seed and the restored step."""
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
-        self.optimizer.load_state_dict(state["optimizer"])
+        opt = state["optimizer"]
+        if len(opt["m"]) > 1:  # written before the flat parameter vector: one array per
+            # parameter, in the same order (actor then critic, W then b) as the flat layout
+            opt = dict(opt, **{k: {"0": np.concatenate([np.ravel(opt[k][str(i)])
+                                                        for i in range(len(opt[k]))])}
+                               for k in ("m", "v")})
+        self.optimizer.load_state_dict(opt)
         self.weighting.load_state_dict(state["weighting"])
         self.act_rng.bit_generator.state = state["act_rng"]
         self.batch_rng.bit_generator.state = state["batch_rng"]

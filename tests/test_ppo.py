@@ -141,3 +141,21 @@ def test_same_seed_same_parameters():
     c = make_agent(seed=6)
     c.iterate()
     assert not np.array_equal(c.actor.params()[0], a.actor.params()[0])
+
+
+def test_checkpoint_with_one_adam_array_per_parameter_still_loads():
+    """Checkpoints written before the flat parameter vector kept Adam's moments per array."""
+    a = make_agent(seed=1)
+    a.iterate()
+    state = a.state_dict()
+    params = a.actor.params() + a.critic.params()
+    sizes = np.cumsum([0] + [p.size for p in params])
+    for key in ("m", "v"):  # split the flat moments back into per-parameter arrays
+        flat = state["optimizer"][key]["0"]
+        state["optimizer"][key] = {str(i): flat[sizes[i]:sizes[i + 1]].reshape(p.shape)
+                                   for i, p in enumerate(params)}
+    b = make_agent(seed=2)
+    b.load_state_dict(state)
+    assert np.array_equal(b.optimizer.m[0], a.optimizer.m[0])
+    assert np.array_equal(b.optimizer.v[0], a.optimizer.v[0])
+    assert np.array_equal(b.flat_params, a.flat_params)
