@@ -92,6 +92,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .train import UsageError, _Parser, _positive_int  # one-line errors, exit 2
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 COMPONENTS = ("Move", "Ball", "Energy", "Goal")
@@ -460,33 +462,14 @@ def summary_table(jobs, window=GOAL_WINDOW):
 
 # --------------------------------------------------------------------------- command line
 
-class UsageError(Exception):
-    """Bad input: one line on stderr, exit code 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
-
-
-def _at_least_one(text):
-    try:
-        value = int(text.replace("_", ""))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return value
-
-
 def build_parser():
     p = _Parser(prog="python -m dylam_np.sweep", description=__doc__.split("\n")[0],
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweep", choices=sorted(SWEEPS), help="which sweep")
-    p.add_argument("--seeds", type=_at_least_one, default=3, help="seeds 1..N (default 3)")
-    p.add_argument("--workers", type=_at_least_one, default=2,
+    p.add_argument("--seeds", type=_positive_int, default=3, help="seeds 1..N (default 3)")
+    p.add_argument("--workers", type=_positive_int, default=2,
                    help="runs at a time (default 2, one per core of the reference machine)")
-    p.add_argument("--total-steps", type=_at_least_one, default=None,
+    p.add_argument("--total-steps", type=_positive_int, default=None,
                    help="environment steps per run (default: the soccer preset's, 1M)")
     p.add_argument("--out", help="directory of the run directories (default "
                    "runs/sweep_soccer_grid or runs/sweep_soccer_tau)")

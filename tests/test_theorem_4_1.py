@@ -166,19 +166,23 @@ def _actor_grads(agent, mb, lam):
     return [g.copy() for g in agent.actor.grads()]
 
 
-@pytest.mark.parametrize("adv_norm", ["weighted", "none"])
-def test_theorem_4_1_ppo_weighted_actor_gradient_equals_composed_actor_gradient(adv_norm):
+def _weighted_and_composed_actor_grads(adv_norm):
+    """Actor gradients of PPO on N = 2 weighted components and of scalar PPO on the
+    composed problem (rewards, values and returns combined by lambda), same rollout."""
     lam = np.array([0.8, 0.35])
     agent = _ppo(2, lam, adv_norm)
     twin = _composed_twin(agent, lam)
     buf, adv, ret = _rollout_data(agent, lam)
     data = buf.flat_valid(adv, ret)
-    # the composed problem: rewards and values combined by lambda, one component
     composed = dict(data, advantages=(data["advantages"] @ lam)[:, None],
                     returns=(data["returns"] @ lam)[:, None],
                     values=(data["values"] @ lam)[:, None])
-    g_weighted = _actor_grads(agent, data, lam)
-    g_composed = _actor_grads(twin, composed, np.array([1.0]))
+    return _actor_grads(agent, data, lam), _actor_grads(twin, composed, np.array([1.0]))
+
+
+@pytest.mark.parametrize("adv_norm", ["weighted", "none"])
+def test_theorem_4_1_ppo_weighted_actor_gradient_equals_composed_actor_gradient(adv_norm):
+    g_weighted, g_composed = _weighted_and_composed_actor_grads(adv_norm)
     for a, b in zip(g_weighted, g_composed):
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-14)
     assert max(np.abs(a).max() for a in g_weighted) > 1e-4  # a real, non-zero gradient
@@ -187,15 +191,6 @@ def test_theorem_4_1_ppo_weighted_actor_gradient_equals_composed_actor_gradient(
 def test_theorem_4_1_ppo_joint_normalisation_breaks_the_equivalence():
     """The author code's joint normalisation (one mean/std over [B, N]) is not scalar PPO
     on the composed reward: the reason this project normalises Rhat by default."""
-    lam = np.array([0.8, 0.35])
-    agent = _ppo(2, lam, "joint")
-    twin = _composed_twin(agent, lam)
-    buf, adv, ret = _rollout_data(agent, lam)
-    data = buf.flat_valid(adv, ret)
-    composed = dict(data, advantages=(data["advantages"] @ lam)[:, None],
-                    returns=(data["returns"] @ lam)[:, None],
-                    values=(data["values"] @ lam)[:, None])
-    g_joint = _actor_grads(agent, data, lam)
-    g_composed = _actor_grads(twin, composed, np.array([1.0]))
+    g_joint, g_composed = _weighted_and_composed_actor_grads("joint")
     diff = max(np.abs(a - b).max() / np.abs(b).max() for a, b in zip(g_joint, g_composed))
     assert diff > 1e-3
