@@ -213,7 +213,6 @@ class PPO:
             action = dist.sample(self.act_rng)
             buf.actions[t] = action
             buf.log_probs[t] = dist.log_prob(action)
-            buf.values[t] = self.critic.forward(obs)
             obs, reward, term, trunc, infos = self.envs.step(action)
             self.global_step += int(buf.valid[t].sum())
             buf.rewards[t] = np.asarray(reward, dtype=np.float64).reshape(K, -1)
@@ -224,7 +223,11 @@ class PPO:
                 self._episodes.append(ep)
             self.next_obs = np.asarray(obs, dtype=np.float64).reshape(K, -1)
             self.next_done = term | trunc
-        buf.values[self.cfg.num_steps] = self.critic.forward(self.next_obs)
+        # V(s_t) is only needed for GAE, after the rollout: one batched pass over the T + 1
+        # observations costs much less than T + 1 small ones
+        T = self.cfg.num_steps
+        all_obs = np.concatenate([buf.obs, self.next_obs[None]]).reshape((T + 1) * K, -1)
+        buf.values[:] = self.critic.forward(all_obs).reshape(T + 1, K, -1)
 
     # ---------------------------------------------------------------- learning
     def loss_and_grads(self, mb, lam):
