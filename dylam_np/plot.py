@@ -42,6 +42,7 @@ import re
 import sys
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from .plots import load_csv, mean_and_stderr, plot_groups, plot_weights_mean
 from .sweep import COMPONENTS, GOAL_WINDOW
@@ -109,18 +110,11 @@ def policy_loss_variance(dirs, window):
     return np.array(out, dtype=np.float64).reshape(-1, 2)
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def plot_policy_loss(groups, out_path, window, grid_points=200):
     """Fig. 18b: the actor loss (left) and its rolling standard deviation over ``window``
     iterations (right) of each group, mean over seeds with the standard error shaded."""
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharex=True)
+    fig = Figure(figsize=(11, 4))  # off-screen, without pyplot's global state
+    axes = fig.subplots(1, 2, sharex=True)
     for label, dirs in groups.items():
         series = [actor_loss_series(d) for d in dirs]
         series = [(s, y) for s, y in series if y.size >= max(window, 2)]
@@ -148,7 +142,6 @@ def plot_policy_loss(groups, out_path, window, grid_points=200):
                  "(mean +- s.e. over seeds)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out_path, dpi=110)
-    plt.close(fig)
     return out_path
 
 
