@@ -77,8 +77,14 @@ class PPOConfig:
     "joint" (one mean/std over the [B, N] advantages, as the author code), or "none"."""
     hidden: tuple = field(default=(64, 64))
     """Hidden widths of actor and critic (Table 3: 64 x 64, tanh)."""
+    dtype: str = "float32"
+    """Floating type of the networks: "float32" (about twice as fast in the minibatch
+    updates) or "float64" (what the gradient checks use). Rollouts, GAE and the losses'
+    arithmetic stay in float64."""
 
     def __post_init__(self):
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
         if self.adv_norm not in ADV_NORMS:
             raise ValueError(f"adv_norm must be one of {ADV_NORMS}, got {self.adv_norm!r}")
         for name in ("num_envs", "num_steps", "num_minibatches", "update_epochs"):
@@ -169,10 +175,11 @@ class PPO:
         self.n_components = weighting.n
         init_rng = np.random.default_rng([self.seed, 0])
         hidden = list(config.hidden)
+        self.dtype = np.dtype(config.dtype)
         self.actor = MLP([obs_dim, *hidden, n_actions], "tanh", hidden_gain=SQRT2,
-                         output_gain=0.01, rng=init_rng)
+                         output_gain=0.01, rng=init_rng, dtype=self.dtype)
         self.critic = MLP([obs_dim, *hidden, self.n_components], "tanh", hidden_gain=SQRT2,
-                          output_gain=1.0, rng=init_rng)
+                          output_gain=1.0, rng=init_rng, dtype=self.dtype)
         # one flat vector for all parameters (and one for their gradients): Adam and the
         # global-norm clip then cost a few NumPy calls instead of a few per array
         self.flat_params, self.flat_grads = flatten_params(self.actor, self.critic)
@@ -199,7 +206,7 @@ class PPO:
 
     def act(self, obs, greedy=True):
         """Actions for a batch of observations: the most probable one, or a sample."""
-        dist = Categorical(self.actor.forward(np.asarray(obs, dtype=np.float64).reshape(len(obs), -1)))
+        dist = Categorical(self.actor.forward(np.asarray(obs, dtype=self.dtype).reshape(len(obs), -1)))
         return dist.mode() if greedy else dist.sample(self.act_rng)
 
     def collect(self):
@@ -209,7 +216,7 @@ class PPO:
             obs = self.next_obs
             buf.obs[t] = obs
             buf.valid[t] = ~self.next_done  # the step after a done is Gymnasium's reset step
-            dist = Categorical(self.actor.forward(obs))
+            dist = Categorical(self.actor.forward(obs.astype(self.dtype)))
             action = dist.sample(self.act_rng)
             buf.actions[t] = action
             buf.log_probs[t] = dist.log_prob(action)
@@ -227,7 +234,7 @@ class PPO:
         # observations costs much less than T + 1 small ones
         T = self.cfg.num_steps
         all_obs = np.concatenate([buf.obs, self.next_obs[None]]).reshape((T + 1) * K, -1)
-        buf.values[:] = self.critic.forward(all_obs).reshape(T + 1, K, -1)
+        buf.values[:] = self.critic.forward(all_obs.astype(self.dtype)).reshape(T + 1, K, -1)
 
     # ---------------------------------------------------------------- learning
     def loss_and_grads(self, mb, lam):
@@ -240,18 +247,19 @@ class PPO:
         rhat = weighted_advantage(mb["advantages"], lam, cfg.adv_norm)
         self.actor.zero_grad()
         self.critic.zero_grad()
-        dist = Categorical(self.actor.forward(mb["obs"]))
+        obs = mb["obs"].astype(self.dtype)
+        dist = Categorical(self.actor.forward(obs))
         new_log_prob = dist.log_prob(mb["actions"])
         pg_loss, d_logp, ratio = clipped_surrogate(new_log_prob, mb["log_probs"], rhat,
                                                    cfg.clip_coef)
         entropy = dist.entropy()
         d_logits = (d_logp[:, None] * dist.grad_log_prob(mb["actions"])
                     - cfg.ent_coef / len(entropy) * dist.grad_entropy())
-        self.actor.backward(d_logits)
-        new_values = self.critic.forward(mb["obs"])
+        self.actor.backward(d_logits.astype(self.dtype))
+        new_values = self.critic.forward(obs)
         v_loss, d_values = clipped_value_loss(new_values, mb["values"], mb["returns"],
                                               cfg.clip_coef, cfg.clip_vloss)
-        self.critic.backward(cfg.vf_coef * d_values)
+        self.critic.backward((cfg.vf_coef * d_values).astype(self.dtype))
         log_ratio = new_log_prob - mb["log_probs"]
         return {
             "loss": pg_loss - cfg.ent_coef * entropy.mean() + cfg.vf_coef * v_loss,

@@ -13,6 +13,7 @@ from tests.gradcheck import numerical_grad, rel_error
 
 def make_agent(n_components=2, adv_norm="weighted", seed=0, **cfg):
     env_id = "ToyVec-v0" if n_components == 2 else "ToyOne-v0"
+    cfg.setdefault("dtype", "float64")  # finite differences need float64 networks
     config = PPOConfig(num_envs=2, num_steps=16, adv_norm=adv_norm, **cfg)
     envs = make_vector_env(lambda: gym.make(env_id), 2, n_components)
     weights = StaticWeights(np.full(n_components, 1.0 / n_components))
@@ -118,6 +119,8 @@ def test_invalid_config_names_the_value():
         PPOConfig(adv_norm="bogus")
     with pytest.raises(ValueError, match="num_steps"):
         PPOConfig(num_steps=0)
+    with pytest.raises(ValueError, match="'float16'"):
+        PPOConfig(dtype="float16")
 
 
 def test_rollout_masks_reset_steps_and_counts_only_real_steps():
@@ -159,3 +162,17 @@ def test_checkpoint_with_one_adam_array_per_parameter_still_loads():
     assert np.array_equal(b.optimizer.m[0], a.optimizer.m[0])
     assert np.array_equal(b.optimizer.v[0], a.optimizer.v[0])
     assert np.array_equal(b.flat_params, a.flat_params)
+
+
+def test_float32_networks_give_the_float64_loss_to_single_precision():
+    """The default float32 networks compute the same loss as float64 ones with the same
+    weights, to float32 rounding (the gradient checks above run in float64)."""
+    a, b = make_agent(dtype="float64"), make_agent(dtype="float32")
+    b.actor.load_state_dict(a.actor.state_dict())
+    b.critic.load_state_dict(a.critic.state_dict())
+    assert b.flat_params.dtype == np.float32
+    mb = random_minibatch(a, np.random.default_rng(0))
+    lam = np.array([0.5, 0.5])
+    la, lb = a.loss_and_grads(mb, lam), b.loss_and_grads(mb, lam)
+    assert lb["loss"] == pytest.approx(la["loss"], rel=1e-5)
+    np.testing.assert_allclose(b.flat_grads, a.flat_grads, rtol=1e-3, atol=1e-6)

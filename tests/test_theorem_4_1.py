@@ -120,7 +120,7 @@ from envs.vector import make_vector_env  # noqa: E402
 def _ppo(n_components, lam, adv_norm, seed=0):
     import gymnasium as gym
     env_id = "ToyVec-v0" if n_components == 2 else "ToyOne-v0"
-    cfg = PPOConfig(num_envs=3, num_steps=32, adv_norm=adv_norm, hidden=(16, 16))
+    cfg = PPOConfig(num_envs=3, num_steps=32, adv_norm=adv_norm, hidden=(16, 16), dtype="float64")
     envs = make_vector_env(lambda: gym.make(env_id), 3, n_components)
     return PPO(envs, StaticWeights(lam), cfg, seed=seed, total_steps=10_000)
 
