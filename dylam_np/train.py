@@ -152,6 +152,9 @@ def probe_env(env_id):
         raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: {e}")
     u = env.unwrapped
     dim = reward_dim(env)
+    # one step tells which info key flags success: "landed" (Lunar Lander), "goal" (soccer)
+    env.reset(seed=0)
+    step_info = env.step(env.action_space.sample())[4]
     info = {
         "reward_dim": dim,
         "reward_names": list(getattr(u, "reward_names", []) or
@@ -160,6 +163,7 @@ def probe_env(env_id):
                           if getattr(u, "reward_ranges", None) is not None else None),
         "discrete": isinstance(env.action_space, gym.spaces.Discrete),
         "continuous": isinstance(env.action_space, gym.spaces.Box),
+        "success_key": next((k for k in SUCCESS_KEYS if k in step_info), None),
     }
     env.close()
     return info
@@ -241,7 +245,7 @@ def resolve_config(args):
         "total_steps": args.total_steps or preset.get("total_steps", DEFAULTS["total_steps"]),
         "seed": seed,
         "checkpoint_every": args.checkpoint_every or 100_000,
-        "success_key": None,
+        "success_key": probe["success_key"],
     }
     config["out"] = args.out or os.path.join("runs", run_name(env_id, algo, weighting, seed))
     algo_cfg = algo_config(algo, args, saved=preset.get("algo_config"))
@@ -297,17 +301,6 @@ def build_agent(config):
         from .ddpg import DDPG
         agent = DDPG(envs, weighting, cfg, config["seed"], success_key)
     return agent
-
-
-def detect_success_key(env_id):
-    """``landed`` (Lunar Lander) or ``goal`` (soccer): the info key of the success flag."""
-    import gymnasium as gym
-    import envs  # noqa: F401
-    env = gym.make(env_id)
-    _, info = env.reset(seed=0)
-    _, _, _, _, info = env.step(env.action_space.sample())
-    env.close()
-    return next((k for k in SUCCESS_KEYS if k in info), None)
 
 
 # --------------------------------------------------------------------------- the loop
@@ -390,8 +383,6 @@ def main(argv=None):
     try:
         args = parser.parse_args(argv)
         config = resolve_config(args)
-        if not args.resume:
-            config["success_key"] = detect_success_key(config["env"])
     except UsageError as e:
         print(f"{parser.prog}: error: {e}", file=sys.stderr)
         return 2

@@ -105,7 +105,7 @@ def test_interrupt_then_resume_restores_step_weights_and_optimiser(tmp_path, mon
         ["lunar", "--total-steps", "6000", "--seed", "4", "--out", out, "--checkpoint-every",
          "100000"])
     config = train_cli.resolve_config(args)
-    config["success_key"] = "landed"
+    assert config["success_key"] == "landed"
     assert train_cli.train(config, quiet=True, stop=StopAfter(5)) is False
     saved = load_state(os.path.join(out, "checkpoint.npz"))
     step = int(saved["global_step"])
