@@ -13,7 +13,6 @@ firing near the ground hovers until the time limit (see docs/errata.md). ``--pol
 picks one of them; ``--gif FILE`` saves one episode of the first policy evaluated as an
 animation with matplotlib's Pillow writer.
 """
-import argparse
 import json
 import os
 import sys

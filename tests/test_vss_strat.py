@@ -242,7 +242,7 @@ def test_differential_drive_kinematics():
     env.reset(seed=0, options={"ball": (0.5, 0.5), "blue": [(0.0, 0.0, 0.0)]})
     for _ in range(5):
         env.step([-0.4, 0.4])
-    th0, unwrapped = env.robot_pose[2], 0.0
+    unwrapped = 0.0
     for _ in range(5):
         th_prev = env.robot_pose[2]
         env.step([-0.4, 0.4])
