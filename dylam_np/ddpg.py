@@ -230,24 +230,6 @@ def _rng_state(rng):
     return rng.bit_generator.state
 
 
-def _tracker_state(tracker):
-    """The partial episode sums of a ``runs.EpisodeTracker`` (for ``restore_rollout``)."""
-    state = {"original": tracker.original.copy(), "lengths": tracker.lengths.copy()}
-    if tracker.train is not None:  # allocated at the first step
-        state.update(train=tracker.train.copy(), comps=tracker.comps.copy(),
-                     has_original=bool(tracker.has_original))
-    return state
-
-
-def _load_tracker_state(tracker, state):
-    tracker.original = np.array(state["original"], dtype=np.float64)
-    tracker.lengths = np.array(state["lengths"], dtype=np.int64)
-    if "train" in state:
-        tracker.train = np.array(state["train"], dtype=np.float64)
-        tracker.comps = np.array(state["comps"], dtype=np.float64)
-        tracker.has_original = bool(state["has_original"])
-
-
 class DDPG:
     """DDPG with static or dynamic reward weights on a Gymnasium 1.x vector env.
 
@@ -472,7 +454,7 @@ class DDPG:
         }
         if self._obs is not None:
             state["rollout"] = {"obs": np.array(self._obs), "autoreset": self._autoreset.copy(),
-                                "tracker": _tracker_state(self.tracker)}
+                                "tracker": self.tracker.state_dict()}
         if include_replay:
             state["replay"] = self.replay.state_dict()
         return state
@@ -510,7 +492,7 @@ class DDPG:
             rollout = state["rollout"]
             self._obs = np.array(rollout["obs"])
             self._autoreset = np.array(rollout["autoreset"], dtype=bool)
-            _load_tracker_state(self.tracker, rollout["tracker"])
+            self.tracker.load_state_dict(rollout["tracker"])
         else:
             self._obs = None
             self._reset_seed = int(np.random.SeedSequence(

@@ -81,6 +81,22 @@ class EpisodeTracker:
             self.lengths[i] = 0
         return finished
 
+    def state_dict(self):
+        """The partial episode sums, to continue a rollout exactly (DDPG's resume)."""
+        state = {"original": self.original.copy(), "lengths": self.lengths.copy()}
+        if self.train is not None:  # allocated at the first step
+            state.update(train=self.train.copy(), comps=self.comps.copy(),
+                         has_original=bool(self.has_original))
+        return state
+
+    def load_state_dict(self, state):
+        self.original = np.array(state["original"], dtype=np.float64)
+        self.lengths = np.array(state["lengths"], dtype=np.int64)
+        if "train" in state:
+            self.train = np.array(state["train"], dtype=np.float64)
+            self.comps = np.array(state["comps"], dtype=np.float64)
+            self.has_original = bool(state["has_original"])
+
 
 def _fmt(x):
     if isinstance(x, (float, np.floating)):
