@@ -362,7 +362,7 @@ class DDPG:
     def _reset_envs(self, seed):
         self._obs, _ = self.envs.reset(seed=seed)
         self._autoreset[:] = False
-        self.tracker = EpisodeTracker(self.num_envs, self.tracker.success_key)
+        self.tracker.reset()
         self.noise.reset()
 
     def _env_step(self):

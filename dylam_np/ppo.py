@@ -202,7 +202,7 @@ class PPO:
         obs, _ = self.envs.reset(seed=int(seed))
         self.next_obs = np.asarray(obs, dtype=np.float64).reshape(self.cfg.num_envs, -1)
         self.next_done = np.zeros(self.cfg.num_envs, dtype=bool)
-        self.tracker = EpisodeTracker(self.cfg.num_envs, self.tracker.success_key)
+        self.tracker.reset()
 
     def act(self, obs, greedy=True):
         """Actions for a batch of observations: the most probable one, or a sample."""

@@ -38,9 +38,13 @@ class EpisodeTracker:
     def __init__(self, n_envs, success_key=None):
         self.n_envs = n_envs
         self.success_key = success_key
+        self.reset()
+
+    def reset(self):
+        """Forget every partial episode (after the environments are reset)."""
         self.train = self.comps = None
-        self.original = np.zeros(n_envs)
-        self.lengths = np.zeros(n_envs, dtype=np.int64)
+        self.original = np.zeros(self.n_envs)
+        self.lengths = np.zeros(self.n_envs, dtype=np.int64)
         self.has_original = None
 
     def _info_array(self, infos, key):
