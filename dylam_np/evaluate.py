@@ -13,21 +13,12 @@ firing near the ground hovers until the time limit (see docs/errata.md). ``--pol
 picks one of them; ``--gif FILE`` saves one episode of the first policy evaluated as an
 animation with matplotlib's Pillow writer.
 """
-import json
 import os
 import sys
 
 import numpy as np
 
-from .train import UsageError, _Parser, _positive_int, build_agent
-
-
-def _read_config(run_dir):
-    path = os.path.join(run_dir, "config.json")
-    if not os.path.isfile(path):
-        raise UsageError(f"{run_dir!r} has no config.json (is it a run directory?)")
-    with open(path) as f:
-        return json.load(f)
+from .train import UsageError, _Parser, _positive_int, build_agent, read_run_config
 
 
 def load_policy(run_dir):
@@ -36,7 +27,7 @@ def load_policy(run_dir):
     ckpt = os.path.join(run_dir, "checkpoint.npz")
     if not os.path.isfile(ckpt):
         raise UsageError(f"{run_dir!r} has no checkpoint.npz (is it a run directory?)")
-    config = _read_config(run_dir)
+    config = read_run_config(run_dir)
     agent = build_agent(dict(config, algo_config=dict(config["algo_config"], num_envs=1)))
     agent.load_state_dict(load_state(ckpt))
     agent.envs.close()
@@ -115,7 +106,7 @@ def main(argv=None):
     p.add_argument("--gif", metavar="FILE", help="save one episode as an animated GIF")
     try:
         args = p.parse_args(argv)
-        algo = _read_config(args.run_dir).get("algo")
+        algo = read_run_config(args.run_dir).get("algo")
         modes = {"greedy": [True], "sampled": [False], "both": [True, False]}[args.policy]
         if algo == "ddpg":
             if args.policy == "sampled":

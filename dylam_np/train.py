@@ -171,14 +171,22 @@ def probe_env(env_id):
 
 # --------------------------------------------------------------------------- configuration
 
+def read_run_config(run_dir):
+    """The ``config.json`` of a run directory; UsageError if there is none."""
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.isfile(path):
+        raise UsageError(f"{run_dir!r} has no config.json (is it a run directory?)")
+    with open(path) as f:
+        return json.load(f)
+
+
 def resolve_config(args):
     """Turn the command line into a full, validated run configuration (writes nothing)."""
     if args.resume:
         path = os.path.join(args.resume, "checkpoint.npz")
         if not os.path.isfile(path):
             raise UsageError(f"--resume {args.resume!r}: no checkpoint.npz in that directory")
-        with open(os.path.join(args.resume, "config.json")) as f:
-            config = json.load(f)
+        config = read_run_config(args.resume)
         if args.total_steps:
             config["total_steps"] = args.total_steps
         config["out"] = args.resume
