@@ -6,6 +6,7 @@ Examples::
     python -m dylam_np.train lunar --weighting scalar       # plain PPO, the thesis's baseline
     python -m dylam_np.train lunar --weighting static --weights 0.1,0.1,...
     python -m dylam_np.train soccer                         # DDPG + DyLam on VSSStrat
+    python -m dylam_np.train soccer --set actor_lr=3e-4 --set critic_hidden=256,256
     python -m dylam_np.train --env my_pkg:MyEnv-v0 --ranges=-1:0,0:1
     python -m dylam_np.train --resume runs/LunarLanderStrat-v0__ppo__dylam__1
 
@@ -74,6 +75,9 @@ def build_parser():
     p.add_argument("--queue-len", type=_positive_int, help="DyLam reward queue length E")
     p.add_argument("--adv-norm", choices=("weighted", "joint", "none"),
                    help="PPO advantage normalisation (default weighted)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set one field of the algorithm's config (PPOConfig or DDPGConfig), "
+                        "e.g. actor_lr=3e-4 or hidden=128,128; repeatable")
     p.add_argument("--checkpoint-every", type=_positive_int, default=None,
                    help="steps between checkpoints (default 100000)")
     p.add_argument("--out", help="run directory (default runs/<env>__<algo>__<weighting>__<seed>)")
@@ -119,6 +123,50 @@ def parse_ranges(text):
         r_min.append(lo)
         r_max.append(hi)
     return r_min, r_max
+
+
+def parse_set(items, config_class):
+    """``["actor_lr=3e-4", "critic_hidden=128,128"]`` -> typed values for ``config_class``.
+
+    Each value is read by the type of the field's annotation: tuples as comma-separated
+    integers, bools as true/false, ``none`` for a field whose default is None.
+    """
+    import dataclasses
+    fields = {f.name: f for f in dataclasses.fields(config_class)}
+    values = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep:
+            raise UsageError(f"--set expects KEY=VALUE, got {item!r}")
+        if key not in fields:
+            raise UsageError(f"--set: {config_class.__name__} has no field {key!r}; valid: "
+                             + ", ".join(sorted(fields)))
+        f = fields[key]
+        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
+        try:
+            if text.strip().lower() == "none" and f.default is None:
+                value = None
+            elif kind == "tuple":
+                value = [_positive_int(x) for x in text.split(",")]
+            elif kind == "bool":
+                if text.strip().lower() not in ("true", "false", "1", "0"):
+                    raise ValueError
+                value = text.strip().lower() in ("true", "1")
+            elif kind == "int":
+                value = int(text.replace("_", ""))
+            elif kind == "float":
+                value = float(text)
+                if not math.isfinite(value):
+                    raise ValueError
+            else:
+                value = text
+        except (ValueError, argparse.ArgumentTypeError):
+            expect = {"tuple": "comma-separated positive integers", "bool": "true or false",
+                      "int": "an integer", "float": "a finite number"}.get(kind, kind)
+            raise UsageError(f"--set {key}: expected {expect}, got {text!r}")
+        values[key] = value
+    return values
 
 
 def run_name(env_id, algo, weighting, seed):
@@ -183,6 +231,9 @@ def read_run_config(run_dir):
 def resolve_config(args):
     """Turn the command line into a full, validated run configuration (writes nothing)."""
     if args.resume:
+        if args.set:
+            raise UsageError("--set cannot change a saved run's hyperparameters; --resume "
+                             "continues it as it was configured")
         path = os.path.join(args.resume, "checkpoint.npz")
         if not os.path.isfile(path):
             raise UsageError(f"--resume {args.resume!r}: no checkpoint.npz in that directory")
@@ -276,6 +327,7 @@ def algo_config(algo, args=None, saved=None):
             values["num_envs"] = args.num_envs
         if getattr(args, "adv_norm", None) and algo == "ppo":
             values["adv_norm"] = args.adv_norm
+        values.update(parse_set(getattr(args, "set", None) or [], Config))
     try:
         return Config(**values)
     except (TypeError, ValueError) as e:

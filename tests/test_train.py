@@ -191,6 +191,13 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (["lunar", "--tau", "1.0"], "--tau must be in [0, 1), got 1.0"),
     (["--env", "CartPole-v1"], "returns a scalar reward"),
     ([], "name a preset"),
+    (TOY + ["--set", "lr"], "--set expects KEY=VALUE, got 'lr'"),
+    (TOY + ["--set", "nope=1"], "PPOConfig has no field 'nope'; valid: adam_eps, adv_norm,"),
+    (TOY + ["--set", "learning_rate=fast"], "--set learning_rate: expected a finite number, got 'fast'"),
+    (TOY + ["--set", "hidden=8,0"], "expected comma-separated positive integers, got '8,0'"),
+    (TOY + ["--set", "clip_vloss=maybe"], "--set clip_vloss: expected true or false"),
+    (TOY + ["--set", "adv_norm=both"], "adv_norm must be one of"),
+    (["soccer", "--set", "gamma=2"], "gamma must be in [0, 1], got 2.0"),
 ])
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(argv, message, tmp_path, capsys):
     out = tmp_path / "never"
@@ -219,6 +226,21 @@ def test_negative_ranges_parse_and_module_form_trains(tmp_path):
     with open(os.path.join(out, "config.json")) as f:
         config = json.load(f)
     assert config["ranges"] == [[-1.0, -1.5], [0.0, -0.5]] and config["algo"] == "ppo"
+
+
+def test_set_reaches_the_saved_config_and_the_networks(tmp_path, capsys):
+    out = str(tmp_path / "toy")
+    _train(TOY + ["--set", "hidden=5,3", "--set", "learning_rate=1e-3", "--set",
+                  "clip_vloss=false", "--out", out])
+    import json
+    with open(os.path.join(out, "config.json")) as f:
+        algo = json.load(f)["algo_config"]
+    assert algo["hidden"] == [5, 3] and algo["learning_rate"] == 1e-3
+    assert algo["clip_vloss"] is False
+    actor = load_state(os.path.join(out, "checkpoint.npz"))["actor"]
+    assert [actor[f"{i}.W"].shape for i in range(3)] == [(3, 5), (5, 3), (3, 2)]
+    assert train_cli.main(["--resume", out, "--set", "hidden=4,4"]) == 2
+    assert "--set cannot change a saved run" in capsys.readouterr().err
 
 
 def test_existing_run_is_not_overwritten(tmp_path, capsys):
