@@ -39,10 +39,15 @@ PRESETS = {
         "total_steps": 1_000_000,
         "tau": 0.0,
         "queue_len": 10,
-        # Table 2 decays the exploration sigma every 3000 gradient updates, sized for runs of
-        # 8M+ steps; at this budget sigma would stay above 0.35 (OU spread ~1.9 sigma, i.e.
-        # mostly noise). Ten times faster reaches the 0.15 floor after ~50k updates.
-        "algo_config": {"sigma_decay_every": 300},
+        # Sized for ~10 minutes per 1M-step run on one CPU core (docs/errata.md 19, 20):
+        # * Table 2 decays the exploration sigma every 3000 gradient updates, sized for runs
+        #   of 8M+ steps; at this budget sigma would stay above 0.35 (OU spread ~1.9 sigma,
+        #   i.e. mostly noise). Ten times faster reaches the 0.15 floor after ~50k updates.
+        # * 2 x 128 networks make ~2.5x the updates per second of 2 x 256;
+        # * Table 2's learning rates (1e-4 both) left DyLam and Balanced below a goal score
+        #   of 0.25 after 1M steps; 3e-4 (actor) and 1e-3 (critic) score from ~300k steps.
+        "algo_config": {"sigma_decay_every": 300, "actor_hidden": (128, 128),
+                        "critic_hidden": (128, 128), "actor_lr": 3e-4, "critic_lr": 1e-3},
     },
 }
 DEFAULTS = {"total_steps": 1_000_000, "tau": 0.995, "queue_len": 10, "seed": 1}
