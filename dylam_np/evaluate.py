@@ -28,9 +28,11 @@ def load_policy(run_dir):
     if not os.path.isfile(ckpt):
         raise UsageError(f"{run_dir!r} has no checkpoint.npz (is it a run directory?)")
     config = read_run_config(run_dir)
+    # one env is enough to build the networks; only the actor is loaded, because the rest
+    # of a checkpoint (OU noise, rollout, replay) is shaped for the training envs
     agent = build_agent(dict(config, algo_config=dict(config["algo_config"], num_envs=1)))
-    agent.load_state_dict(load_state(ckpt))
     agent.envs.close()
+    agent.actor.load_state_dict(load_state(ckpt)["actor"])
     return config, agent
 
 

@@ -243,6 +243,33 @@ def test_set_reaches_the_saved_config_and_the_networks(tmp_path, capsys):
     assert "--set cannot change a saved run" in capsys.readouterr().err
 
 
+def test_evaluate_a_ddpg_run_uses_its_trained_actor(tmp_path, capsys):
+    """A DDPG run trained with 4 envs evaluates with 1 (its noise state has 4 rows), and the
+    evaluated policy is the checkpoint's actor, not a fresh one."""
+    from dylam_np import evaluate
+    out = str(tmp_path / "cont")
+    _train(["--env", "tests.toy_envs:ToyCont-v0", "--total-steps", "400", "--set",
+            "learning_starts=100", "--set", "batch_size=32", "--out", out])
+    config, agent = evaluate.load_policy(out)
+    saved = load_state(os.path.join(out, "checkpoint.npz"))["actor"]
+    for key, value in agent.actor.state_dict().items():
+        assert np.array_equal(value, saved[key]), key
+    obs = np.linspace(-1, 1, 2 * agent.obs_dim).reshape(2, -1)
+    fresh = train_cli.build_agent(dict(config, algo_config=dict(config["algo_config"], num_envs=1)))
+    assert not np.allclose(agent.act(obs), fresh.act(obs))
+    assert evaluate.main([out, "--episodes", "2"]) == 0
+    assert "greedy policy, 2 episodes" in capsys.readouterr().out
+
+
+def test_save_gif_writes_the_rendered_frames(tmp_path):
+    from PIL import Image
+    from dylam_np.evaluate import save_gif
+    path = save_gif("dylam/VSSStrat-v0", lambda obs: np.ones((1, 2)), str(tmp_path / "a.gif"),
+                    seed=0, max_frames=6)
+    with Image.open(path) as gif:
+        assert (gif.n_frames, gif.size) == (6, (760, 600))  # the reset frame and 5 steps
+
+
 def test_existing_run_is_not_overwritten(tmp_path, capsys):
     out = str(tmp_path / "toy")
     _train(TOY + ["--out", out])
