@@ -187,12 +187,17 @@ class Run:
         for f in (self.metrics, self.weights, self.losses):
             f.close()
 
-    def progress_line(self, step, total_steps, weights):
-        """``steps, steps/s, mean original return (last 100), success rate, lambda``."""
+    def progress_line(self, step, total_steps, weights, updates=None):
+        """``steps, steps/s, [updates/s,] mean original return (last 100), success rate,
+        lambda``. Rates are since the first call; ``updates`` is the agent's count of
+        gradient steps (DDPG), shown as updates per second when given."""
         now = time.perf_counter()
         if self._step0 is None:
-            self._step0, self._t0 = step, now
-        sps = (step - self._step0) / max(now - self._t0, 1e-9)
+            self._step0, self._t0, self._updates0 = step, now, updates
+        elapsed = max(now - self._t0, 1e-9)
+        sps = (step - self._step0) / elapsed
+        ups = (f" | {(updates - self._updates0) / elapsed:6.0f} updates/s"
+               if updates is not None and self._updates0 is not None else "")
         if self.recent:
             orig = [e["original_return"] for e in self.recent]
             ret = np.mean(orig) if not np.isnan(orig[0]) else np.mean(
@@ -204,5 +209,5 @@ class Run:
             ret_s, succ_s = "     n/a", "  n/a"
         w = " ".join(f"{x:.2f}" for x in weights)
         label = {"landed": "landed", "goal": "goal"}.get(self.success_key, "success")
-        return (f"step {step:>9,}/{total_steps:,} | {sps:7.0f} steps/s | return(100) {ret_s} | "
+        return (f"step {step:>9,}/{total_steps:,} | {sps:7.0f} steps/s{ups} | return(100) {ret_s} | "
                 f"{label} {succ_s} | lambda [{w}]")

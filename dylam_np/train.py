@@ -417,8 +417,8 @@ def train(config, resume=False, quiet=False, stop=None):
                 next_ckpt += every
             now = time.perf_counter()
             if not quiet and (now - last_print > 2.0 or agent.global_step >= total):
-                print(run.progress_line(agent.global_step, total, agent.weighting.weights),
-                      flush=True)
+                print(run.progress_line(agent.global_step, total, agent.weighting.weights,
+                                        getattr(agent, "n_updates", None)), flush=True)
                 last_print = now
     finally:
         save_state(run.checkpoint_path, agent.state_dict())

@@ -261,6 +261,17 @@ def test_evaluate_a_ddpg_run_uses_its_trained_actor(tmp_path, capsys):
     assert "greedy policy, 2 episodes" in capsys.readouterr().out
 
 
+def test_ddpg_progress_shows_updates_per_second(tmp_path, capsys):
+    argv = ["--env", "tests.toy_envs:ToyCont-v0", "--total-steps", "400", "--set",
+            "learning_starts=100", "--set", "batch_size=32", "--out", str(tmp_path / "c")]
+    assert train_cli.main(argv) == 0
+    line = [x for x in capsys.readouterr().out.splitlines() if x.startswith("step ")][-1]
+    assert " steps/s | " in line and " updates/s | " in line, line
+    assert train_cli.main(TOY + ["--out", str(tmp_path / "p")]) == 0  # PPO: no update count
+    line = [x for x in capsys.readouterr().out.splitlines() if x.startswith("step ")][-1]
+    assert " steps/s | " in line and "updates/s" not in line, line
+
+
 def test_save_gif_writes_the_rendered_frames(tmp_path):
     from PIL import Image
     from dylam_np.evaluate import save_gif
