@@ -49,6 +49,16 @@ PRESETS = {
         "algo_config": {"sigma_decay_every": 300, "actor_hidden": (128, 128),
                         "critic_hidden": (128, 128), "actor_lr": 3e-4, "critic_lr": 1e-3},
     },
+    # Table 2 as printed: its six-layer networks, 5M replay, 100k warm-up, 20 environment
+    # steps per gradient step, learning rates 1e-4, DyLam's soft update 0.99999, and the
+    # ~8M steps of the thesis's soccer curves. Hours per run on a CPU; here for fidelity.
+    "soccer-table2": {
+        "env": "dylam/VSSStrat-v0",
+        "total_steps": 8_000_000,
+        "tau": 0.99999,
+        "queue_len": 10,
+        "algo_config": "table2",
+    },
 }
 DEFAULTS = {"total_steps": 1_000_000, "tau": 0.995, "queue_len": 10, "seed": 1}
 SUCCESS_KEYS = ("landed", "goal")
@@ -249,7 +259,8 @@ def resolve_config(args):
         return config
 
     if args.preset is None and args.env is None:
-        raise UsageError("name a preset (lunar, soccer) or an environment with --env GYM_ID")
+        raise UsageError(f"name a preset ({', '.join(sorted(PRESETS))}) or an environment "
+                         "with --env GYM_ID")
     preset = PRESETS.get(args.preset, {})
     env_id = args.env or preset["env"]
     weighting = args.weighting or "dylam"
@@ -312,7 +323,11 @@ def resolve_config(args):
         "success_key": probe["success_key"],
     }
     config["out"] = args.out or os.path.join("runs", run_name(env_id, algo, weighting, seed))
-    algo_cfg = algo_config(algo, args, saved=preset.get("algo_config"))
+    saved = preset.get("algo_config")
+    if saved == "table2":
+        from .ddpg import table2_preset
+        saved = table2_preset().to_dict()
+    algo_cfg = algo_config(algo, args, saved=saved)
     config["algo_config"] = algo_cfg.to_dict()
     if os.path.isfile(os.path.join(config["out"], "checkpoint.npz")):
         raise UsageError(f"{config['out']!r} already holds a run; continue it with --resume "

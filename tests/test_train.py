@@ -281,6 +281,15 @@ def test_save_gif_writes_the_rendered_frames(tmp_path):
         assert (gif.n_frames, gif.size) == (6, (760, 600))  # the reset frame and 5 steps
 
 
+def test_soccer_table2_preset_is_table_2(tmp_path):
+    from dylam_np.ddpg import table2_preset
+    config = train_cli.resolve_config(train_cli.build_parser().parse_args(
+        ["soccer-table2", "--out", str(tmp_path / "t2")]))
+    assert config["algo_config"] == table2_preset().to_dict()
+    assert (config["tau"], config["queue_len"], config["algo"]) == (0.99999, 10, "ddpg")
+    assert config["algo_config"]["critic_hidden"] == (512, 512, 1024, 512, 512)
+
+
 def test_existing_run_is_not_overwritten(tmp_path, capsys):
     out = str(tmp_path / "toy")
     _train(TOY + ["--out", out])
