@@ -8,9 +8,10 @@ Runs DyLam (the soccer preset, tau 0), Balanced (Table 1's 0.25 each) and, unles
 nothing), each for the same ``--total-steps`` and seeds, ``--workers`` at a time. Each run
 is the real command line in its own process and run directory ``OUT/<experiment>__<seed>``,
 managed by ``dylam_np.sweep.run_jobs``: finished runs are skipped, interrupted ones resumed,
-so rerunning only reprints and redraws. The default budget, 1M steps, is one run's worth of
-about 30 minutes on the 2-core reference machine (the DDPG soccer loop makes roughly 500-700
-environment steps per second on one idle core; the 10,000-step warm-up is faster).
+so rerunning only reprints and redraws. The default budget, 1M steps (the ``soccer``
+preset's), takes about 12 minutes per run on the 2-core reference machine with two runs at
+a time (1,300-1,400 environment steps and ~330 gradient updates per second each), inside
+issue 5's limit of 30 minutes per run; the whole benchmark about an hour.
 
 Prints per run:
 
@@ -88,7 +89,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     p.add_argument("--total-steps", type=int, default=1_000_000,
-                   help="environment steps per run (default 1M: about 30 min per run)")
+                   help="environment steps per run (default 1M: about 12 min per run)")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--with-move-null", action=argparse.BooleanOptionalAction, default=True,
                    help="also run Move_null (default on)")
