@@ -39,7 +39,7 @@ PRESETS = {
         "total_steps": 1_000_000,
         "tau": 0.0,
         "queue_len": 10,
-        # Sized for ~10 minutes per 1M-step run on one CPU core (docs/errata.md 19, 20):
+        # Sized for ~12 minutes per 1M-step run, two runs on two cores (docs/errata.md 19, 20):
         # * Table 2 decays the exploration sigma every 3000 gradient updates, sized for runs
         #   of 8M+ steps; at this budget sigma would stay above 0.35 (OU spread ~1.9 sigma,
         #   i.e. mostly noise). Ten times faster reaches the 0.15 floor after ~50k updates.
