@@ -10,7 +10,7 @@ is the real command line in its own process and run directory ``OUT/<experiment>
 managed by ``dylam_np.sweep.run_jobs``: finished runs are skipped, interrupted ones resumed,
 so rerunning only reprints and redraws. The default budget, 1M steps (the ``soccer``
 preset's), takes about 12 minutes per run on the 2-core reference machine with two runs at
-a time (1,300-1,400 environment steps and ~330 gradient updates per second each), inside
+a time (1,300-1,500 environment steps and 320-370 gradient updates per second each), inside
 issue 5's limit of 30 minutes per run; the whole benchmark about an hour.
 
 Prints per run:
