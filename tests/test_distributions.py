@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dylam_np.distributions import Categorical, log_softmax
-from tests.gradcheck import check_grads, numerical_grad
+from dylam_np.gradcheck import check_grads, numerical_grad
 
 TORCH_TOL = 1e-10
 

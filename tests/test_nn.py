@@ -13,7 +13,7 @@ import pytest
 
 from dylam_np.nn import (SQRT2, MLP, Linear, ReLU, Tanh, hard_update, load_state, orthogonal,
                          save_state, soft_update)
-from tests.gradcheck import check_grads, numerical_grad
+from dylam_np.gradcheck import check_grads, numerical_grad
 
 DEPTHS = [[3, 1], [4, 7, 2], [5, 8, 8, 6, 3]]
 TORCH_TOL = 1e-10

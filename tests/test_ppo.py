@@ -8,7 +8,7 @@ from dylam_np.ppo import (PPO, PPOConfig, clipped_surrogate, clipped_value_loss,
                           weighted_advantage)
 from dylam_np.weighting import StaticWeights
 from envs.vector import make_vector_env
-from tests.gradcheck import numerical_grad, rel_error
+from dylam_np.gradcheck import numerical_grad, rel_error
 
 
 def make_agent(n_components=2, adv_norm="weighted", seed=0, **cfg):

@@ -1,4 +1,4 @@
-"""Centred finite differences in float64 and the CS231n relative error, for the gradient tests.
+"""Gradient checks: centred finite differences in float64 and the CS231n relative error.
 
 The stencil. We use the fourth-order centred difference
 
