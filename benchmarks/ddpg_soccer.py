@@ -45,9 +45,10 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.plots import load_csv, plot_groups, plot_weights_mean  # noqa: E402
-from dylam_np.sweep import (GOAL_WINDOW, SWEEPS, make_jobs, mean_stderr,  # noqa: E402
-                            read_invocations, run_jobs, run_state)
+from dylam_np.experiments import GOAL_WINDOW, SWEEPS  # noqa: E402
+from dylam_np.plots import plot_groups, plot_weights_mean  # noqa: E402
+from dylam_np.run_dir import load_csv, read_invocations, run_state  # noqa: E402
+from dylam_np.sweep import make_jobs, mean_stderr, run_jobs  # noqa: E402
 
 EXPERIMENTS = {e.name: e for e in SWEEPS["soccer-grid"]}
 

@@ -71,7 +71,7 @@ def uniform_random(env, rng):
 
 
 class OUNoise:
-    """DDPG's exploration noise alone (NOTES Section 3: theta 0.15, sigma 0.8), restarted per episode."""
+    """DDPG's exploration noise alone (Table 2: theta 0.15, sigma 0.8), restarted per episode."""
 
     def __init__(self, theta=0.15, sigma=0.8):
         self.theta, self.sigma, self.x, self.t = theta, sigma, np.zeros(2), -1

@@ -21,7 +21,8 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.plots import load_csv, plot_groups, plot_weights_mean, running_mean  # noqa: E402
+from dylam_np.plots import plot_groups, plot_weights_mean, running_mean  # noqa: E402
+from dylam_np.run_dir import load_csv  # noqa: E402
 
 
 def run_one(out_dir, weighting, seed, total_steps, extra):

@@ -14,14 +14,16 @@ mark the target networks. For a minibatch of ``B`` transitions ``(s_i, a_i, r_i,
 * actor loss, Eq. (4.11):      ``L_mu = -1/B sum_i sum_j lambda_j Q_j(s_i, mu(s_i))``, whose
   gradient is ``-1/B sum_i sum_j lambda_j grad_a Q_j(s_i, a)|_{a = mu(s_i)} grad_theta mu(s_i)``
   (Eq. 2.11 with the weighted sum of heads in place of the single Q)
-* targets, Section 2.5:        ``w' <- tau w + (1 - tau) w'``, ``theta' <- tau theta + (1 - tau) theta'``
+* targets, Section 2.5:        ``w' <- rho w + (1 - rho) w'``, ``theta' <- rho theta + (1 - rho) theta'``
+  with ``rho = soft_update_rate`` (the thesis writes tau, which this project keeps for the
+  smoothing of Eq. 4.5)
 
 Pseudocode of one gradient step (``DDPG.update``)
 -------------------------------------------------
 1. sample a minibatch from the replay buffer ``D``;
 2. one Adam step on ``L_Q`` (the critic);
 3. ``lambda <- weighting.update()`` -- DyLam's Eqs. (4.5)-(4.7), between the critic and the
-   actor update, once per gradient step (NOTES section 3);
+   actor update, once per gradient step (``docs/errata.md`` item 6);
 4. one Adam step on ``L_mu`` (the actor), reading ``grad_a Q`` from the critic's *input*
    gradient without touching the critic's parameter gradients;
 5. soft-update both target networks.
@@ -48,7 +50,7 @@ step is not a transition and is not stored; a time-limit truncation is stored wi
 ``terminated = False``, so its target is bootstrapped (the thesis code treated it as terminal).
 """
 import copy
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -56,11 +58,11 @@ from .buffers import ReplayBuffer
 from .nn import MLP, SQRT2, soft_update
 from .noise import OrnsteinUhlenbeckNoise, SigmaSchedule
 from .optim import Adam, clip_grad_norm
-from .runs import EpisodeTracker
+from .agent import Agent, AgentConfig
 
 
 @dataclass
-class DDPGConfig:
+class DDPGConfig(AgentConfig):
     """Hyperparameters of DDPG with reward weighting (defaults: a small CPU-sized task)."""
 
     actor_hidden: tuple = (256, 256)
@@ -75,9 +77,10 @@ class DDPGConfig:
     """Adam's epsilon (PyTorch's default, as in the author code)."""
     gamma: float = 0.95
     """Discount factor (Table 2)."""
-    tau: float = 0.005
-    """Fraction of the online network taken by each soft target update, theta' <- tau theta
-    + (1 - tau) theta'. Table 2's "soft update 0.995" is what the target keeps, 1 - tau."""
+    soft_update_rate: float = 0.005
+    """rho, the fraction of the online network taken by each soft target update, theta' <-
+    rho theta + (1 - rho) theta' (the thesis's tau of Section 2.5). Table 2's "soft update
+    0.995" is what the target keeps, 1 - rho."""
     batch_size: int = 256
     """Minibatch size of each gradient step (Table 2)."""
     buffer_size: int = 500_000
@@ -124,35 +127,26 @@ class DDPGConfig:
         self.critic_hidden = tuple(int(h) for h in self.critic_hidden)
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
-        if not 0.0 < self.tau <= 1.0:
-            raise ValueError(f"tau must be in (0, 1], got {self.tau}")
-        for name in ("batch_size", "buffer_size", "env_steps_per_update",
-                     "vector_steps_per_iteration", "num_envs", "sigma_decay_every"):
-            if int(getattr(self, name)) != getattr(self, name) or getattr(self, name) < 1:
-                raise ValueError(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        if not 0.0 < self.soft_update_rate <= 1.0:
+            raise ValueError(f"soft_update_rate must be in (0, 1], got {self.soft_update_rate}")
+        self.check(("batch_size", "buffer_size", "env_steps_per_update",
+                    "vector_steps_per_iteration", "num_envs", "sigma_decay_every"))
         if self.learning_starts < 0:
             raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
-        if self.dtype not in ("float64", "float32"):
-            raise ValueError(f"dtype must be 'float64' or 'float32', got {self.dtype!r}")
-
-    def to_dict(self):
-        return asdict(self)
 
 
 def table2_preset(**overrides):
     """Table 2's DDPG hyperparameters (rSoccer): GPU-sized networks and replay.
 
     Actor 256x256x512x512x256 (ReLU) then tanh; critic 512x512x1024x512x512 (ReLU) then N
-    linear heads; replay 5M, 100k transitions before training, 4 envs, 20 environment steps
-    per gradient step, and the other values as ``DDPGConfig``'s defaults. DyLam's own
-    parameters (reward queue 10, smoothing 0.99999) belong to ``weighting.DyLam``.
+    linear heads; replay 5M, 100k transitions before training, 20 environment steps per
+    gradient step; every other value of Table 2 (learning rates, gamma, soft update, batch,
+    4 envs, the noise schedule) is already ``DDPGConfig``'s default. DyLam's own parameters
+    (reward queue 10, smoothing 0.99999) belong to ``weighting.DyLam``.
     """
     values = dict(actor_hidden=(256, 256, 512, 512, 256),
                   critic_hidden=(512, 512, 1024, 512, 512),
-                  actor_lr=1e-4, critic_lr=1e-4, gamma=0.95, tau=1.0 - 0.995, batch_size=256,
-                  buffer_size=5_000_000, learning_starts=100_000, env_steps_per_update=20,
-                  num_envs=4, noise_theta=0.15, noise_mu=0.0, sigma_init=0.8,
-                  sigma_decay=0.99, sigma_decay_every=3000, sigma_min=0.15)
+                  buffer_size=5_000_000, learning_starts=100_000, env_steps_per_update=20)
     values.update(overrides)
     return DDPGConfig(**values)
 
@@ -212,25 +206,7 @@ def actor_loss_and_grad(actor, critic, obs, lam):
 # The agent
 # --------------------------------------------------------------------------------------
 
-def _single_info(infos, i):
-    """Environment ``i``'s entries of a Gymnasium vector-env info dict (``"_key"`` masks)."""
-    out = {}
-    for key, value in infos.items():
-        if key.startswith("_"):
-            continue
-        mask = infos.get("_" + key)
-        if mask is not None and not mask[i]:
-            continue
-        item = _single_info(value, i) if isinstance(value, dict) else value[i]
-        out[key] = item.item() if isinstance(item, np.generic) else item
-    return out
-
-
-def _rng_state(rng):
-    return rng.bit_generator.state
-
-
-class DDPG:
+class DDPG(Agent):
     """DDPG with static or dynamic reward weights on a Gymnasium 1.x vector env.
 
     ``envs`` is a ``gymnasium.vector.VectorEnv`` with a 1-D ``Box`` observation and a
@@ -238,25 +214,16 @@ class DDPG:
     returns rewards of shape ``(K, N)`` (or ``(K,)`` when ``N = 1``); ``weighting`` is a
     ``StaticWeights`` or ``DyLam`` with ``N`` components.
 
-    ``seed`` seeds three independent ``numpy`` Generators (spawned from one SeedSequence):
-    network initialisation, exploration noise and replay sampling; the envs are reset with
-    ``seed`` on the first ``iterate``. The same seed gives the same numbers, bit for bit.
-    ``success_key`` names the info flag of a successful episode (e.g. ``"goal"``).
-
-    Attributes read by the command line: ``global_step`` (environment transitions summed
-    over the K envs; the reset steps of the autoreset are not counted, as in ``PPO``),
-    ``n_updates`` (gradient steps), ``loss_names`` (the keys ``iterate`` returns).
-    ``pop_episodes`` gives the finished episodes as ``runs.EpisodeTracker`` makes them
-    (``step``, ``returns``, ``train_returns``, ``original_return``, ``length``,
-    ``success``) plus ``info``, the final step's info dict of that env; ``pop_weights`` the
-    ``(global_step, weights)`` pairs recorded once per iteration that made a gradient step.
+    The constructor and the attributes are those of ``agent.Agent`` (seeding explained
+    there); ``pop_weights`` has one record per iteration that made a gradient step.
     """
 
     loss_names = ("critic_loss", "actor_loss", "q_mean", "sigma", "updates", "buffer_size")
+    monitored_losses = ("critic_loss", "actor_loss", "q_mean")
 
-    def __init__(self, envs, weighting, config=None, seed=0, success_key=None):
-        self.config = config = DDPGConfig() if config is None else config
-        self.envs, self.weighting, self.seed = envs, weighting, int(seed)
+    def __init__(self, envs, weighting, config=None, seed=0, total_steps=None, success_key=None):
+        config = DDPGConfig() if config is None else config
+        super().__init__(envs, weighting, config, seed, total_steps, success_key)
         mode = getattr(envs, "metadata", {}).get("autoreset_mode")
         if mode is not None and str(getattr(mode, "value", mode)) != "NextStep":
             raise ValueError(f"DDPG expects next-step autoreset, the envs use {mode}")
@@ -266,9 +233,8 @@ class DDPG:
                              f"{obs_space} and {act_space}")
         if not (np.all(np.isfinite(act_space.low)) and np.all(np.isfinite(act_space.high))):
             raise ValueError(f"the action space needs finite bounds, got {act_space}")
-        self.num_envs = K = envs.num_envs
+        K, N = self.num_envs, self.n_components
         self.obs_dim, self.action_dim = obs_space.shape[0], act_space.shape[0]
-        self.n_components = N = weighting.n
         self.action_low = np.asarray(act_space.low, dtype=np.float64)
         self.action_high = np.asarray(act_space.high, dtype=np.float64)
         self.dtype = np.dtype(config.dtype)
@@ -298,16 +264,12 @@ class DDPG:
                                             sigma=config.sigma_init, mu=config.noise_mu,
                                             rng=self.noise_rng)
 
-        self.global_step = 0
         self.n_updates = 0
         self._update_credit = 0  # stored transitions not yet spent on gradient steps
-        self.episodes = []
-        self.weight_updates = []
         # rollout state: the envs are reset lazily, on the first iterate()
         self._obs = None
         self._reset_seed = self.seed
         self._autoreset = np.zeros(K, dtype=bool)
-        self.tracker = EpisodeTracker(K, success_key)
 
     # ---- acting --------------------------------------------------------------------
 
@@ -347,15 +309,15 @@ class DDPG:
             clip_grad_norm(self.critic.grads(), cfg.max_grad_norm)
         self.critic_opt.step()
 
-        lam = self.weighting.update()  # Eqs. (4.5)-(4.7): between critic and actor (NOTES 3)
+        lam = self.weighting.update()  # Eqs. (4.5)-(4.7): between critic and actor update
 
         actor_loss = actor_loss_and_grad(self.actor, self.critic, batch["obs"], lam)
         if cfg.max_grad_norm is not None:
             clip_grad_norm(self.actor.grads(), cfg.max_grad_norm)
         self.actor_opt.step()
 
-        soft_update(self.critic_target, self.critic, cfg.tau)
-        soft_update(self.actor_target, self.actor, cfg.tau)
+        soft_update(self.critic_target, self.critic, cfg.soft_update_rate)
+        soft_update(self.actor_target, self.actor, cfg.soft_update_rate)
         self.n_updates += 1
         return critic_loss, actor_loss, q_mean
 
@@ -381,16 +343,9 @@ class DDPG:
         terminated, truncated = np.asarray(terminated, bool), np.asarray(truncated, bool)
 
         valid = ~self._autoreset  # the reset step of a next-step autoreset is no transition
-        self.global_step += int(valid.sum())
+        self.record_step(reward, terminated, truncated, infos, valid)
         self.replay.add(obs[valid], action[valid], reward[valid], next_obs[valid],
                         terminated[valid])
-        ended = np.flatnonzero((terminated | truncated) & valid)
-        finished = self.tracker.step(reward, terminated, truncated, infos, valid,
-                                     self.global_step)
-        for i, episode in zip(ended, finished):  # the tracker reports them in env order
-            episode["info"] = _single_info(infos, i)
-            self.weighting.add_episode(episode["train_returns"])  # the reward queue RQ
-            self.episodes.append(episode)
         # an env that has just been reset starts a new episode: restart its noise at mu
         self.noise.reset(self._autoreset)
         self._autoreset = terminated | truncated
@@ -415,30 +370,23 @@ class DDPG:
                     actor_losses.append(actor_loss)
                     q_means.append(q_mean)
         if critic_losses:
-            self.weight_updates.append((self.global_step,
-                                        np.array(self.weighting.weights, dtype=np.float64)))
+            self.record_weights(self.weighting.weights)
         mean = lambda xs: float(np.mean(xs)) if xs else float("nan")  # noqa: E731
         return {"critic_loss": mean(critic_losses), "actor_loss": mean(actor_losses),
                 "q_mean": mean(q_means), "sigma": float(self.noise.sigma),
                 "updates": float(len(critic_losses)), "buffer_size": float(len(self.replay))}
 
-    def pop_episodes(self):
-        """The episodes finished since the last call (and forget them)."""
-        episodes, self.episodes = self.episodes, []
-        return episodes
-
-    def pop_weights(self):
-        """The ``(global_step, weights)`` records since the last call (and forget them)."""
-        records, self.weight_updates = self.weight_updates, []
-        return records
+    def nonfinite_loss(self, losses):
+        """As ``Agent.nonfinite_loss``; an iteration without gradient steps reports NaN
+        losses by design and is not checked."""
+        return super().nonfinite_loss(losses) if losses.get("updates") else None
 
     # ---- checkpoints ---------------------------------------------------------------
 
     def state_dict(self, include_replay=None):
-        """Everything needed to resume: networks, targets, optimisers, noise, the three RNGs,
+        """Everything needed to resume: networks, targets, optimisers, noise, the RNGs,
         counters, the weighting and (if ``include_replay``, default
-        ``config.checkpoint_replay``) the replay buffer, plus the rollout in progress (the
-        envs' last observation and the partial episodes). A nested dict of arrays and
+        ``config.checkpoint_replay``) the replay buffer. A nested dict of arrays and
         JSON-able values for ``nn.save_state``."""
         include_replay = self.config.checkpoint_replay if include_replay is None else include_replay
         state = {
@@ -446,29 +394,25 @@ class DDPG:
             "actor_target": self.actor_target.state_dict(),
             "critic_target": self.critic_target.state_dict(),
             "actor_opt": self.actor_opt.state_dict(), "critic_opt": self.critic_opt.state_dict(),
-            "noise": self.noise.state_dict(),
-            "replay_rng": _rng_state(self.replay_rng),  # the noise's RNG is in "noise"
+            "noise": self.noise.state_dict(),  # with its Generator, self.noise_rng
+            "replay_rng": self.replay_rng.bit_generator.state,
             "weighting": self.weighting.state_dict(),
-            "counters": {"global_step": int(self.global_step), "n_updates": int(self.n_updates),
+            "global_step": int(self.global_step),
+            "counters": {"n_updates": int(self.n_updates),
                          "update_credit": int(self._update_credit), "seed": self.seed},
         }
-        if self._obs is not None:
-            state["rollout"] = {"obs": np.array(self._obs), "autoreset": self._autoreset.copy(),
-                                "tracker": self.tracker.state_dict()}
         if include_replay:
             state["replay"] = self.replay.state_dict()
         return state
 
-    def load_state_dict(self, state, restore_rollout=False):
+    def load_state_dict(self, state):
         """Restore what ``state_dict`` saved.
 
-        An environment's internal state is not part of the checkpoint, so the rollout in
-        progress can only be continued if the caller's envs are still in the state they had
-        when the checkpoint was taken (the same live envs): pass ``restore_rollout=True``,
-        and training continues bit for bit. Otherwise (a fresh process) the partial
+        An environment's internal state is not part of the checkpoint, so the partial
         episodes are dropped and the envs are reset on the next ``iterate`` with a seed
-        derived from ``(seed, global_step)``. Without a saved replay buffer the buffer
-        starts empty and learning waits for ``learning_starts`` new transitions.
+        derived from ``(seed, global_step)`` (see ``agent.py``, Seeding). Without a saved
+        replay buffer the buffer starts empty and learning waits for ``learning_starts``
+        new transitions.
         """
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
@@ -476,11 +420,11 @@ class DDPG:
         self.critic_target.load_state_dict(state["critic_target"])
         self.actor_opt.load_state_dict(state["actor_opt"])
         self.critic_opt.load_state_dict(state["critic_opt"])
-        self.noise.load_state_dict(state["noise"])  # with its Generator, self.noise_rng
+        self.noise.load_state_dict(state["noise"])
         self.replay_rng.bit_generator.state = state["replay_rng"]
         self.weighting.load_state_dict(state["weighting"])
+        self.global_step = int(state["global_step"])
         counters = state["counters"]
-        self.global_step = int(counters["global_step"])
         self.n_updates = int(counters["n_updates"])
         self._update_credit = int(counters["update_credit"])
         if "replay" in state:
@@ -488,13 +432,7 @@ class DDPG:
         else:
             self.replay = ReplayBuffer(self.config.buffer_size, self.obs_dim, self.action_dim,
                                        self.n_components)
-        if restore_rollout and "rollout" in state:
-            rollout = state["rollout"]
-            self._obs = np.array(rollout["obs"])
-            self._autoreset = np.array(rollout["autoreset"], dtype=bool)
-            self.tracker.load_state_dict(rollout["tracker"])
-        else:
-            self._obs = None
-            self._reset_seed = int(np.random.SeedSequence(
-                [self.seed, self.global_step]).generate_state(1)[0])
-        self.episodes, self.weight_updates = [], []
+        self._obs = None
+        self._reset_seed = int(np.random.SeedSequence(
+            [self.seed, self.global_step]).generate_state(1)[0])
+        self._episodes, self._weight_updates = [], []

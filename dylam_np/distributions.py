@@ -8,6 +8,10 @@ def log_softmax(logits):
     return z - np.log(np.exp(z).sum(axis=-1, keepdims=True))
 
 
+class NonFiniteLogits(ValueError):
+    """The actor's logits hold a NaN or an infinity (its parameters have diverged)."""
+
+
 class Categorical:
     """A batch of categorical distributions ``p = softmax(z)`` from logits ``z[B, K]``."""
 
@@ -16,7 +20,7 @@ class Categorical:
         if logits.ndim != 2:
             raise ValueError(f"logits must have shape (batch, n_actions), got {logits.shape}")
         if not np.all(np.isfinite(logits)):
-            raise ValueError("logits contain NaN or inf")
+            raise NonFiniteLogits("logits contain NaN or inf")
         self.logits = logits
         self.log_probs = log_softmax(logits)
         self.probs = np.exp(self.log_probs)

@@ -13,26 +13,26 @@ firing near the ground hovers until the time limit (see docs/errata.md). ``--pol
 picks one of them; ``--gif FILE`` saves one episode of the first policy evaluated as an
 animation with matplotlib's Pillow writer.
 """
-import os
 import sys
 
 import numpy as np
 
-from .train import UsageError, _Parser, _positive_int, build_agent, read_run_config
+from .config import ArgumentParser, UsageError, build_agent, load_run_config, positive_int, report
+from .run_dir import NotARunDirectory, load_checkpoint
 
 
 def load_policy(run_dir):
     """The run's configuration and the agent (``agent.act(obs, greedy)`` is the policy)."""
-    from .nn import load_state
-    ckpt = os.path.join(run_dir, "checkpoint.npz")
-    if not os.path.isfile(ckpt):
-        raise UsageError(f"{run_dir!r} has no checkpoint.npz (is it a run directory?)")
-    config = read_run_config(run_dir)
+    config = load_run_config(run_dir)
+    try:
+        state = load_checkpoint(run_dir)
+    except NotARunDirectory as e:
+        raise UsageError(str(e))
     # one env is enough to build the networks; only the actor is loaded, because the rest
-    # of a checkpoint (OU noise, rollout, replay) is shaped for the training envs
-    agent = build_agent(dict(config, algo_config=dict(config["algo_config"], num_envs=1)))
+    # of a checkpoint (OU noise, replay) is shaped for the training envs
+    agent = build_agent(config, num_envs=1)
     agent.envs.close()
-    agent.actor.load_state_dict(load_state(ckpt)["actor"])
+    agent.actor.load_state_dict(state["actor"])
     return config, agent
 
 
@@ -99,16 +99,16 @@ def save_gif(env_id, policy, path, seed, fps=30, max_frames=1000):
 
 
 def main(argv=None):
-    p = _Parser(prog="python -m dylam_np.evaluate", description=__doc__.split("\n")[0])
+    p = ArgumentParser(prog="python -m dylam_np.evaluate", description=__doc__.split("\n")[0])
     p.add_argument("run_dir")
-    p.add_argument("--episodes", type=_positive_int, default=100)
+    p.add_argument("--episodes", type=positive_int, default=100)
     p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
     p.add_argument("--policy", choices=("greedy", "sampled", "both"), default="both",
                    help="which policy to evaluate (sampled: discrete actions only)")
     p.add_argument("--gif", metavar="FILE", help="save one episode as an animated GIF")
     try:
         args = p.parse_args(argv)
-        algo = read_run_config(args.run_dir).get("algo")
+        algo = load_run_config(args.run_dir).get("algo")
         modes = {"greedy": [True], "sampled": [False], "both": [True, False]}[args.policy]
         if algo == "ddpg":
             if args.policy == "sampled":
@@ -118,8 +118,7 @@ def main(argv=None):
         results = [evaluate(args.run_dir, args.episodes, args.seed,
                             args.gif if k == 0 else None, greedy) for k, greedy in enumerate(modes)]
     except UsageError as e:
-        print(f"{p.prog}: error: {e}", file=sys.stderr)
-        return 2
+        return report(p.prog, e)
     for result in results:
         line = (f"{result['policy']:>7} policy, {result['episodes']} episodes: mean return "
                 f"{result['mean_return']:.1f} +- {result['stderr']:.1f} (s.e.)")

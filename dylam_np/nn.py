@@ -220,26 +220,22 @@ def flatten_params(*modules):
     return params, grads
 
 
-def soft_update(target, source, tau):
-    """Polyak update ``theta' <- tau * theta + (1 - tau) * theta'`` (Section 2.5, Algorithm 1).
+def soft_update(target, source, rate):
+    """Polyak update ``theta' <- rho * theta + (1 - rho) * theta'`` (Section 2.5, Algorithm 1,
+    where the thesis calls ``rho = rate`` tau; this project keeps tau for Eq. 4.5).
 
-    ``tau`` is the fraction of the *source* network taken at each call (DDPG's small step,
-    e.g. 0.005); ``tau = 1`` copies the source.
+    ``rate`` is the fraction of the *source* network taken at each call (DDPG's small step,
+    e.g. 0.005); ``rate = 1`` copies the source.
     """
-    if not 0.0 <= tau <= 1.0:
-        raise ValueError(f"tau must be in [0, 1], got {tau}")
+    if not 0.0 <= rate <= 1.0:
+        raise ValueError(f"rate must be in [0, 1], got {rate}")
     targets, sources = target.params(), source.params()
     shapes_t, shapes_s = [p.shape for p in targets], [p.shape for p in sources]
     if shapes_t != shapes_s:  # checked before anything changes
         raise ValueError(f"networks differ in shape: {shapes_t} vs {shapes_s}")
     for p_t, p_s in zip(targets, sources):
-        p_t *= 1.0 - tau
-        p_t += tau * p_s
-
-
-def hard_update(target, source):
-    """Copy the source network's parameters into the target (``tau = 1``)."""
-    soft_update(target, source, 1.0)
+        p_t *= 1.0 - rate
+        p_t += rate * p_s
 
 
 # --------------------------------------------------------------------------------------
@@ -279,6 +275,17 @@ def save_state(path, state):
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+def read_state_entry(path, key):
+    """One entry of a file ``save_state`` wrote, ``key`` a ``/``-separated path, without
+    reading the rest (a DDPG checkpoint holds the whole replay buffer)."""
+    with np.load(os.fspath(path), allow_pickle=False) as data:
+        if "json:" + key in data.files:
+            return json.loads(str(data["json:" + key]))
+        if key in data.files:
+            return data[key]
+    raise KeyError(f"{path} holds no {key!r}")
 
 
 def load_state(path):

@@ -2,7 +2,7 @@
 
 DDPG (Section 2.5, Algorithms 1 and 3) explores with temporally correlated noise added to the
 deterministic action, ``a_t = mu(s_t) + N_t``. ``N_t`` is the discrete Ornstein-Uhlenbeck
-recursion (time step ``dt = 1``, NOTES section 3)::
+recursion with time step ``dt = 1``::
 
     x_{t+1} = x_t + theta * (mu - x_t) + sigma * eps_t,      eps_t ~ N(0, 1)
 

@@ -5,24 +5,12 @@ the weights against steps (like Figs. 14 and 16). ``plot_groups`` draws several 
 runs (e.g. DyLam and scalar PPO over 3 seeds) as mean curves with the standard error
 shaded, the way the thesis shows every result.
 """
-import csv
 import os
 import warnings
 
 import numpy as np
 
-
-def load_csv(path):
-    """A CSV written by ``runs.Run`` as a dict of float columns (empty cells are NaN)."""
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    header, body = rows[0], rows[1:]
-    cols = {h: np.full(len(body), np.nan) for h in header}
-    for j, row in enumerate(body):
-        for h, cell in zip(header, row):
-            if cell != "":
-                cols[h][j] = float(cell)
-    return cols
+from .run_dir import METRICS, WEIGHTS, load_csv
 
 
 def running_mean(x, window=100):
@@ -45,6 +33,21 @@ def episode_return(metrics):
     return np.sum(comps, axis=0)
 
 
+def rolling_std(x, window):
+    """Standard deviation (ddof=1) of each run of ``window`` consecutive values,
+    ``out[k] = std(x[k : k + window])``; empty if ``x`` is shorter than ``window``."""
+    x = np.asarray(x, dtype=np.float64)
+    if window < 2 or x.size < window:
+        return np.empty(0)
+    x = x - x.mean()  # a shift leaves the variance alone and keeps the sums small
+    c1 = np.cumsum(np.insert(x, 0, 0.0))
+    c2 = np.cumsum(np.insert(x * x, 0, 0.0))
+    s1 = c1[window:] - c1[:-window]
+    s2 = c2[window:] - c2[:-window]
+    var = (s2 - s1 * s1 / window) / (window - 1)  # sum (x - mean)^2 / (n - 1)
+    return np.sqrt(np.maximum(var, 0.0))
+
+
 def success_column(metrics):
     for key in ("landed", "goal"):
         if key in metrics:
@@ -64,7 +67,7 @@ def _figure(figsize, ncols=1):
 def plot_run(run_dir, window=100):
     """Draw ``return.png`` and ``weights.png`` in ``run_dir``; returns the paths written."""
     written = []
-    metrics = load_csv(os.path.join(run_dir, "metrics.csv"))
+    metrics = load_csv(os.path.join(run_dir, METRICS))
     succ = success_column(metrics)
     if metrics["step"].size:
         n_panels = 2 if succ else 1
@@ -88,7 +91,7 @@ def plot_run(run_dir, window=100):
         path = os.path.join(run_dir, "return.png")
         fig.savefig(path, dpi=110)
         written.append(path)
-    weights = load_csv(os.path.join(run_dir, "weights.csv"))
+    weights = load_csv(os.path.join(run_dir, WEIGHTS))
     if weights["step"].size:
         fig, ax = _figure((6.5, 3.8))
         ax = ax[0, 0]
@@ -165,7 +168,7 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
 def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     """Each lambda_i over steps, mean over the runs with the standard error shaded
     (the thesis's Figs. 14 and 16)."""
-    data = [load_csv(os.path.join(d, "weights.csv")) for d in dirs]
+    data = [load_csv(os.path.join(d, WEIGHTS)) for d in dirs]
     data = [d for d in data if d["step"].size]
     if not data:
         return None

@@ -27,7 +27,7 @@ array              shape        meaning
 All gradients are written out by hand; each is checked against finite differences in
 ``tests/test_ppo.py``.
 """
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -35,13 +35,13 @@ from .buffers import RolloutBuffer, gae
 from .distributions import Categorical
 from .nn import MLP, SQRT2, flatten_params
 from .optim import Adam, clip_grad_norm
-from .runs import EpisodeTracker
+from .agent import Agent, AgentConfig
 
 ADV_NORMS = ("weighted", "joint", "none")
 
 
 @dataclass
-class PPOConfig:
+class PPOConfig(AgentConfig):
     """PPO hyperparameters; the defaults are Table 3 of the thesis."""
 
     learning_rate: float = 2.5e-4
@@ -83,17 +83,16 @@ class PPOConfig:
     arithmetic stay in float64."""
 
     def __post_init__(self):
-        if self.dtype not in ("float32", "float64"):
-            raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
         if self.adv_norm not in ADV_NORMS:
             raise ValueError(f"adv_norm must be one of {ADV_NORMS}, got {self.adv_norm!r}")
-        for name in ("num_envs", "num_steps", "num_minibatches", "update_epochs"):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        self.check(("num_envs", "num_steps", "num_minibatches", "update_epochs"))
         self.hidden = tuple(int(h) for h in self.hidden)
-
-    def to_dict(self):
-        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+        batch = int(self.num_envs) * int(self.num_steps)
+        if batch // int(self.num_minibatches) < 2:
+            raise ValueError(f"num_minibatches={self.num_minibatches} splits a rollout of {batch} "
+                             f"transitions (num_envs {self.num_envs} x num_steps "
+                             f"{self.num_steps}) into minibatches of fewer than 2; use at most "
+                             f"{batch // 2}")
 
 
 def normalise(x):
@@ -156,23 +155,27 @@ def clipped_value_loss(new_values, old_values, returns, clip_coef, clip=True):
     return loss, grad
 
 
-class PPO:
+class PPO(Agent):
     """PPO + reward weighting on a Gymnasium vector env with a vector reward ``[K, N]``.
 
     ``iterate()`` runs one rollout of ``num_steps`` in each of ``num_envs`` environments,
-    updates lambda once, and trains ``update_epochs`` epochs of ``num_minibatches``.
+    updates lambda once, and trains ``update_epochs`` epochs of ``num_minibatches``. The
+    constructor and the attributes are those of ``agent.Agent`` (seeding explained there);
+    ``total_steps`` is required when the learning rate is annealed.
     """
 
     loss_names = ("policy_loss", "value_loss", "entropy", "approx_kl", "clipfrac",
                   "grad_norm", "learning_rate")
+    monitored_losses = ("policy_loss", "value_loss", "entropy", "approx_kl", "grad_norm")
 
-    def __init__(self, envs, weighting, config, seed, total_steps, success_key=None):
-        self.envs, self.weighting, self.cfg = envs, weighting, config
-        self.total_steps = int(total_steps)
-        self.seed = int(seed)
+    def __init__(self, envs, weighting, config=None, seed=0, total_steps=None, success_key=None):
+        config = PPOConfig() if config is None else config
+        if config.anneal_lr and total_steps is None:
+            raise ValueError("PPO anneals its learning rate over total_steps; give total_steps "
+                             "or set anneal_lr=False")
+        super().__init__(envs, weighting, config, seed, total_steps, success_key)
         obs_dim = int(np.prod(envs.single_observation_space.shape))
         n_actions = int(envs.single_action_space.n)
-        self.n_components = weighting.n
         init_rng = np.random.default_rng([self.seed, 0])
         hidden = list(config.hidden)
         self.dtype = np.dtype(config.dtype)
@@ -189,19 +192,15 @@ class PPO:
         self.batch_rng = np.random.default_rng([self.seed, 2])
         K, T = config.num_envs, config.num_steps
         self.buffer = RolloutBuffer(T, K, obs_dim, self.n_components)
-        self.tracker = EpisodeTracker(K, success_key)
-        self.global_step = 0
         self.iteration = 0
-        self._episodes = []
-        self._weight_updates = []
         self.reset_envs(self.seed)
 
     # ---------------------------------------------------------------- environment
     def reset_envs(self, seed):
         """Reset every sub-environment (seeded); their episode sums start from zero."""
         obs, _ = self.envs.reset(seed=int(seed))
-        self.next_obs = np.asarray(obs, dtype=np.float64).reshape(self.cfg.num_envs, -1)
-        self.next_done = np.zeros(self.cfg.num_envs, dtype=bool)
+        self.next_obs = np.asarray(obs, dtype=np.float64).reshape(self.config.num_envs, -1)
+        self.next_done = np.zeros(self.config.num_envs, dtype=bool)
         self.tracker.reset()
 
     def act(self, obs, greedy=True):
@@ -211,8 +210,8 @@ class PPO:
 
     def collect(self):
         """One rollout into the buffer (Algorithm 4, "Run policy ... for T steps")."""
-        buf, K = self.buffer, self.cfg.num_envs
-        for t in range(self.cfg.num_steps):
+        buf, K = self.buffer, self.config.num_envs
+        for t in range(self.config.num_steps):
             obs = self.next_obs
             buf.obs[t] = obs
             buf.valid[t] = ~self.next_done  # the step after a done is Gymnasium's reset step
@@ -221,18 +220,14 @@ class PPO:
             buf.actions[t] = action
             buf.log_probs[t] = dist.log_prob(action)
             obs, reward, term, trunc, infos = self.envs.step(action)
-            self.global_step += int(buf.valid[t].sum())
             buf.rewards[t] = np.asarray(reward, dtype=np.float64).reshape(K, -1)
             buf.terminated[t], buf.truncated[t] = term, trunc
-            for ep in self.tracker.step(buf.rewards[t], term, trunc, infos, buf.valid[t],
-                                        self.global_step):
-                self.weighting.add_episode(ep["train_returns"])  # the reward queue RQ
-                self._episodes.append(ep)
+            self.record_step(buf.rewards[t], term, trunc, infos, buf.valid[t])
             self.next_obs = np.asarray(obs, dtype=np.float64).reshape(K, -1)
             self.next_done = term | trunc
         # V(s_t) is only needed for GAE, after the rollout: one batched pass over the T + 1
         # observations costs much less than T + 1 small ones
-        T = self.cfg.num_steps
+        T = self.config.num_steps
         all_obs = np.concatenate([buf.obs, self.next_obs[None]]).reshape((T + 1) * K, -1)
         buf.values[:] = self.critic.forward(all_obs.astype(self.dtype)).reshape(T + 1, K, -1)
 
@@ -243,7 +238,7 @@ class PPO:
         ``loss = -L^CLIP - ent_coef * H + vf_coef * L^V`` (Eq. 4.13 with PPO's usual terms).
         Returns a dict of the loss terms.
         """
-        cfg = self.cfg
+        cfg = self.config
         rhat = weighted_advantage(mb["advantages"], lam, cfg.adv_norm)
         self.actor.zero_grad()
         self.critic.zero_grad()
@@ -272,7 +267,7 @@ class PPO:
 
     def learn(self, data, lam):
         """``update_epochs`` passes of minibatch updates over the rollout's valid samples."""
-        cfg = self.cfg
+        cfg = self.config
         m = len(data["actions"])
         grads = [self.flat_grads]
         sums = {}
@@ -293,12 +288,12 @@ class PPO:
 
     def iterate(self):
         """Collect one rollout, move lambda once, train on it; returns the mean losses."""
-        cfg = self.cfg
+        cfg = self.config
         if cfg.anneal_lr:
             self.optimizer.lr = cfg.learning_rate * max(1.0 - self.global_step / self.total_steps, 0.0)
         self.collect()
         lam = np.array(self.weighting.update(), dtype=np.float64)
-        self._weight_updates.append((self.global_step, lam.copy()))
+        self.record_weights(lam)
         buf = self.buffer
         advantages, returns = gae(buf.rewards, buf.values, buf.terminated, buf.truncated,
                                   buf.valid, cfg.gamma, cfg.gae_lambda)
@@ -306,14 +301,6 @@ class PPO:
         losses["learning_rate"] = self.optimizer.lr
         self.iteration += 1
         return losses
-
-    def pop_episodes(self):
-        eps, self._episodes = self._episodes, []
-        return eps
-
-    def pop_weights(self):
-        w, self._weight_updates = self._weight_updates, []
-        return w
 
     # ---------------------------------------------------------------- checkpoints
     def state_dict(self):
@@ -334,13 +321,7 @@ class PPO:
         seed derived from the run's seed and the restored step."""
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
-        opt = state["optimizer"]
-        if len(opt["m"]) > 1:  # written before the flat parameter vector: one array per
-            # parameter, in the same order (actor then critic, W then b) as the flat layout
-            opt = dict(opt, **{k: {"0": np.concatenate([np.ravel(opt[k][str(i)])
-                                                        for i in range(len(opt[k]))])}
-                               for k in ("m", "v")})
-        self.optimizer.load_state_dict(opt)
+        self.optimizer.load_state_dict(state["optimizer"])
         self.weighting.load_state_dict(state["weighting"])
         self.act_rng.bit_generator.state = state["act_rng"]
         self.batch_rng.bit_generator.state = state["batch_rng"]

@@ -5,80 +5,21 @@ Examples::
     python -m dylam_np.sweep soccer-grid --seeds 3 --workers 2 --total-steps 1000000
     python -m dylam_np.sweep soccer-grid --only Balanced,DyLam --seeds 1 --total-steps 200
     python -m dylam_np.sweep soccer-tau --seeds 3 --workers 2
-    python -m dylam_np.plot runs/sweep_soccer_grid          # the figures, from the files
+    python -m dylam_np.thesis_figures runs/sweep_soccer_grid     # the figures, from the files
 
-Sweeps
-------
-``soccer-grid``  the 13 static weight vectors of Table 1 (Section 5.1.1, Figs. 8-12) and
-                 DyLam with the soccer preset's settings (Section 5.2.2, Figs. 13-14):
-                 14 experiments, run directories in ``runs/sweep_soccer_grid``.
-``soccer-tau``   the smoothing ablation of Section 5.2.5 (Fig. 18): ``DyLam_tau0``
-                 (``--tau 0``, no smoothing of Eq. 4.5) against ``DyLam_smooth``
-                 (``--tau 0.99999``), in ``runs/sweep_soccer_tau``.
-
-**The smoothed tau is Table 2's 0.99999.** In DDPG the weights move once per gradient step
-(NOTES section 3, docs/errata.md item 6), and Table 2's "DyLam - Soft update 0.99999" is that
-per-step factor, so ``Rbar`` forgets with a time constant of ``1 / (1 - tau) = 100,000``
-gradient steps (half-life 69,000). With this project's DDPG settings (4 environment steps
-per gradient step after a 10,000-step warm-up) a 1M-step run makes about 247,500 gradient
-steps, so ``Rbar`` still remembers about 8% of the first full-queue mean at the end
-(``0.99999 ** 247500``): the smoothing is strong relative to the run, somewhat stronger than
-in the thesis's runs (Table 2: 20 environment steps per gradient step; Fig. 13's axis runs
-to ~8M steps, i.e. ~400,000 gradient steps). ``DyLam`` of the grid sweep uses the soccer
-preset's tau, 0 (the author code's value, NOTES section 1), so it is the same configuration
-as ``DyLam_tau0``.
-
-**Table 1 as printed.** :data:`TABLE_1` holds the thesis's values digit for digit. Ten rows
-sum to 1 (to 4 decimals); the three rows ``Ball_double``, ``Energy_double`` and
-``Goal_double`` (0.24, 0.44, 0.24, 0.24 in some order) sum to 1.16, and give the doubled
-component 0.44 / 0.24 = 1.83 times the others' weight, where ``Move_double`` (0.40 / 0.20)
-gives 2. The sweep runs the printed values. A common scale of all weights hardly matters to
-DDPG (it scales the actor's gradient, which Adam normalises), so only the ratio differs
-from a "double" reading, and by 8%.
-
-Run management
---------------
-Every (experiment, seed) is its own process running the real command line,
-``python -m dylam_np.train soccer --weighting ... --seed S --total-steps N --quiet --out
-DIR/<experiment>__<seed>``, at most ``--workers`` at a time (a thread pool waiting on child
-processes), seed by seed (every experiment's seed 1 first, so a sweep stopped early can
-already be plotted with every experiment in it). Rerunning the same command is safe; each
-run directory's state decides:
-
-============  =========================================================  ==================
-state         on disk                                                    action
-============  =========================================================  ==================
-finished      ``checkpoint.npz`` with ``global_step >= total_steps``     skipped
-              (``total_steps`` of ``config.json``)
-interrupted   ``checkpoint.npz`` with ``global_step < total_steps``      ``--resume DIR``
-broken        ``config.json`` but no checkpoint (killed before the       removed, started
-              first one)                                                 again
-fresh         neither                                                    started
-============  =========================================================  ==================
-
-A larger ``--total-steps`` than a finished run's extends it (``--resume DIR --total-steps
-N``). A directory whose config is another experiment's (other weights, tau or seed) is left
-alone and reported as a failure. Two files are added to each run directory: ``train.log``
-(the child's output) and ``invocations.jsonl``, one line per child process: the step it
-started and ended at, its wall time (``time.perf_counter`` around the child's lifetime,
-start-up and final plots included), its CPU time and its peak resident memory, both from
-``os.wait4``'s resource usage of that one child (correct with concurrent children, unlike
-``RUSAGE_CHILDREN``, which mixes them). ``benchmarks/ddpg_soccer.py`` reads it.
-
-Ctrl-C reaches the children too (they share the sweep's process group): each finishes its
-iteration and writes a checkpoint; the sweep starts no new run and exits with code 130 once
-they are done. Rerun the same command to resume. (From another shell, signal the whole
-group, ``kill -INT -- -PGID``; signalling the sweep alone only stops it starting new runs,
-and it waits for the running ones to end.)
-
-Prints one line per run as it is skipped, started, resumed or ends (with wall time and
-steps per second), then a table: per experiment, the mean over seeds (+- standard error) of
-the goal score (mean of the ``goal`` column over the last 100 episodes) and of the Move
-return over the last 100 episodes. Bad input exits with code 2 and one line on stderr,
-before anything is written.
+The sweeps themselves (Table 1's grid, the smoothing ablation) are data in
+``experiments.py``. Every (experiment, seed) is its own process running the real command
+line, ``python -m dylam_np.train soccer --weighting ... --seed S --total-steps N --quiet
+--out DIR/<experiment>__<seed>``, at most ``--workers`` at a time, every experiment's seed 1
+before any seed 2. Rerunning the same command is safe: each run directory's state
+(``run_dir.run_state``) decides whether it is skipped, resumed, extended or started again;
+the table of states, the files the runner adds (``train.log``, ``invocations.jsonl``) and
+how Ctrl-C reaches the children are in ``docs/experiments.md``. Prints one line per run
+as it is skipped, started, resumed or ends, then a table of the goal score and Move return
+per experiment. Bad input exits with code 2 and one line on stderr, before anything is
+written.
 """
 import argparse
-import json
 import math
 import os
 import shutil
@@ -92,82 +33,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .train import UsageError, _Parser, _positive_int  # one-line errors, exit 2
+from .config import PRESETS, ArgumentParser, UsageError, positive_int, report
+from .experiments import DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment
+from .run_dir import CONFIG, METRICS, append_invocation, read_config, read_table, run_state
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-COMPONENTS = ("Move", "Ball", "Energy", "Goal")
-
-# Table 1 of the thesis, "Grid Search table for the static lambda vector" (Section 5.1.1):
-# the weights of (Move, Ball, Energy, Goal), exactly as printed. The *_double rows of Ball,
-# Energy and Goal sum to 1.16 in the thesis; see the module docstring.
-TABLE_1 = {
-    "Balanced":      (0.2500, 0.2500, 0.2500, 0.2500),
-    "Move_double":   (0.4000, 0.2000, 0.2000, 0.2000),
-    "Move_half":     (0.1428, 0.2857, 0.2857, 0.2857),
-    "Move_null":     (0.0000, 0.3333, 0.3333, 0.3333),
-    "Ball_double":   (0.2400, 0.4400, 0.2400, 0.2400),
-    "Ball_half":     (0.2857, 0.1428, 0.2857, 0.2857),
-    "Ball_null":     (0.3333, 0.0000, 0.3333, 0.3333),
-    "Energy_double": (0.2400, 0.2400, 0.4400, 0.2400),
-    "Energy_half":   (0.2857, 0.2857, 0.1428, 0.2857),
-    "Energy_null":   (0.3333, 0.3333, 0.0000, 0.3333),
-    "Goal_double":   (0.2400, 0.2400, 0.2400, 0.4400),
-    "Goal_half":     (0.2857, 0.2857, 0.2857, 0.1428),
-    "Goal_null":     (0.3333, 0.3333, 0.3333, 0.0000),
-}
-
-SMOOTH_TAU = 0.99999
-"""DyLam's smoothing factor with smoothing (Table 2, per gradient step; module docstring)."""
-
-GOAL_WINDOW = 100
-"""Episodes averaged by the goal score and the Move return (the thesis's running mean)."""
-
-
-@dataclass(frozen=True)
-class Experiment:
-    """One setting of the weighting, run for several seeds."""
-
-    name: str
-    weighting: str
-    """``static`` or ``dylam``."""
-    weights: tuple = None
-    """The static weights (Move, Ball, Energy, Goal)."""
-    tau: float = None
-    """DyLam's smoothing factor; None keeps the soccer preset's."""
-
-    def train_args(self):
-        """The experiment's options of ``python -m dylam_np.train soccer``."""
-        args = ["--weighting", self.weighting]
-        if self.weights is not None:
-            args += ["--weights", ",".join(repr(float(w)) for w in self.weights)]
-        if self.tau is not None:
-            args += ["--tau", repr(float(self.tau))]
-        return args
-
-    def conflicts_with(self, config, seed):
-        """Why a run directory's ``config.json`` is not this experiment's, or None."""
-        if config.get("weighting") != self.weighting:
-            return f"weighting {config.get('weighting')!r}, expected {self.weighting!r}"
-        if self.weights is not None and not np.allclose(config.get("weights") or [],
-                                                        self.weights, rtol=0, atol=1e-12):
-            return f"weights {config.get('weights')}, expected {list(self.weights)}"
-        if self.tau is not None and not math.isclose(config.get("tau", math.nan), self.tau,
-                                                     rel_tol=0, abs_tol=1e-15):
-            return f"tau {config.get('tau')}, expected {self.tau}"
-        if config.get("seed") != seed:
-            return f"seed {config.get('seed')}, expected {seed}"
-        return None
-
-
-SWEEPS = {
-    "soccer-grid": [Experiment(name, "static", w) for name, w in TABLE_1.items()]
-                   + [Experiment("DyLam", "dylam")],
-    "soccer-tau": [Experiment("DyLam_tau0", "dylam", tau=0.0),
-                   Experiment("DyLam_smooth", "dylam", tau=SMOOTH_TAU)],
-}
-DEFAULT_OUT = {"soccer-grid": os.path.join("runs", "sweep_soccer_grid"),
-               "soccer-tau": os.path.join("runs", "sweep_soccer_tau")}
 
 
 @dataclass
@@ -192,37 +62,6 @@ def make_jobs(experiments, seeds, out_dir, total_steps):
             for s in seeds for e in experiments]
 
 
-# --------------------------------------------------------------------------- run state
-
-def checkpoint_step(path):
-    """The ``global_step`` of a checkpoint, read without loading the rest (a DDPG checkpoint
-    holds the whole replay buffer). PPO keeps it at the top level, DDPG under
-    ``counters/``; ``nn.save_state`` stores a Python int as a JSON string."""
-    with np.load(path, allow_pickle=False) as data:
-        for key in ("global_step", "counters/global_step"):
-            for stored in (key, "json:" + key):
-                if stored in data.files:
-                    value = data[stored]
-                    return int(json.loads(str(value)) if stored.startswith("json:") else value)
-    raise ValueError(f"{path} holds no global_step")
-
-
-def run_state(run_dir):
-    """``(state, global_step, total_steps)`` of a run directory, state one of ``fresh``,
-    ``broken``, ``interrupted``, ``finished`` (the table of the module docstring)."""
-    config_path = os.path.join(run_dir, "config.json")
-    ckpt_path = os.path.join(run_dir, "checkpoint.npz")
-    has_config, has_ckpt = os.path.isfile(config_path), os.path.isfile(ckpt_path)
-    if not has_ckpt:
-        return ("broken" if has_config else "fresh"), None, None
-    if not has_config:
-        raise ValueError(f"{run_dir} has a checkpoint but no config.json; move it away by hand")
-    with open(config_path) as f:
-        total = int(json.load(f)["total_steps"])
-    step = checkpoint_step(ckpt_path)
-    return ("finished" if step >= total else "interrupted"), step, total
-
-
 # --------------------------------------------------------------------------- running
 
 def _clock(seconds):
@@ -242,15 +81,6 @@ def _tail(path, lines=5):
         return ""
 
 
-def read_invocations(run_dir):
-    """The records ``run_job`` appended to ``invocations.jsonl`` (oldest first)."""
-    path = os.path.join(run_dir, "invocations.jsonl")
-    if not os.path.isfile(path):
-        return []
-    with open(path) as f:
-        return [json.loads(line) for line in f if line.strip()]
-
-
 def run_job(job, stop=None, log=print):
     """Bring one run directory to ``job.total_steps`` with the real command line.
 
@@ -264,9 +94,8 @@ def run_job(job, stop=None, log=print):
 
     try:
         state, step, total = run_state(job.run_dir)
-        if os.path.isfile(os.path.join(job.run_dir, "config.json")):
-            with open(os.path.join(job.run_dir, "config.json")) as f:
-                why = job.experiment.conflicts_with(json.load(f), job.seed)
+        if os.path.isfile(os.path.join(job.run_dir, CONFIG)):
+            why = job.experiment.conflicts_with(read_config(job.run_dir), job.seed)
             if why:
                 log(f"{job.name:<18} FAILED   {job.run_dir} holds another run ({why}); "
                     "left alone")
@@ -325,8 +154,7 @@ def run_job(job, stop=None, log=print):
     record = {"action": action, "started_at": started_at, "cmd": cmd, "returncode": code,
               "start_step": step, "end_step": end_step, "wall_s": wall,
               "cpu_s": usage.ru_utime + usage.ru_stime, "max_rss_kb": usage.ru_maxrss}
-    with open(os.path.join(job.run_dir, "invocations.jsonl"), "a") as f:
-        f.write(json.dumps(record) + "\n")
+    append_invocation(job.run_dir, record)
     at = "?" if end_step is None else f"{end_step:,}"
     made = (end_step or 0) - step
     speed = f"{made / wall:,.0f} steps/s, " if wall > 0 and made > 0 else ""
@@ -409,11 +237,9 @@ def run_jobs(jobs, workers, log=None):
 def summarise_run(run_dir, window=GOAL_WINDOW):
     """Goal score and Move return of a run: means over its last ``window`` episodes
     (NaN without episodes), with the episode count and the last logged step."""
-    from .plots import load_csv
-    path = os.path.join(run_dir, "metrics.csv")
-    if not os.path.isfile(path):
+    m = read_table(run_dir, METRICS)
+    if m is None:
         return {"goal": math.nan, "move": math.nan, "episodes": 0, "step": 0}
-    m = load_csv(path)
     n = m["step"].size
     last = slice(max(0, n - window), n)
     return {"goal": float(np.mean(m["goal"][last])) if n else math.nan,
@@ -463,13 +289,13 @@ def summary_table(jobs, window=GOAL_WINDOW):
 # --------------------------------------------------------------------------- command line
 
 def build_parser():
-    p = _Parser(prog="python -m dylam_np.sweep", description=__doc__.split("\n")[0],
+    p = ArgumentParser(prog="python -m dylam_np.sweep", description=__doc__.split("\n")[0],
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweep", choices=sorted(SWEEPS), help="which sweep")
-    p.add_argument("--seeds", type=_positive_int, default=3, help="seeds 1..N (default 3)")
-    p.add_argument("--workers", type=_positive_int, default=2,
+    p.add_argument("--seeds", type=positive_int, default=3, help="seeds 1..N (default 3)")
+    p.add_argument("--workers", type=positive_int, default=2,
                    help="runs at a time (default 2, one per core of the reference machine)")
-    p.add_argument("--total-steps", type=_positive_int, default=None,
+    p.add_argument("--total-steps", type=positive_int, default=None,
                    help="environment steps per run (default: the soccer preset's, 1M)")
     p.add_argument("--out", help="directory of the run directories (default "
                    "runs/sweep_soccer_grid or runs/sweep_soccer_tau)")
@@ -492,9 +318,7 @@ def main(argv=None):
                                  f"{args.sweep} (known: {', '.join(known)})")
             experiments = [e for e in experiments if e.name in wanted]
     except UsageError as e:
-        print(f"{parser.prog}: error: {e}", file=sys.stderr)
-        return 2
-    from .train import PRESETS
+        return report(parser.prog, e)
     total = args.total_steps or PRESETS["soccer"]["total_steps"]
     out = os.path.abspath(args.out or DEFAULT_OUT[args.sweep])
     jobs = make_jobs(experiments, range(1, args.seeds + 1), out, total)

@@ -1,82 +1,10 @@
 """VSSStrat: reduced IEEE Very Small Size robot soccer with DyLam's four rewards (Section 5.1.1).
 
-The thesis trained DDPG on rSoccer's ``VSS-v0`` with its reward split into four unweighted
-components ("VSSStrat-v0"). This module rebuilds a reduced version of that environment on
-pymunk (2-D rigid bodies) so it runs without rSoccer's C++ simulator:
-
-* one controlled blue robot attacking the right goal (``x > 0``; origin at the field centre),
-  optionally ``n_teammates`` blue and ``n_opponents`` yellow robots driven by
-  Ornstein-Uhlenbeck random wheel commands, as rSoccer does for robots nobody controls;
-* the vector reward of the project's thesis notes (NOTES.md, Section 5), in the order of
-  :data:`REWARD_NAMES`::
-
-      Move   = (d(robot, ball)_{t-1} - d(robot, ball)_t) / 0.55
-      Ball   = (d(ball, goal)_{t-1}  - d(ball, goal)_t)  / 0.75
-      Energy = -(|w_left| + |w_right|) / 20000           (wheel speeds in rad/s)
-      Goal   = +1 scored, -1 conceded (terminal step only), 0 otherwise
-
-  where ``goal`` is the centre of the opponent's goal mouth, ``(0.75, 0)``. The two distance
-  terms are potential differences; the first potential is taken at reset, so the first
-  step's Move and Ball are true differences from the reset state.
-
-Geometry and robot (NOTES Section 5): field 1.5 m x 1.3 m, goals 0.40 m wide and 0.10 m deep,
-45-degree corner triangles with 0.07 m legs (IEEE VSS rules), ball radius 0.0215 m, robot a
-0.075 m cube with wheel radius 0.026 m and axle length 0.075 m, wheels at most 46 rad/s, so
-``v_max = 46 * 0.026 = 1.196 m/s`` and ``omega_max = 2 v_max / L = 31.9 rad/s``.
-Control step 0.025 s.
-
-**Physics.** Each robot is a *dynamic* body dragged by a kinematic "motor" body through a
-pivot joint and a gear joint with zero bias and bounded force/torque (pymunk's tank-demo
-pattern). Every physics sub-step the motor body is given the differential-drive velocity
-``v = r (w_l + w_r) / 2`` along the robot's *current* heading and ``omega = r (w_r - w_l) / L``;
-the solver then enforces that velocity together with the contacts. Walls are hard, so a
-robot cannot be pushed into or drive through them, and the force bound (12 N, 0.3 N m)
-lets a robot reach any commanded wheel speed within about one control step while robots
-pushing each other stall rather than explode. Setting a dynamic body's velocity directly
-each sub-step would instead overwrite the solver's contact response (tried: a robot driven
-that way goes straight through a 10 cm wall); a kinematic robot would not collide with
-walls or other robots at all. ``Space.collision_slop`` is set to 0.5 mm: pymunk's default
-of 0.1 assumes pixels and would allow 10 cm of overlap in metres. The ball is a dynamic disc (46 g) with viscous damping (half its speed lost per
-second) plus a constant rolling deceleration of 0.1 m/s^2, so it rolls to a stop (about
-1.3 m and 3 s from 1.2 m/s). Walls are solid convex polygons, not thin segments, so a fast
-ball cannot tunnel through them. 8 physics sub-steps per control step (3.1 ms each): at
-most 0.1 rad of heading change per sub-step at full turn rate, and the pymunk part costs
-about 25 us per control step.
-
-**Episode.** ``terminated`` when the ball's centre crosses a goal line inside the goal
-mouth (rSoccer's rule), checked once per control step (the ball would need > 6 m/s to
-cross the line and bounce back out of the 0.10 m deep goal within one step); ``truncated``
-at ``max_steps``. ``max_steps`` defaults to 400 (10 s) instead of rSoccer's 1200 (30 s):
-with DDPG's ``gamma = 0.95`` the effective horizon is ~20 steps, so a long tail of aimless
-steps after a missed push only fills the replay buffer. The scripted
-:func:`attacker_action` scores from 99.6% of 500 default starts, in a median of 53 steps
-(1.3 s; 99% within 85 steps, longest 215; ``benchmarks/env_speed.py``), so 10 s leaves a
-learner several times the scripted time to be clumsy, while random exploration (uniform,
-or DDPG's OU noise alone) scores in only about 1% of episodes, so the shaped components
-matter as in the thesis. A side effect worth knowing when choosing DyLam's ranges: the
-thesis's Energy range ``[-2, -1]`` was set for 1200-step episodes; at 400 steps the Energy
-return lies in ``[-1.84, 0]`` (full speed on both wheels for the whole episode gives
-``-(92 / 20000) * 400 = -1.84``; uniform random actions give about ``-0.92``, OU noise
-with sigma 0.8 about ``-1.36``, the scripted attacker about ``-0.24`` as it scores fast).
-
-**Initial state** (the default is chosen to be learnable, and is a departure from rSoccer,
-which places everything uniformly): the ball uniformly in the central box
-``|x| <= 0.3, |y| <= 0.3`` (so its distance to the target goal is 0.45-1.1 m and the Ball
-return of a goal is about 0.6-1.5); every robot uniformly in the field at least 0.1 m
-from the walls, with a uniform heading; all centres at least 0.15 m apart; everything at
-rest. ``ball_init_half_extent`` widens or narrows the ball's box; ``reset(options=...)``
-places objects exactly (see :meth:`VSSStrat.reset`).
-
-Observation (rSoccer's layout, float32, every entry clipped to ``[-1.2, 1.2]``)::
-
-    ball                          x/0.85, y/0.65, vx/v_max, vy/v_max
-    each blue robot (controlled   x/0.85, y/0.65, sin(theta), cos(theta),
-      first, then teammates)      vx/v_max, vy/v_max, omega/omega_max
-    each yellow robot             x/0.85, y/0.65, vx/v_max, vy/v_max, omega/omega_max
-
-Positions are normalised by the half field (the x half-length includes the goal depth),
-speeds by ``v_max`` and angular speeds by ``omega_max``; the default observation has 11
-entries. Action: ``[w_left, w_right]`` in ``[-1, 1]`` as a fraction of 46 rad/s (clipped).
+One controlled robot on a pymunk field modelled on rSoccer's ``VSS-v0``, whose reward is the
+vector (Move, Ball, Energy, Goal) of ``vss_reward``; optional team-mates and opponents
+driven by Ornstein-Uhlenbeck wheel commands. The specification, the physics and why each
+choice was made (field and robot geometry, episode length, initial state, observation
+layout) are in ``docs/environments.md``; the departures from rSoccer in ``docs/errata.md``.
 """
 import math
 
@@ -119,7 +47,7 @@ N_SUBSTEPS = 8
 SUB_DT = CONTROL_DT / N_SUBSTEPS
 COLLISION_SLOP = 0.0005     # m of overlap the solver tolerates (pymunk's default 0.1 assumes pixels)
 
-# --- Reward (NOTES Section 5) -----------------------------------------------------------------
+# --- Reward (docs/environments.md) -------------------------------------------------------------
 REWARD_NAMES = ("Move", "Ball", "Energy", "Goal")
 MOVE_SCALE = 0.55           # metres of robot-ball approach per unit of Move
 BALL_SCALE = 0.75           # metres of ball-goal approach per unit of Ball
@@ -167,7 +95,7 @@ def wheel_speeds_to_body(w_left, w_right):
 
 
 def vss_reward(d_robot_ball, d_robot_ball_prev, d_ball_goal, d_ball_goal_prev, w_left, w_right, goal):
-    """The 4 VSSStrat components of one step (Section 5.1.1; formulas of NOTES Section 5).
+    """The 4 VSSStrat components of one step (Section 5.1.1; docs/environments.md).
 
     ``Move = (d_rb_prev - d_rb) / 0.55``, ``Ball = (d_bg_prev - d_bg) / 0.75`` (distances in m),
     ``Energy = -(|w_l| + |w_r|) / 20000`` (rad/s), ``Goal = goal`` in {-1, 0, 1}.

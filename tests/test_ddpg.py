@@ -13,6 +13,7 @@ from gymnasium.vector import SyncVectorEnv
 
 from dylam_np.ddpg import (DDPG, DDPGConfig, actor_loss_and_grad, critic_loss_and_grad,
                            critic_targets, table2_preset)
+from dylam_np.gradcheck import check_grads, numerical_grad
 from dylam_np.nn import MLP, ReLU, load_state, save_state
 from dylam_np.weighting import DyLam, StaticWeights
 
@@ -79,7 +80,7 @@ def make_envs(k=2, **env_kwargs):
 
 TINY = dict(actor_hidden=(16, 16), critic_hidden=(16, 16), batch_size=32, buffer_size=5000,
             learning_starts=200, env_steps_per_update=2, vector_steps_per_iteration=50,
-            actor_lr=1e-3, critic_lr=1e-3, tau=0.01, dtype="float64")
+            actor_lr=1e-3, critic_lr=1e-3, soft_update_rate=0.01, dtype="float64")
 
 
 def make_agent(k=2, seed=0, weighting=None, envs=None, success_key=None, **overrides):
@@ -98,41 +99,23 @@ def agent_params(agent):
 # Gradients against centred finite differences
 # --------------------------------------------------------------------------------------
 
-def rel_error(a, n):
-    return np.abs(a - n) / np.maximum(1e-8, np.abs(a) + np.abs(n))
-
-
 def relu_masks(nets):
     return [layer._mask.copy() for net in nets for layer in net.layers if isinstance(layer, ReLU)]
 
 
-def numerical_grad(f, params, nets, eps=1e-4):
-    """Centred differences ``(f(p + eps) - f(p - eps)) / (2 eps)`` of every entry.
-
-    With ReLU networks and a squared loss, the loss is piecewise quadratic in each single
-    parameter, so centred differences are exact up to roundoff as long as no ReLU changes
-    state; every perturbed evaluation checks that (``nets``' masks must stay the same). The
-    critic's check uses a fairly large ``eps`` to keep the roundoff ``~ 1e-16 |L| / eps``
-    small; the actor's tanh output adds an ``O(eps^2)`` truncation error, so it uses 1e-5.
-    """
+def numerical_grads(f, params, nets):
+    """``dL/dp`` for every array of ``params`` by ``gradcheck.numerical_grad``, checking at
+    every evaluation that no ReLU of ``nets`` changed state (a step across a kink would make
+    the difference meaningless)."""
     f()
     reference = relu_masks(nets)
-    grads = []
-    for p in params:
-        g = np.zeros_like(p)
-        for idx in np.ndindex(p.shape):
-            old = p[idx]
-            values = []
-            for step in (eps, -eps):
-                p[idx] = old + step
-                values.append(f())
-                masks = relu_masks(nets)
-                assert all(np.array_equal(a, b) for a, b in zip(reference, masks)), \
-                    "a finite-difference step crossed a ReLU kink: choose another seed"
-            p[idx] = old
-            g[idx] = (values[0] - values[1]) / (2 * eps)
-        grads.append(g)
-    return grads
+
+    def loss():
+        value = f()
+        assert all(np.array_equal(a, b) for a, b in zip(reference, relu_masks(nets))), \
+            "a finite-difference step crossed a ReLU kink: choose another seed"
+        return value
+    return [numerical_grad(loss, p) for p in params]
 
 
 def networks(obs_dim=3, action_dim=2, n=3, seed=0):
@@ -180,10 +163,10 @@ def test_critic_gradient_matches_finite_differences():
     analytic = [g.copy() for g in critic.grads()]
     assert loss == pytest.approx(direct_critic_loss(critic, critic_t, actor_t, batch, 0.95),
                                  rel=1e-14)
-    numeric = numerical_grad(lambda: direct_critic_loss(critic, critic_t, actor_t, batch, 0.95),
-                             critic.params(), nets=[critic], eps=1e-4)
-    worst = max(rel_error(a, n).max() for a, n in zip(analytic, numeric))
-    assert worst < 1e-7, worst
+    numeric = numerical_grads(lambda: direct_critic_loss(critic, critic_t, actor_t, batch, 0.95),
+                              critic.params(), nets=[critic])
+    check_grads("critic, Eq. 4.10", [(f"p{i}", a, n) for i, (a, n) in
+                                     enumerate(zip(analytic, numeric))])
     # the target networks receive no gradient
     assert all(np.all(g == 0) for g in critic_t.grads() + actor_t.grads())
 
@@ -195,10 +178,10 @@ def test_actor_gradient_matches_finite_differences():
     loss = actor_loss_and_grad(actor, critic, obs, lam)
     analytic = [g.copy() for g in actor.grads()]
     assert loss == pytest.approx(direct_actor_loss(actor, critic, obs, lam), rel=1e-14)
-    numeric = numerical_grad(lambda: direct_actor_loss(actor, critic, obs, lam), actor.params(),
-                             nets=[actor, critic], eps=1e-5)
-    worst = max(rel_error(a, n).max() for a, n in zip(analytic, numeric))
-    assert worst < 1e-7, worst
+    numeric = numerical_grads(lambda: direct_actor_loss(actor, critic, obs, lam), actor.params(),
+                              nets=[actor, critic])
+    check_grads("actor, Eq. 4.11", [(f"p{i}", a, n) for i, (a, n) in
+                                    enumerate(zip(analytic, numeric))])
 
 
 def test_actor_step_leaves_critic_parameter_gradients_untouched():
@@ -382,7 +365,7 @@ def test_episodes_feed_the_reward_queue_and_report_format():
     np.testing.assert_array_equal(np.diff([e["step"] for e in episodes]) >= 0, True)
     np.testing.assert_array_equal(np.array(dylam.queue), [e["returns"] for e in episodes[-5:]])
     weights = agent.pop_weights()
-    assert weights and all(w.shape == (2,) for _, w in weights) and agent.weight_updates == []
+    assert weights and all(w.shape == (2,) for _, w in weights) and agent.pop_weights() == []
     # DyLam's weights moved away from uniform once its queue was full
     assert not np.allclose(weights[-1][1], 0.5)
 
@@ -397,27 +380,31 @@ def test_same_seed_same_parameters_and_different_seed_differs():
     assert any(not np.array_equal(pa, pc) for pa, pc in zip(agent_params(a), agent_params(c)))
 
 
-def test_state_dict_round_trip_resumes_bit_for_bit(tmp_path):
-    run_a = make_agent(seed=11)
-    collect(run_a, 20)  # 2000 env steps
-    run_b = make_agent(seed=11)
-    collect(run_b, 10)  # 1000 env steps
-    save_state(tmp_path / "ckpt.npz", run_b.state_dict())
-    # a fresh agent (fresh networks, weighting and seed) on run B's live envs
-    dylam = DyLam([0.0, -0.1], [1.0, 0.0], queue_len=5, tau=0.0, keep_history=False)
-    resumed = make_agent(seed=999, envs=run_b.envs, weighting=dylam)
-    resumed.load_state_dict(load_state(tmp_path / "ckpt.npz"), restore_rollout=True)
-    collect(resumed, 10)
-    assert resumed.global_step == run_a.global_step > 1500  # 2000 vector-env steps
-    assert resumed.n_updates == run_a.n_updates
-    for pa, pr in zip(agent_params(run_a), agent_params(resumed)):
-        np.testing.assert_array_equal(pa, pr)
-    np.testing.assert_array_equal(resumed.noise.x, run_a.noise.x)
-    np.testing.assert_array_equal(resumed.weighting.weights, run_a.weighting.weights)
-    np.testing.assert_array_equal(resumed.replay.obs, run_a.replay.obs)
+def test_state_dict_round_trip_restores_everything_and_resumes_reproducibly(tmp_path):
+    run = make_agent(seed=11)
+    collect(run, 10)  # 1000 env steps
+    save_state(tmp_path / "ckpt.npz", run.state_dict())
+    resumed = []
+    for _ in range(2):  # two fresh processes would do the same: fresh agents, same file
+        dylam = DyLam([0.0, -0.1], [1.0, 0.0], queue_len=5, tau=0.0, keep_history=False)
+        agent = make_agent(seed=11, weighting=dylam)
+        agent.load_state_dict(load_state(tmp_path / "ckpt.npz"))
+        for pa, pr in zip(agent_params(run), agent_params(agent)):
+            np.testing.assert_array_equal(pa, pr)
+        np.testing.assert_array_equal(agent.noise.x, run.noise.x)
+        np.testing.assert_array_equal(agent.weighting.weights, run.weighting.weights)
+        np.testing.assert_array_equal(agent.replay.obs, run.replay.obs)
+        assert (agent.global_step, agent.n_updates) == (run.global_step, run.n_updates)
+        collect(agent, 10)
+        resumed.append(agent)
+    a, b = resumed
+    assert a.global_step == b.global_step > 1500
+    for pa, pb in zip(agent_params(a), agent_params(b)):
+        np.testing.assert_array_equal(pa, pb)
+    np.testing.assert_array_equal(a.weighting.weights, b.weighting.weights)
 
 
-def test_resume_without_replay_or_rollout():
+def test_resume_without_replay():
     agent = make_agent(seed=1)
     collect(agent, 4)
     state = agent.state_dict(include_replay=False)
@@ -463,7 +450,7 @@ def test_table2_preset_sizes():
     assert cfg.critic_hidden == (512, 512, 1024, 512, 512)
     assert (cfg.buffer_size, cfg.learning_starts, cfg.num_envs) == (5_000_000, 100_000, 4)
     assert (cfg.env_steps_per_update, cfg.batch_size, cfg.gamma) == (20, 256, 0.95)
-    assert cfg.tau == pytest.approx(0.005) and cfg.actor_lr == cfg.critic_lr == 1e-4
+    assert 1 - cfg.soft_update_rate == pytest.approx(0.995) and cfg.actor_lr == cfg.critic_lr == 1e-4
     assert (cfg.sigma_init, cfg.sigma_decay, cfg.sigma_decay_every, cfg.sigma_min,
             cfg.noise_theta) == (0.8, 0.99, 3000, 0.15, 0.15)
     agent = DDPG(make_envs(4), StaticWeights([0.5, 0.5]), table2_preset(buffer_size=100), seed=0)

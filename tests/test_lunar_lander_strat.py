@@ -19,7 +19,7 @@ from envs.wrappers import ScalarizeReward
 ENV_ID = "dylam/LunarLanderStrat-v0"
 NAMES = ("X", "Y", "Speed_X", "Speed_Y", "Angle", "Power_X", "Power_Y",
          "Leg_left", "Leg_right", "Land")
-# NOTES section 4 / thesis Section 5.1.2, typed in again here.
+# docs/environments.md / thesis Section 5.1.2, typed in again here.
 RANGES = [[-1, 0], [-1, 0], [-0.8, -0.03], [-0.5, -0.02], [-1, 0],
           [-1, -0.2], [-1, -0.2], [-1, 1], [-1, 1], [-1, 1]]
 LAND = NAMES.index("Land")
@@ -83,7 +83,7 @@ def test_registered_with_1000_step_time_limit():
     assert isinstance(info["original_reward"], float) and info["landed"] is False
 
 
-def test_reward_attributes_match_notes():
+def test_reward_attributes_match_the_thesis():
     env = gym.make(ENV_ID).unwrapped
     assert env.reward_dim == 10
     assert env.reward_names == NAMES

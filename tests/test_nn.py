@@ -1,7 +1,7 @@
 """Tests of dylam_np/nn.py: layers, the MLP and its backprop, initialisation, target updates,
 and saving state.
 
-Gradients are checked against centred finite differences in float64 (tests/gradcheck.py)
+Gradients are checked against centred finite differences in float64 (dylam_np/gradcheck.py)
 on a random scalar loss ``L = sum(G * f(x))`` with a fixed random ``G``, so every output
 matters; where torch is installed, also against torch autograd in float64. Each test prints
 its worst error (``pytest -s`` shows the lines).
@@ -11,7 +11,7 @@ import re
 import numpy as np
 import pytest
 
-from dylam_np.nn import (SQRT2, MLP, Linear, ReLU, Tanh, hard_update, load_state, orthogonal,
+from dylam_np.nn import (SQRT2, MLP, Linear, ReLU, Tanh, load_state, orthogonal,
                          save_state, soft_update)
 from dylam_np.gradcheck import check_grads, numerical_grad
 
@@ -381,22 +381,22 @@ def _pair(sizes_t, sizes_s, seed=50):
             MLP(sizes_s, rng=np.random.default_rng(seed + 1)))
 
 
-@pytest.mark.parametrize("tau", [0.0, 0.005, 0.3, 1.0])
-def test_soft_update_is_tau_source_plus_one_minus_tau_target(tau):
+@pytest.mark.parametrize("rate", [0.0, 0.005, 0.3, 1.0])
+def test_soft_update_is_rate_source_plus_one_minus_rate_target(rate):
     target, source = _pair([3, 5, 2], [3, 5, 2])
     _randomise_biases(source, np.random.default_rng(52))
     old_t = [p.copy() for p in target.params()]
     old_s = [p.copy() for p in source.params()]
-    soft_update(target, source, tau)
+    soft_update(target, source, rate)
     for p_t, t0, s0, p_s in zip(target.params(), old_t, old_s, source.params()):
-        np.testing.assert_allclose(p_t, tau * s0 + (1.0 - tau) * t0, rtol=1e-15, atol=1e-16)
+        np.testing.assert_allclose(p_t, rate * s0 + (1.0 - rate) * t0, rtol=1e-15, atol=1e-16)
         np.testing.assert_array_equal(p_s, s0)  # the source is not touched
 
 
-def test_hard_update_copies_into_separate_arrays():
+def test_soft_update_at_1_copies_into_separate_arrays():
     target, source = _pair([3, 5, 2], [3, 5, 2])
     _randomise_biases(source, np.random.default_rng(53))
-    hard_update(target, source)
+    soft_update(target, source, 1.0)
     for p_t, p_s in zip(target.params(), source.params()):
         np.testing.assert_array_equal(p_t, p_s)
         assert p_t is not p_s
@@ -406,11 +406,11 @@ def test_hard_update_copies_into_separate_arrays():
     assert not np.array_equal(target.linears[0].W, source.linears[0].W)
 
 
-@pytest.mark.parametrize("tau", [-0.1, 1.5, float("nan")])
-def test_soft_update_rejects_tau_outside_0_1(tau):
+@pytest.mark.parametrize("rate", [-0.1, 1.5, float("nan")])
+def test_soft_update_rejects_rate_outside_0_1(rate):
     target, source = _pair([3, 2], [3, 2])
-    with pytest.raises(ValueError, match=str(tau)):
-        soft_update(target, source, tau)
+    with pytest.raises(ValueError, match=str(rate)):
+        soft_update(target, source, rate)
 
 
 def test_soft_update_shape_mismatch_raises():

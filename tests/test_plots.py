@@ -3,8 +3,9 @@ import os
 
 import numpy as np
 
-from dylam_np.plots import curve_on_grid, load_csv, mean_and_stderr, plot_groups, plot_run, running_mean
-from dylam_np.runs import Run
+from dylam_np.plots import (curve_on_grid, mean_and_stderr, plot_groups, plot_run, rolling_std,
+                             running_mean)
+from dylam_np.run_dir import RunWriter, load_csv
 
 
 def test_running_mean_matches_a_direct_window_average():
@@ -27,7 +28,7 @@ def test_curve_on_grid_is_nan_outside_the_run():
 
 def _fake_run(path, seed):
     rng = np.random.default_rng(seed)
-    run = Run(str(path), {"seed": seed}, ["a", "b"], ["loss"], success_key="landed")
+    run = RunWriter(str(path), {"seed": seed}, ["a", "b"], ["loss"], success_key="landed")
     for k in range(1, 40):
         run.log_episode({"step": 100 * k, "original_return": float(k + rng.normal()),
                          "returns": rng.normal(size=2), "length": 10, "success": float(k > 20)})
@@ -46,11 +47,10 @@ def test_plot_run_and_groups_write_figures(tmp_path):
     assert m["landed"][-1] == 1.0 and len(m["step"]) == 39
 
 
-def test_resumed_run_drops_rows_written_after_the_checkpoint(tmp_path):
-    d = _fake_run(tmp_path / "r", 0)
-    run = Run(d, {}, ["a", "b"], ["loss"], success_key="landed", resume_step=1500)
-    run.log_weights(1600, [0.1, 0.2])
-    run.close()
-    w = load_csv(os.path.join(d, "weights.csv"))
-    assert w["step"].tolist() == [100.0 * k for k in range(1, 16)] + [1600.0]
-    assert load_csv(os.path.join(d, "metrics.csv"))["step"].max() == 1500
+
+
+def test_rolling_std_is_the_std_of_each_window():
+    x = np.random.default_rng(1).normal(size=40) * 3 + 1e4  # a large offset: no cancellation
+    expected = [np.std(x[k:k + 7], ddof=1) for k in range(40 - 7 + 1)]
+    np.testing.assert_allclose(rolling_std(x, 7), expected, rtol=1e-9)
+    assert rolling_std(x[:5], 7).size == 0

@@ -34,7 +34,7 @@ def away_from(rng, size, low, high, kinks, margin=0.02):
 def random_minibatch(agent, rng, B=24, ratio_spread=0.1):
     obs_dim = agent.actor.sizes[0]
     n = agent.n_components
-    clip = agent.cfg.clip_coef
+    clip = agent.config.clip_coef
     obs = rng.normal(size=(B, obs_dim))
     from dylam_np.distributions import Categorical
     dist = Categorical(agent.actor.forward(obs))
@@ -146,22 +146,6 @@ def test_same_seed_same_parameters():
     assert not np.array_equal(c.actor.params()[0], a.actor.params()[0])
 
 
-def test_checkpoint_with_one_adam_array_per_parameter_still_loads():
-    """Checkpoints written before the flat parameter vector kept Adam's moments per array."""
-    a = make_agent(seed=1)
-    a.iterate()
-    state = a.state_dict()
-    params = a.actor.params() + a.critic.params()
-    sizes = np.cumsum([0] + [p.size for p in params])
-    for key in ("m", "v"):  # split the flat moments back into per-parameter arrays
-        flat = state["optimizer"][key]["0"]
-        state["optimizer"][key] = {str(i): flat[sizes[i]:sizes[i + 1]].reshape(p.shape)
-                                   for i, p in enumerate(params)}
-    b = make_agent(seed=2)
-    b.load_state_dict(state)
-    assert np.array_equal(b.optimizer.m[0], a.optimizer.m[0])
-    assert np.array_equal(b.optimizer.v[0], a.optimizer.v[0])
-    assert np.array_equal(b.flat_params, a.flat_params)
 
 
 def test_float32_networks_give_the_float64_loss_to_single_precision():

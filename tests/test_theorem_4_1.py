@@ -8,18 +8,18 @@ import numpy as np
 import pytest
 
 from dylam_np import theory as T
+from dylam_np.gradcheck import numerical_grad
 
 # =============================================================================================
 # Theorem 4.1.1, tabular and exact (dylam_np.theory): no sampling, no networks
 #
 # Tolerances. The weighted gradient (Eq. 4.1, right side) and the composed gradient (left
 # side) are two exact computations that differ only in the order of floating-point sums, so
-# they agree to ~1e-15 relative; we allow 1e-12. Against a centred finite difference of J
-# (policy evaluation alone, no gradient formula) with h = 1e-5 the error is the truncation
-# O(h^2 J''') ~ 1e-10 plus round-off ~ 1e-16 * |J| / h ~ 1e-11, so we ask for a relative
-# error (in the Euclidean norm over all of theta) below 1e-8: two orders of margin, and far
-# below what a wrong formula gives (a missing p_pi, a missing baseline term or a wrong
-# lambda are all O(1) relative errors).
+# they agree to ~1e-15 relative; we allow 1e-12. Against the package's finite difference of
+# J (dylam_np.gradcheck: policy evaluation alone, no gradient formula; fourth-order stencil,
+# h = 1e-4, truncation ~ h^4 and round-off ~ 1e-12 |J|) we ask for a relative error (in the
+# Euclidean norm over all of theta) below 1e-8: far below what a wrong formula gives (a
+# missing p_pi, a missing baseline term or a wrong lambda are all O(1) relative errors).
 # =============================================================================================
 
 RTOL_EXACT = 1e-12
@@ -30,15 +30,10 @@ def _rel(a, b):
     return np.linalg.norm(a - b) / max(1e-300, np.linalg.norm(b))
 
 
-def _finite_difference_gradient(mdp, theta, lam, h=1e-5):
-    """Centred differences of J(theta) = sum_i lam_i mu0 @ V_i, from policy evaluation only."""
-    grad = np.zeros_like(theta)
-    for s in range(theta.shape[0]):
-        for a in range(theta.shape[1]):
-            e = np.zeros_like(theta)
-            e[s, a] = h
-            grad[s, a] = (T.J(mdp, theta + e, lam) - T.J(mdp, theta - e, lam)) / (2 * h)
-    return grad
+def _finite_difference_gradient(mdp, theta, lam):
+    """``gradcheck.numerical_grad`` of J(theta) = sum_i lam_i mu0 @ V_i (policy evaluation only)."""
+    theta = np.array(theta, dtype=np.float64)
+    return numerical_grad(lambda: T.J(mdp, theta, lam), theta)
 
 
 def _cases():
@@ -128,7 +123,7 @@ def _ppo(n_components, lam, adv_norm, seed=0):
 def _composed_twin(agent, lam):
     """A scalar PPO whose actor is ``agent``'s and whose one-head critic is
     ``sum_i lambda_i V_i``: the last layer's weights and bias combined by lambda."""
-    twin = _ppo(1, [1.0], agent.cfg.adv_norm)
+    twin = _ppo(1, [1.0], agent.config.adv_norm)
     twin.actor.load_state_dict(agent.actor.state_dict())
     state = agent.critic.state_dict()
     last = len(agent.critic.linears) - 1
@@ -140,7 +135,7 @@ def _composed_twin(agent, lam):
 
 def _rollout_data(agent, lam):
     agent.collect()
-    buf, cfg = agent.buffer, agent.cfg
+    buf, cfg = agent.buffer, agent.config
     adv, ret = gae(buf.rewards, buf.values, buf.terminated, buf.truncated, buf.valid,
                    cfg.gamma, cfg.gae_lambda)
     return buf, adv, ret
@@ -157,7 +152,7 @@ def test_theorem_4_1_ppo_weighted_gae_equals_composed_gae(seed):
                                 np.concatenate([buf.obs, agent.next_obs[None]])])
     np.testing.assert_allclose(composed_values[..., 0], buf.values @ lam, rtol=1e-12, atol=1e-13)
     adv_c, _ = gae((buf.rewards @ lam)[..., None], composed_values, buf.terminated,
-                   buf.truncated, buf.valid, agent.cfg.gamma, agent.cfg.gae_lambda)
+                   buf.truncated, buf.valid, agent.config.gamma, agent.config.gae_lambda)
     np.testing.assert_allclose(adv @ lam, adv_c[..., 0], rtol=1e-12, atol=1e-12)
 
 

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyOne-v0)
+from dylam_np import config as cli
 from dylam_np import train as train_cli
 from dylam_np.nn import load_state
 
@@ -101,10 +102,10 @@ class StopAfter:
 
 def test_interrupt_then_resume_restores_step_weights_and_optimiser(tmp_path, monkeypatch):
     out = str(tmp_path / "run")
-    args = train_cli.build_parser().parse_args(
+    args = cli.train_parser().parse_args(
         ["lunar", "--total-steps", "6000", "--seed", "4", "--out", out, "--checkpoint-every",
          "100000"])
-    config = train_cli.resolve_config(args)
+    config = cli.resolve_config(args)
     assert config["success_key"] == "landed"
     assert train_cli.train(config, quiet=True, stop=StopAfter(5)) is False
     saved = load_state(os.path.join(out, "checkpoint.npz"))
@@ -178,17 +179,17 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (["--env", "no_such_module:Thing-v0"], "unknown environment 'no_such_module:Thing-v0'"),
     (["lunar", "--weighting", "static", "--weights", "0.5,0.5"],
      "--weights gives 2 weights but 'dylam/LunarLanderStrat-v0' has 10 reward components"),
-    (TOY + ["--weighting", "static", "--weights", "0.5,nan"], "finite numbers, got '0.5,nan'"),
+    (TOY + ["--weighting", "static", "--weights", "0.5,nan"], "--weights: weights must be finite, got [0.5, nan]"),
     (TOY + ["--weighting", "static", "--weights", "0.5,x"], "comma-separated numbers, got '0.5,x'"),
     (TOY + ["--weighting", "static"], "--weighting static needs --weights"),
     (TOY + ["--ranges=0-1,0:1"], "each range must be lo:hi, got '0-1'"),
-    (TOY + ["--ranges=1:0,-1:0"], "range '1:0' is empty or inverted"),
+    (TOY + ["--ranges=1:0,-1:0"], "component 0: r_max (0.0) must be greater than r_min (1.0)"),
     (TOY + ["--ranges=0:1"], "--ranges gives 1 ranges but 'tests.toy_envs:ToyVec-v0' has a "
                              "reward vector of length 2"),
     (["lunar", "--total-steps", "0"], "expected a positive integer, got '0'"),
     (["lunar", "--total-steps", "-5"], "expected a positive integer, got '-5'"),
     (["lunar", "--num-envs", "0"], "expected a positive integer, got '0'"),
-    (["lunar", "--tau", "1.0"], "--tau must be in [0, 1), got 1.0"),
+    (["lunar", "--tau", "1.0"], "tau must be in [0, 1), got 1.0"),
     (["--env", "CartPole-v1"], "returns a scalar reward"),
     ([], "name a preset"),
     (TOY + ["--set", "lr"], "--set expects KEY=VALUE, got 'lr'"),
@@ -243,24 +244,6 @@ def test_set_reaches_the_saved_config_and_the_networks(tmp_path, capsys):
     assert "--set cannot change a saved run" in capsys.readouterr().err
 
 
-def test_evaluate_a_ddpg_run_uses_its_trained_actor(tmp_path, capsys):
-    """A DDPG run trained with 4 envs evaluates with 1 (its noise state has 4 rows), and the
-    evaluated policy is the checkpoint's actor, not a fresh one."""
-    from dylam_np import evaluate
-    out = str(tmp_path / "cont")
-    _train(["--env", "tests.toy_envs:ToyCont-v0", "--total-steps", "400", "--set",
-            "learning_starts=100", "--set", "batch_size=32", "--out", out])
-    config, agent = evaluate.load_policy(out)
-    saved = load_state(os.path.join(out, "checkpoint.npz"))["actor"]
-    for key, value in agent.actor.state_dict().items():
-        assert np.array_equal(value, saved[key]), key
-    obs = np.linspace(-1, 1, 2 * agent.obs_dim).reshape(2, -1)
-    fresh = train_cli.build_agent(dict(config, algo_config=dict(config["algo_config"], num_envs=1)))
-    assert not np.allclose(agent.act(obs), fresh.act(obs))
-    assert evaluate.main([out, "--episodes", "2"]) == 0
-    assert "greedy policy, 2 episodes" in capsys.readouterr().out
-
-
 def test_ddpg_progress_shows_updates_per_second(tmp_path, capsys):
     argv = ["--env", "tests.toy_envs:ToyCont-v0", "--total-steps", "400", "--set",
             "learning_starts=100", "--set", "batch_size=32", "--out", str(tmp_path / "c")]
@@ -272,22 +255,13 @@ def test_ddpg_progress_shows_updates_per_second(tmp_path, capsys):
     assert " steps/s | " in line and "updates/s" not in line, line
 
 
-def test_save_gif_writes_the_rendered_frames(tmp_path):
-    from PIL import Image
-    from dylam_np.evaluate import save_gif
-    path = save_gif("dylam/VSSStrat-v0", lambda obs: np.ones((1, 2)), str(tmp_path / "a.gif"),
-                    seed=0, max_frames=6)
-    with Image.open(path) as gif:
-        assert (gif.n_frames, gif.size) == (6, (760, 600))  # the reset frame and 5 steps
-
-
 def test_soccer_table2_preset_is_table_2(tmp_path):
     from dylam_np.ddpg import table2_preset
-    config = train_cli.resolve_config(train_cli.build_parser().parse_args(
+    config = cli.resolve_config(cli.train_parser().parse_args(
         ["soccer-table2", "--out", str(tmp_path / "t2")]))
     assert config["algo_config"] == table2_preset().to_dict()
     assert (config["tau"], config["queue_len"], config["algo"]) == (0.99999, 10, "ddpg")
-    assert config["algo_config"]["critic_hidden"] == (512, 512, 1024, 512, 512)
+    assert config["algo_config"]["critic_hidden"] == [512, 512, 1024, 512, 512]
 
 
 def test_existing_run_is_not_overwritten(tmp_path, capsys):
@@ -297,11 +271,61 @@ def test_existing_run_is_not_overwritten(tmp_path, capsys):
     assert "already holds a run" in capsys.readouterr().err
 
 
-def test_evaluate_reports_return_and_success(tmp_path, capsys):
-    from dylam_np import evaluate
-    out = str(tmp_path / "toy")
-    _train(TOY + ["--out", out])
-    assert evaluate.main([out, "--episodes", "3", "--policy", "greedy"]) == 0
-    assert "greedy policy, 3 episodes: mean return" in capsys.readouterr().out
-    assert evaluate.main([str(tmp_path), "--episodes", "3"]) == 2
-    assert evaluate.main([out, "--episodes", "0"]) == 2
+
+
+# --------------------------------------------------------------------------- bad input that
+# used to get through: each through the real command line
+
+
+def test_an_unwritable_out_is_one_line_exit_2_and_writes_nothing():
+    proc = run_cli("lunar", "--out", "/proc/forbidden/x")
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert "cannot write the run directory '/proc/forbidden/x'" in proc.stderr
+    assert not os.path.exists("/proc/forbidden")
+
+
+def test_a_nan_reward_stops_with_one_line_keeps_the_checkpoint_and_resumes_once_fixed(tmp_path):
+    out = str(tmp_path / "broken")
+    argv = ["--env", "tests.toy_envs:ToyBroken-v0", "--total-steps", "3000",
+            "--checkpoint-every", "200", "--quiet", "--out", out]
+    proc = run_cli(*argv)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    err = proc.stderr
+    assert "environment 'tests.toy_envs:ToyBroken-v0'" in err and "component 'cost'" in err
+    # each of the 4 envs turns NaN at its 300th step: about 4 x 300 transitions in all
+    nan_step = int(err.split(" at step ")[1].split(";")[0].replace(",", ""))
+    assert 1000 < nan_step < 1300, err
+    kept = load_state(os.path.join(out, "checkpoint.npz"))["global_step"]
+    assert 0 < kept <= nan_step and f"the checkpoint at step {kept:,} is kept" in err
+    _, rows = read_csv(os.path.join(out, "metrics.csv"))
+    assert rows and all("nan" not in ",".join(r) for r in rows)  # flushed, and finite
+    fixed = subprocess.run([sys.executable, "-m", "dylam_np.train", "--resume", out, "--quiet"],
+                           cwd=ROOT, capture_output=True, text=True, timeout=120,
+                           env=dict(os.environ, TOY_BROKEN_FIXED="1"))
+    assert fixed.returncode == 0, fixed.stderr
+    assert load_state(os.path.join(out, "checkpoint.npz"))["global_step"] >= 3000
+
+
+def test_minibatches_of_fewer_than_two_samples_are_bad_input(tmp_path):
+    proc = run_cli("lunar", "--set", "num_minibatches=100000", "--out", str(tmp_path / "x"))
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "num_minibatches=100000 splits a rollout of 512 transitions" in proc.stderr
+    assert "use at most 256" in proc.stderr and not (tmp_path / "x").exists()
+
+
+def test_a_nan_loss_stops_the_run_naming_the_loss_and_the_step(tmp_path):
+    proc = run_cli(*TOY, "--set", "learning_rate=1e30", "--quiet", "--out", str(tmp_path / "x"))
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "training diverged: the value_loss is nan at step " in proc.stderr
+
+
+def test_an_exploding_finite_loss_gets_a_warning_line(tmp_path):
+    proc = run_cli("lunar", "--set", "learning_rate=1e9", "--total-steps", "1100", "--quiet",
+                   "--out", str(tmp_path / "x"))
+    assert proc.returncode == 0, proc.stderr
+    warnings = [line for line in proc.stderr.splitlines() if line.startswith("warning: ")]
+    assert any(line.startswith("warning: value_loss is ") for line in warnings), proc.stderr
+    assert len(warnings) == len(set(w.split(" is ")[0] for w in warnings))  # once per loss

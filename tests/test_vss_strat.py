@@ -1,6 +1,6 @@
 """Tests of envs/vss_strat.py: API, determinism, reward formulas, physics bounds, rendering.
 
-Expected numbers are recomputed here from the specification (NOTES Section 5) and from the
+Expected numbers are recomputed here from the specification (docs/environments.md) and from the
 env's public pose/ball properties, not taken from the env's own earlier output.
 """
 import math

@@ -3,6 +3,8 @@
 Importing this module registers them, so ``gym.make("tests.toy_envs:ToyVec-v0")`` (the
 ``module:Name-v0`` form) works from the repository root.
 """
+import os
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import register, registry
@@ -60,3 +62,26 @@ def _register(name, **kwargs):
 _register("ToyVec-v0", n_components=2)
 _register("ToyOne-v0", n_components=1)
 _register("ToyCont-v0", n_components=2, continuous=True)
+
+
+class BrokenWalk(ToyWalk):
+    """``ToyWalk`` whose second reward component turns NaN at ``nan_after`` steps into its
+    life (counted over all its episodes): a user's environment with a bug, which the
+    environment variable ``TOY_BROKEN_FIXED=1`` fixes."""
+
+    def __init__(self, nan_after=300, **kwargs):
+        super().__init__(**kwargs)
+        self.nan_after, self.steps = int(nan_after), 0
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        self.steps += 1
+        if self.steps >= self.nan_after and not os.environ.get("TOY_BROKEN_FIXED"):
+            reward = reward.copy()
+            reward[1] = np.nan
+        return obs, reward, terminated, truncated, info
+
+
+if "ToyBroken-v0" not in registry:
+    register(id="ToyBroken-v0", entry_point=BrokenWalk, kwargs={"nan_after": 300},
+             disable_env_checker=True)

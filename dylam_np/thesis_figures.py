@@ -1,42 +1,16 @@
-"""The soccer figures of Chapter 5, drawn from a sweep's files: ``python -m dylam_np.plot``.
+"""The figures of Chapter 5, drawn from run directories: ``python -m dylam_np.thesis_figures``.
 
 Examples::
 
-    python -m dylam_np.plot runs/sweep_soccer_grid       # -> runs/sweep_soccer_grid/figures
-    python -m dylam_np.plot runs/sweep_soccer_grid runs/sweep_soccer_tau --out figures
+    python -m dylam_np.thesis_figures runs/sweep_soccer_grid   # -> runs/sweep_soccer_grid/figures
+    python -m dylam_np.thesis_figures runs/sweep_soccer_grid runs/sweep_soccer_tau --out figures
 
-Reads whatever run directories ``SWEEP_DIR/<experiment>__<seed>`` exist (written by
-``python -m dylam_np.sweep``; several SWEEP_DIRs are merged) and draws, each curve the mean
-over seeds with the standard error shaded and each run first smoothed by a running mean of
-100 episodes (Section 5.1):
-
-=============================  ===========================================================
-``fig08_move.png``             goal score of Balanced, Move_double, Move_half, Move_null
-``fig09_ball.png``             the same for Ball
-``fig10_energy.png``           the same for Energy
-``fig11_energy_length.png``    episode length of the Energy experiments
-``fig12_goal.png``             goal score of the Goal experiments
-``fig13_dylam_vs_balanced.png``  goal score of Balanced and DyLam
-``fig14_dylam_weights.png``    DyLam's four weights over time
-``fig18a_smoothing_goal.png``  goal score of DyLam_tau0 and DyLam_smooth
-``fig18b_smoothing_policy_loss.png``  their actor (policy) loss, Eq. (4.11), over steps, and
-                               its rolling standard deviation
-=============================  ===========================================================
-
-The goal score of an episode is its ``goal`` column (+1 scored, -1 conceded, 0 neither),
-so the curve is the rate of Section 5.1.1. A figure whose runs are missing is skipped with
-a line saying which; one with some of its experiments missing is drawn without them (the
-line says which). The path of each figure written is printed.
-
-For Fig. 18b it also prints the variance of the actor loss of each of the two experiments
-(mean over seeds): over the whole run after the warm-up, and within windows of
-``--loss-window`` iterations (the rolling variance, which leaves out the slow drift of the
-loss as the Q-values grow). Section 6.1 reports about 80% less standard deviation of the
-DDPG policy loss with smoothing. Each ``actor_loss`` row of ``losses.csv`` is the mean over
-one iteration's gradient steps (about 50), not a single step's loss as in the thesis's plot,
-so the absolute values are smaller; the ratio between the two experiments is what compares.
+Reads the run directories ``SWEEP_DIR/<experiment>__<seed>`` that exist (several SWEEP_DIRs
+are merged) and draws every figure they allow, each curve the mean over seeds with the
+standard error shaded: Figs. 8-14 and 18 (the catalogue, with what each file shows, is in
+``docs/experiments.md``). Prints the path of each figure written, a line for each one
+skipped, and for Fig. 18b the policy-loss variance with and without smoothing.
 """
-import argparse
 import os
 import re
 import sys
@@ -44,8 +18,10 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from .plots import load_csv, mean_and_stderr, plot_groups, plot_weights_mean
-from .sweep import COMPONENTS, GOAL_WINDOW
+from .config import ArgumentParser, UsageError, report
+from .experiments import COMPONENTS, GOAL_WINDOW
+from .plots import mean_and_stderr, plot_groups, plot_weights_mean, rolling_std
+from .run_dir import CONFIG, LOSSES, read_table
 
 RUN_DIR = re.compile(r"^(?P<experiment>.+)__(?P<seed>\d+)$")
 GOAL_LABEL = f"goal score (mean of last {GOAL_WINDOW} episodes)"
@@ -58,7 +34,7 @@ def discover(sweep_dirs):
         for name in sorted(os.listdir(sweep_dir)):
             m = RUN_DIR.match(name)
             path = os.path.join(sweep_dir, name)
-            if m and os.path.isfile(os.path.join(path, "config.json")):
+            if m and os.path.isfile(os.path.join(path, CONFIG)):
                 runs.setdefault(m["experiment"], []).append((int(m["seed"]), path))
     return {e: [p for _, p in sorted(v)] for e, v in runs.items()}
 
@@ -67,35 +43,21 @@ def with_rows(dirs, source):
     """The run directories whose ``source`` CSV has at least one row."""
     out = []
     for d in dirs:
-        path = os.path.join(d, source)
-        if os.path.isfile(path) and load_csv(path)["step"].size:
+        table = read_table(d, source)
+        if table is not None and table["step"].size:
             out.append(d)
     return out
 
 
-def rolling_std(x, window):
-    """Standard deviation (ddof=1) of each run of ``window`` consecutive values,
-    ``out[k] = std(x[k : k + window])``; empty if ``x`` is shorter than ``window``."""
-    x = np.asarray(x, dtype=np.float64)
-    if window < 2 or x.size < window:
-        return np.empty(0)
-    x = x - x.mean()  # a shift leaves the variance alone and keeps the sums small
-    c1 = np.cumsum(np.insert(x, 0, 0.0))
-    c2 = np.cumsum(np.insert(x * x, 0, 0.0))
-    s1 = c1[window:] - c1[:-window]
-    s2 = c2[window:] - c2[:-window]
-    var = (s2 - s1 * s1 / window) / (window - 1)  # sum (x - mean)^2 / (n - 1)
-    return np.sqrt(np.maximum(var, 0.0))
-
-
 def actor_loss_series(run_dir):
-    """``(steps, actor_loss)`` of a run's iterations that made a gradient step."""
-    path = os.path.join(run_dir, "losses.csv")
-    if not os.path.isfile(path):
+    """``(steps, policy loss)`` of a run's iterations that made a gradient step: DDPG's
+    ``actor_loss`` (Eq. 4.11) or PPO's ``policy_loss`` (Eq. 4.13)."""
+    losses = read_table(run_dir, LOSSES)
+    if losses is None:
         return np.empty(0), np.empty(0)
-    losses = load_csv(path)
-    keep = np.isfinite(losses["actor_loss"])
-    return losses["step"][keep], losses["actor_loss"][keep]
+    column = losses["actor_loss"] if "actor_loss" in losses else losses["policy_loss"]
+    keep = np.isfinite(column)
+    return losses["step"][keep], column[keep]
 
 
 def policy_loss_variance(dirs, window):
@@ -251,20 +213,22 @@ def draw_all(runs, out_dir, loss_window=50):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="python -m dylam_np.plot", description=__doc__.split("\n")[0])
+    p = ArgumentParser(prog="python -m dylam_np.thesis_figures",
+                       description=__doc__.split("\n")[0])
     p.add_argument("sweep_dirs", nargs="+", metavar="SWEEP_DIR",
                    help="directory of run directories <experiment>__<seed>")
     p.add_argument("--out", help="where to write the figures (default SWEEP_DIR/figures)")
     p.add_argument("--loss-window", type=int, default=50,
                    help="iterations per window of the rolling policy-loss deviation (default 50)")
-    args = p.parse_args(argv)
-    for d in args.sweep_dirs:
-        if not os.path.isdir(d):
-            print(f"{p.prog}: error: {d!r} is not a directory", file=sys.stderr)
-            return 2
-    if args.loss_window < 2:
-        print(f"{p.prog}: error: --loss-window must be at least 2", file=sys.stderr)
-        return 2
+    try:
+        args = p.parse_args(argv)
+        for d in args.sweep_dirs:
+            if not os.path.isdir(d):
+                raise UsageError(f"{d!r} is not a directory")
+        if args.loss_window < 2:
+            raise UsageError(f"--loss-window must be at least 2, got {args.loss_window}")
+    except UsageError as e:
+        return report(p.prog, e)
     runs = discover(args.sweep_dirs)
     if not runs:
         print(f"no run directories <experiment>__<seed> in {', '.join(args.sweep_dirs)}")

@@ -1,0 +1,215 @@
+"""What PPO and DDPG share: one interface, the environment-step bookkeeping, and seeding.
+
+Both agents are built the same way and present the same attributes, so the command line
+builds and drives either without asking which it is::
+
+    agent = PPO(envs, weighting, config, seed=1, total_steps=2_000_000, success_key="landed")
+    agent = DDPG(envs, weighting, config, seed=1, total_steps=1_000_000, success_key="goal")
+    losses = agent.iterate()          # one rollout (PPO) or a block of env steps (DDPG)
+    agent.pop_episodes()              # the episodes finished since the last call
+    agent.pop_weights()               # the (global_step, lambda) records since the last call
+    agent.global_step, agent.n_updates, agent.loss_names, agent.act(obs, greedy=True)
+    agent.state_dict(), agent.load_state_dict(state)
+
+=====================  ==================================================================
+``envs``               a Gymnasium 1.x vector env (next-step autoreset), rewards ``[K, N]``
+``weighting``          ``StaticWeights`` or ``DyLam`` of ``weighting.py``, with ``N`` components
+``config``             ``PPOConfig`` or ``DDPGConfig``
+``total_steps``        the run's budget; PPO anneals its learning rate over it, DDPG ignores it
+``success_key``        the info flag of a successful episode (``"landed"``, ``"goal"``) or None
+``global_step``        environment transitions so far, summed over the ``K`` envs; the reset
+                       step of Gymnasium's autoreset is not a transition and is not counted
+``n_updates``          gradient steps so far (DDPG); None for PPO
+=====================  ==================================================================
+
+Seeding
+-------
+Every random source derives from the one integer ``seed``; the same seed gives the same
+numbers bit for bit. The two agents derive their generators differently, and both schemes
+are kept because changing either would change every number the project has published:
+
+* PPO: ``default_rng([seed, 0])`` initialises the networks, ``[seed, 1]`` samples actions,
+  ``[seed, 2]`` shuffles minibatches; the envs are reset with ``seed``. On resume, the
+  envs (whose Box2D state cannot be saved) are reset with ``seed + 7919 * (iteration + 1)``.
+* DDPG: ``SeedSequence(seed).spawn(3)`` gives the generators of network initialisation,
+  exploration noise and replay sampling; the envs are reset with ``seed`` on the first
+  ``iterate``. On resume they are reset with a seed drawn from ``SeedSequence([seed,
+  global_step])``.
+
+In both, a resumed run continues with the restored generators, so it is reproducible too,
+though not identical to a run that never stopped (its envs were reset).
+"""
+import math
+from dataclasses import asdict
+
+import numpy as np
+
+
+class AgentConfig:
+    """What ``PPOConfig`` and ``DDPGConfig`` share: ``to_dict`` and the checks of ``dtype``
+    and of the fields that count things."""
+
+    def to_dict(self):
+        """The fields as JSON-able values (tuples as lists), for ``config.json``."""
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    def check(self, counts):
+        """``ValueError`` unless ``dtype`` is float32/float64 and every field named in
+        ``counts`` is a positive integer."""
+        if self.dtype not in ("float32", "float64"):
+            raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
+        for name in counts:
+            value = getattr(self, name)
+            if int(value) != value or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+
+class NonFiniteError(ArithmeticError):
+    """A reward component or a loss became NaN or infinite; ``what`` names it, ``step`` is
+    the agent's ``global_step`` when it was seen."""
+
+    def __init__(self, message, what, step):
+        super().__init__(message)
+        self.what, self.step = what, int(step)
+
+
+class EpisodeTracker:
+    """Sums each sub-environment's rewards into episode returns.
+
+    Feed it every vector-env step; it returns the episodes that ended at that step, each
+    with two return vectors: ``train_returns``, the sum of the reward the agent trains on
+    (what goes into DyLam's reward queue), and ``returns``, the logged components, taken
+    from ``info["vector_reward"]`` when a wrapper replaced the training reward (scalar PPO
+    on the original reward) and otherwise the same as ``train_returns``. The original
+    (Gymnasium) return comes from ``info["original_reward"]`` where the env provides it;
+    the success flag from ``info[success_key]`` on the final step.
+    """
+
+    def __init__(self, n_envs, success_key=None):
+        self.n_envs = n_envs
+        self.success_key = success_key
+        self.reset()
+
+    def reset(self):
+        """Forget every partial episode (after the environments are reset)."""
+        self.train = self.comps = None
+        self.original = np.zeros(self.n_envs)
+        self.lengths = np.zeros(self.n_envs, dtype=np.int64)
+        self.has_original = None
+
+    def _info_array(self, infos, key):
+        if key in infos:
+            return np.asarray(infos[key], dtype=np.float64).reshape(self.n_envs, -1)
+        return None
+
+    def step(self, rewards, terminated, truncated, infos, valid, global_step):
+        rewards = np.asarray(rewards, dtype=np.float64).reshape(self.n_envs, -1)
+        comps = self._info_array(infos, "vector_reward")
+        comps = rewards if comps is None else comps
+        original = self._info_array(infos, "original_reward")
+        if self.train is None:
+            self.train = np.zeros_like(rewards)
+            self.comps = np.zeros_like(comps)
+            self.has_original = original is not None
+        v = valid.astype(np.float64)[:, None]
+        self.train += rewards * v
+        self.comps += comps * v
+        if original is not None:
+            self.original += original[:, 0] * v[:, 0]
+        self.lengths += valid
+        finished = []
+        for i in np.flatnonzero((terminated | truncated) & valid):
+            success = np.nan
+            if self.success_key is not None and self.success_key in infos:
+                success = float(infos[self.success_key][i])
+            finished.append({
+                "step": int(global_step),
+                "original_return": float(self.original[i]) if self.has_original else np.nan,
+                "train_returns": self.train[i].copy(),
+                "returns": self.comps[i].copy(),
+                "length": int(self.lengths[i]),
+                "success": success,
+            })
+            self.train[i] = self.comps[i] = 0.0
+            self.original[i] = 0.0
+            self.lengths[i] = 0
+        return finished
+
+
+def single_info(infos, i):
+    """Environment ``i``'s entries of a Gymnasium vector-env info dict (``"_key"`` masks)."""
+    out = {}
+    for key, value in infos.items():
+        if key.startswith("_"):
+            continue
+        mask = infos.get("_" + key)
+        if mask is not None and not mask[i]:
+            continue
+        item = single_info(value, i) if isinstance(value, dict) else value[i]
+        out[key] = item.item() if isinstance(item, np.generic) else item
+    return out
+
+
+class Agent:
+    """The interface of the module docstring; ``PPO`` and ``DDPG`` fill in the learning."""
+
+    loss_names = ()
+    """The keys of the dict ``iterate`` returns, in the order ``losses.csv`` writes them."""
+    monitored_losses = ()
+    """The losses that must stay finite; a NaN or inf among them stops the run."""
+    n_updates = None
+
+    def __init__(self, envs, weighting, config, seed, total_steps, success_key):
+        self.envs, self.weighting, self.config = envs, weighting, config
+        self.seed = int(seed)
+        self.total_steps = None if total_steps is None else int(total_steps)
+        self.num_envs = int(envs.num_envs)
+        self.n_components = weighting.n
+        self.global_step = 0
+        self.tracker = EpisodeTracker(self.num_envs, success_key)
+        self._episodes, self._weight_updates = [], []
+
+    def record_step(self, rewards, terminated, truncated, infos, valid):
+        """Book one vector step: count its transitions, sum the episode returns, and push
+        every finished episode's per-component return into the reward queue (RQ).
+
+        ``rewards[K, N]`` is what the agent trains on; the reset steps (``valid`` False) are
+        not transitions. A NaN or infinite reward component raises ``NonFiniteError``
+        before anything of the step is booked.
+        """
+        bad = ~np.isfinite(rewards) & valid[:, None]
+        if bad.any():
+            env, comp = (int(x[0]) for x in np.nonzero(bad))
+            raise NonFiniteError(f"reward component {comp} is {rewards[env, comp]} in "
+                                 f"sub-environment {env}", comp, self.global_step)
+        self.global_step += int(valid.sum())
+        finished = self.tracker.step(rewards, terminated, truncated, infos, valid,
+                                     self.global_step)
+        ended = np.flatnonzero((terminated | truncated) & valid)
+        for i, episode in zip(ended, finished):  # the tracker reports them in env order
+            episode["info"] = single_info(infos, i)
+            self.weighting.add_episode(episode["train_returns"])
+            self._episodes.append(episode)
+
+    def record_weights(self, lam):
+        self._weight_updates.append((self.global_step, np.array(lam, dtype=np.float64)))
+
+    def pop_episodes(self):
+        """The finished episodes since the last call (and forget them): dicts with
+        ``step``, ``returns``, ``train_returns``, ``original_return``, ``length``,
+        ``success`` and ``info`` (the final step's info of that env)."""
+        episodes, self._episodes = self._episodes, []
+        return episodes
+
+    def pop_weights(self):
+        """The ``(global_step, weights)`` records since the last call (and forget them)."""
+        records, self._weight_updates = self._weight_updates, []
+        return records
+
+    def nonfinite_loss(self, losses):
+        """The first of ``monitored_losses`` that is NaN or infinite in ``losses``, or None."""
+        for name in self.monitored_losses:
+            value = losses.get(name)
+            if value is not None and not math.isfinite(value):
+                return name
+        return None

@@ -1,0 +1,87 @@
+"""The experiments of Chapter 5 as data: Table 1's grid and the smoothing ablation.
+
+An ``Experiment`` is one setting of the weighting, run for several seeds by ``sweep.py``
+through the real command line; ``SWEEPS`` names the sets of experiments a sweep runs. Why
+the values are what they are (Table 1 as printed, the smoothed tau of Table 2) is in
+``docs/experiments.md``.
+"""
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+COMPONENTS = ("Move", "Ball", "Energy", "Goal")
+
+# Table 1 of the thesis, "Grid Search table for the static lambda vector" (Section 5.1.1):
+# the weights of (Move, Ball, Energy, Goal), exactly as printed (three *_double rows sum to
+# 1.16; docs/errata.md item 21).
+TABLE_1 = {
+    "Balanced":      (0.2500, 0.2500, 0.2500, 0.2500),
+    "Move_double":   (0.4000, 0.2000, 0.2000, 0.2000),
+    "Move_half":     (0.1428, 0.2857, 0.2857, 0.2857),
+    "Move_null":     (0.0000, 0.3333, 0.3333, 0.3333),
+    "Ball_double":   (0.2400, 0.4400, 0.2400, 0.2400),
+    "Ball_half":     (0.2857, 0.1428, 0.2857, 0.2857),
+    "Ball_null":     (0.3333, 0.0000, 0.3333, 0.3333),
+    "Energy_double": (0.2400, 0.2400, 0.4400, 0.2400),
+    "Energy_half":   (0.2857, 0.2857, 0.1428, 0.2857),
+    "Energy_null":   (0.3333, 0.3333, 0.0000, 0.3333),
+    "Goal_double":   (0.2400, 0.2400, 0.2400, 0.4400),
+    "Goal_half":     (0.2857, 0.2857, 0.2857, 0.1428),
+    "Goal_null":     (0.3333, 0.3333, 0.3333, 0.0000),
+}
+
+SMOOTH_TAU = 0.99999
+"""DyLam's smoothing factor with smoothing (Table 2; once per DDPG gradient step)."""
+
+GOAL_WINDOW = 100
+"""Episodes averaged by the goal score and the Move return (the thesis's running mean)."""
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One setting of the weighting, run for several seeds."""
+
+    name: str
+    weighting: str
+    """``static`` or ``dylam``."""
+    weights: tuple = None
+    """The static weights (Move, Ball, Energy, Goal)."""
+    tau: float = None
+    """DyLam's smoothing factor; None keeps the soccer preset's."""
+
+    def train_args(self):
+        """The experiment's options of ``python -m dylam_np.train soccer``."""
+        args = ["--weighting", self.weighting]
+        if self.weights is not None:
+            args += ["--weights", ",".join(repr(float(w)) for w in self.weights)]
+        if self.tau is not None:
+            args += ["--tau", repr(float(self.tau))]
+        return args
+
+    def conflicts_with(self, config, seed):
+        """Why a run directory's ``config.json`` is not this experiment's, or None."""
+        if config.get("weighting") != self.weighting:
+            return f"weighting {config.get('weighting')!r}, expected {self.weighting!r}"
+        if self.weights is not None and not np.allclose(config.get("weights") or [],
+                                                        self.weights, rtol=0, atol=1e-12):
+            return f"weights {config.get('weights')}, expected {list(self.weights)}"
+        if self.tau is not None and not math.isclose(config.get("tau", math.nan), self.tau,
+                                                     rel_tol=0, abs_tol=1e-15):
+            return f"tau {config.get('tau')}, expected {self.tau}"
+        if config.get("seed") != seed:
+            return f"seed {config.get('seed')}, expected {seed}"
+        return None
+
+
+SWEEPS = {
+    # Table 1's 13 static weight vectors (Figs. 8-12) and DyLam (Figs. 13-14)
+    "soccer-grid": [Experiment(name, "static", w) for name, w in TABLE_1.items()]
+                   + [Experiment("DyLam", "dylam")],
+    # the smoothing ablation of Section 5.2.5 (Fig. 18)
+    "soccer-tau": [Experiment("DyLam_tau0", "dylam", tau=0.0),
+                   Experiment("DyLam_smooth", "dylam", tau=SMOOTH_TAU)],
+}
+DEFAULT_OUT = {"soccer-grid": os.path.join("runs", "sweep_soccer_grid"),
+               "soccer-tau": os.path.join("runs", "sweep_soccer_tau")}

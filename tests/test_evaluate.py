@@ -1,0 +1,46 @@
+"""Evaluation of a trained run (dylam_np/evaluate.py): greedy and sampled policies, DDPG's
+actor, the GIF, bad input."""
+import os
+
+import numpy as np
+
+import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyCont-v0)
+from dylam_np import config as cli
+from dylam_np import evaluate
+from dylam_np.nn import load_state
+from tests.test_train import TOY, _train
+
+
+def test_evaluate_a_ddpg_run_uses_its_trained_actor(tmp_path, capsys):
+    """A DDPG run trained with 4 envs evaluates with 1 (its noise state has 4 rows), and the
+    evaluated policy is the checkpoint's actor, not a fresh one."""
+    out = str(tmp_path / "cont")
+    _train(["--env", "tests.toy_envs:ToyCont-v0", "--total-steps", "400", "--set",
+            "learning_starts=100", "--set", "batch_size=32", "--out", out])
+    config, agent = evaluate.load_policy(out)
+    saved = load_state(os.path.join(out, "checkpoint.npz"))["actor"]
+    for key, value in agent.actor.state_dict().items():
+        assert np.array_equal(value, saved[key]), key
+    obs = np.linspace(-1, 1, 2 * agent.obs_dim).reshape(2, -1)
+    fresh = cli.build_agent(config, num_envs=1)
+    assert not np.allclose(agent.act(obs), fresh.act(obs))
+    assert evaluate.main([out, "--episodes", "2"]) == 0
+    assert "greedy policy, 2 episodes" in capsys.readouterr().out
+
+
+def test_save_gif_writes_the_rendered_frames(tmp_path):
+    from PIL import Image
+    from dylam_np.evaluate import save_gif
+    path = save_gif("dylam/VSSStrat-v0", lambda obs: np.ones((1, 2)), str(tmp_path / "a.gif"),
+                    seed=0, max_frames=6)
+    with Image.open(path) as gif:
+        assert (gif.n_frames, gif.size) == (6, (760, 600))  # the reset frame and 5 steps
+
+
+def test_evaluate_reports_return_and_success(tmp_path, capsys):
+    out = str(tmp_path / "toy")
+    _train(TOY + ["--out", out])
+    assert evaluate.main([out, "--episodes", "3", "--policy", "greedy"]) == 0
+    assert "greedy policy, 3 episodes: mean return" in capsys.readouterr().out
+    assert evaluate.main([str(tmp_path), "--episodes", "3"]) == 2
+    assert evaluate.main([out, "--episodes", "0"]) == 2

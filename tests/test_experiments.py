@@ -1,0 +1,57 @@
+"""The experiments of Chapter 5 as data (dylam_np/experiments.py): Table 1 as printed, and
+the options each experiment passes to the real command line."""
+from dylam_np import experiments
+
+
+# Table 1 of the thesis ("Grid Search table for the static lambda vector"), typed again from
+# the thesis text: experiment, Move, Ball, Energy, Goal.
+PRINTED_TABLE_1 = """
+Balanced       0.2500 0.2500 0.2500 0.2500
+Move_double    0.4000 0.2000 0.2000 0.2000
+Move_half      0.1428 0.2857 0.2857 0.2857
+Move_null      0.0000 0.3333 0.3333 0.3333
+Ball_double    0.2400 0.4400 0.2400 0.2400
+Ball_half      0.2857 0.1428 0.2857 0.2857
+Ball_null      0.3333 0.0000 0.3333 0.3333
+Energy_double  0.2400 0.2400 0.4400 0.2400
+Energy_half    0.2857 0.2857 0.1428 0.2857
+Energy_null    0.3333 0.3333 0.0000 0.3333
+Goal_double    0.2400 0.2400 0.2400 0.4400
+Goal_half      0.2857 0.2857 0.2857 0.1428
+Goal_null      0.3333 0.3333 0.3333 0.0000
+"""
+
+
+def printed_rows():
+    rows = [line.split() for line in PRINTED_TABLE_1.strip().splitlines()]
+    return {r[0]: [float(x) for x in r[1:]] for r in rows}
+
+
+def test_table_1_is_the_printed_table():
+    printed = printed_rows()
+    assert list(experiments.TABLE_1) == list(printed)  # 13 rows, the thesis's names and order
+    assert len(experiments.TABLE_1) == 13
+    for name, row in printed.items():
+        assert list(experiments.TABLE_1[name]) == row, name
+    # Ten rows sum to 1 to the table's 4 decimals; the thesis's Ball/Energy/Goal_double
+    # rows (0.24 x 3 + 0.44) sum to 1.16 as printed (docs/experiments.md).
+    for name, row in printed.items():
+        expected = 1.16 if name in ("Ball_double", "Energy_double", "Goal_double") else 1.0
+        assert abs(sum(row) - expected) <= 2e-4, (name, sum(row))
+    # each component has its double/half/null row, with that component changed
+    for i, comp in enumerate(experiments.COMPONENTS):
+        assert printed[f"{comp}_null"][i] == 0.0
+        assert printed[f"{comp}_half"][i] < 0.25 < printed[f"{comp}_double"][i]
+
+
+def test_the_sweeps_pass_table_1_and_the_taus_to_the_command_line():
+    grid = {e.name: e for e in experiments.SWEEPS["soccer-grid"]}
+    assert list(grid) == list(printed_rows()) + ["DyLam"]
+    for name, row in printed_rows().items():
+        args = grid[name].train_args()
+        assert args[:2] == ["--weighting", "static"] and args[2] == "--weights"
+        assert [float(x) for x in args[3].split(",")] == row
+    assert grid["DyLam"].train_args() == ["--weighting", "dylam"]
+    tau = {e.name: e.train_args() for e in experiments.SWEEPS["soccer-tau"]}
+    assert tau == {"DyLam_tau0": ["--weighting", "dylam", "--tau", "0.0"],
+                   "DyLam_smooth": ["--weighting", "dylam", "--tau", "0.99999"]}

@@ -1,0 +1,97 @@
+"""The figures of Chapter 5 (dylam_np/thesis_figures.py), drawn from real tiny sweeps and
+from fabricated run directories."""
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dylam_np import thesis_figures
+from dylam_np.experiments import COMPONENTS
+from dylam_np.run_dir import RunWriter
+from tests.test_sweep import ROOT, run_sweep
+
+
+def test_plot_on_a_tiny_real_sweep_draws_figs_13_and_14_and_skips_the_rest(tmp_path):
+    out = str(tmp_path / "sweep")
+    # 10,000 warm-up steps (no gradient step, fast) and one or two iterations of updates:
+    # episodes for the goal score and a few DyLam weight rows
+    proc = run_sweep("soccer-grid", "--only", "Balanced,DyLam", "--seeds", "1",
+                     "--total-steps", "10400", "--workers", "2", "--out", out)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    figures = str(tmp_path / "figures")
+    shown = subprocess.run([sys.executable, "-m", "dylam_np.thesis_figures", out, "--out", figures],
+                           cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert shown.returncode == 0, shown.stderr
+    assert sorted(os.listdir(figures)) == ["fig13_dylam_vs_balanced.png",
+                                           "fig14_dylam_weights.png"]
+    for name in os.listdir(figures):
+        assert f"wrote {os.path.join(figures, name)}" in shown.stdout
+    skipped = re.findall(r"^skipped (\S+):", shown.stdout, flags=re.M)
+    assert sorted(skipped) == ["fig08_move.png", "fig09_ball.png", "fig10_energy.png",
+                               "fig11_energy_length.png", "fig12_goal.png",
+                               "fig18a_smoothing_goal.png", "fig18b_smoothing_policy_loss.png"]
+
+
+def _fake_runs(sweep_dir, experiments, seeds=(1, 2)):
+    """Run directories as the sweep writes them, with known actor losses."""
+    losses = {}
+    names = ("critic_loss", "actor_loss", "q_mean", "sigma", "updates", "buffer_size")
+    for exp in experiments:
+        for seed in seeds:
+            rng = np.random.default_rng(1000 * seed + len(exp))
+            d = os.path.join(sweep_dir, f"{exp}__{seed}")
+            run = RunWriter(d, {"seed": seed}, COMPONENTS, names, success_key="goal")
+            for k in range(1, 150):
+                g = float(rng.choice([-1, 0, 1]))
+                run.log_episode({"step": 100 * k, "original_return": np.nan,
+                                 "returns": [rng.normal(), 0.1, -0.5, g], "length": 90,
+                                 "success": g})
+            scale = 1.0 if exp == "DyLam_tau0" else 0.3
+            actor = np.r_[[np.nan] * 3, -0.02 * np.arange(80) + scale * rng.normal(size=80)]
+            for k, a in enumerate(actor):
+                run.log_weights(200 * (k + 1), rng.dirichlet(np.ones(4)))
+                run.log_losses(200 * (k + 1), {"critic_loss": 0.1, "actor_loss": a,
+                                               "q_mean": 1.0, "sigma": 0.8,
+                                               "updates": 0.0 if np.isnan(a) else 50.0,
+                                               "buffer_size": 200.0 * (k + 1)})
+            run.close()
+            losses[(exp, seed)] = actor[3:]
+    return losses
+
+
+def test_plot_draws_what_the_runs_allow_and_prints_the_policy_loss_variance(tmp_path, capsys):
+    sweep_dir = str(tmp_path / "sweep")
+    losses = _fake_runs(sweep_dir, ["Balanced", "DyLam", "Move_null", "Move_half",
+                                    "DyLam_tau0", "DyLam_smooth"])
+    assert thesis_figures.main([sweep_dir, "--loss-window", "20"]) == 0
+    stdout = capsys.readouterr().out
+    figures = os.path.join(sweep_dir, "figures")
+    assert sorted(os.listdir(figures)) == [
+        "fig08_move.png", "fig13_dylam_vs_balanced.png", "fig14_dylam_weights.png",
+        "fig18a_smoothing_goal.png", "fig18b_smoothing_policy_loss.png"]
+    assert "without Move_double" in stdout  # drawn, and says what is missing
+    for name in ("fig09_ball.png", "fig10_energy.png", "fig11_energy_length.png",
+                 "fig12_goal.png"):
+        assert f"skipped {name}" in stdout
+    # the variances, against a direct computation on the losses written
+    table = {}
+    for exp in ("DyLam_tau0", "DyLam_smooth"):
+        whole = [np.var(losses[(exp, s)], ddof=1) for s in (1, 2)]
+        windows = [np.mean([np.var(losses[(exp, s)][k:k + 20], ddof=1) for k in range(61)])
+                   for s in (1, 2)]
+        line = next(l for l in stdout.splitlines() if l.startswith(exp + " "))
+        number = r"[-+]?\d+\.?\d*(?:e[-+]?\d+)?"
+        numbers = [float(x) for x in re.findall(number, line[len(exp):])]
+        assert numbers[0] == 2  # seeds
+        assert numbers[1] == pytest.approx(np.mean(whole), rel=1e-3)
+        assert numbers[3] == pytest.approx(np.mean(windows), rel=1e-3)
+        table[exp] = np.mean(whole)
+    change = 100 * (table["DyLam_smooth"] / table["DyLam_tau0"] - 1)
+    assert f"variance by {change:+.0f}%" in stdout
+
+
+def test_plot_with_a_missing_directory_is_bad_input(tmp_path):
+    assert thesis_figures.main([str(tmp_path / "nope")]) == 2
