@@ -9,6 +9,7 @@ builds and drives either without asking which it is::
     agent.pop_episodes()              # the episodes finished since the last call
     agent.pop_weights()               # the (global_step, lambda) records since the last call
     agent.global_step, agent.n_updates, agent.loss_names, agent.act(obs, greedy=True)
+    agent.actor                       # the policy network (what best.npz and evaluate keep)
     agent.state_dict(), agent.load_state_dict(state)
 
 =====================  ==================================================================

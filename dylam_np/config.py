@@ -151,7 +151,8 @@ def train_parser():
     p.add_argument("preset", nargs="?", choices=sorted(PRESETS),
                    help="a ready-made experiment (may be left out with --env or --resume)")
     p.add_argument("--env", help="any gymnasium id with a vector reward (module:Name-v0 ok)")
-    p.add_argument("--ranges", help="DyLam ranges R_min:R_max per component, comma-separated")
+    p.add_argument("--ranges", help="DyLam ranges R_min:R_max per component, comma-separated, "
+                   "or 'auto' to estimate them from the run's own episodes")
     p.add_argument("--weighting", choices=("dylam", "static", "scalar"), default=None,
                    help="dylam (default), static (--weights) or scalar (original reward)")
     p.add_argument("--weights", help="static weights w1,...,wN")
@@ -269,7 +270,11 @@ def resolve_config(args):
     names = probe["reward_names"] if n else ["reward"]
 
     ranges = None
-    if args.ranges is not None:
+    if args.ranges == "auto":
+        if weighting != "dylam":
+            raise UsageError(f"--ranges auto is only used with --weighting dylam, not {weighting!r}")
+        ranges = "auto"
+    elif args.ranges is not None:
         r_min, r_max = parse_ranges(args.ranges)
         if len(r_min) != n:
             raise UsageError(f"--ranges gives {len(r_min)} ranges but {env_id!r} has a reward "
@@ -362,12 +367,16 @@ def algo_config(algo, args=None, saved=None):
 
 
 def make_weighting(config):
-    """``StaticWeights`` or ``DyLam`` as configured (``ValueError`` on bad values)."""
-    from .weighting import DyLam, StaticWeights
+    """``StaticWeights``, ``DyLam`` or (``ranges`` "auto") ``AutoRangeDyLam`` as configured
+    (``ValueError`` on bad values)."""
+    from .weighting import AutoRangeDyLam, DyLam, StaticWeights
     if config["weighting"] == "scalar":
         return StaticWeights([1.0])
     if config["weighting"] == "static":
         return StaticWeights(config["weights"])
+    if config["ranges"] == "auto":
+        return AutoRangeDyLam(len(config["reward_names"]), queue_len=config["queue_len"],
+                              tau=config["tau"], keep_history=False)
     r_min, r_max = config["ranges"]
     return DyLam(r_min, r_max, queue_len=config["queue_len"], tau=config["tau"],
                  keep_history=False)

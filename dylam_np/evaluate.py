@@ -2,6 +2,7 @@
 
     python -m dylam_np.evaluate runs/LunarLanderStrat-v0__ppo__dylam__1 --episodes 100
     python -m dylam_np.evaluate runs/VSSStrat-v0__ddpg__dylam__1 --gif soccer.gif
+    python -m dylam_np.evaluate runs/LunarLanderStrat-v0__ppo__dylam__1 --checkpoint best
 
 Reports the mean original return (Gymnasium's own reward where the env has one, else the
 sum of the components), its standard error, and the success rate (landing or goal score)
@@ -10,7 +11,8 @@ DDPG: the actor's output, no noise). For a discrete policy it also reports the *
 policy PPO trained: on Lunar Lander the two differ sharply, because the lander only counts
 as "at rest" once Box2D lets its body sleep, and an argmax policy that keeps one engine
 firing near the ground hovers until the time limit (see docs/errata.md). ``--policy``
-picks one of them; ``--gif FILE`` saves one episode of the first policy evaluated as an
+picks one of them; ``--checkpoint best`` evaluates ``best.npz`` (the policy when the
+100-episode mean return was at its best) instead of the final checkpoint; ``--gif FILE`` saves one episode of the first policy evaluated as an
 animation with matplotlib's Pillow writer.
 """
 import sys
@@ -21,11 +23,12 @@ from .config import ArgumentParser, UsageError, build_agent, load_run_config, po
 from .run_dir import NotARunDirectory, load_checkpoint
 
 
-def load_policy(run_dir):
-    """The run's configuration and the agent (``agent.act(obs, greedy)`` is the policy)."""
+def load_policy(run_dir, checkpoint="final"):
+    """The run's configuration and the agent (``agent.act(obs, greedy)`` is the policy) with
+    the actor of the final checkpoint or of ``best.npz`` (``checkpoint="best"``)."""
     config = load_run_config(run_dir)
     try:
-        state = load_checkpoint(run_dir)
+        state = load_checkpoint(run_dir, checkpoint)
     except NotARunDirectory as e:
         raise UsageError(str(e))
     # one env is enough to build the networks; only the actor is loaded, because the rest
@@ -36,11 +39,11 @@ def load_policy(run_dir):
     return config, agent
 
 
-def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True):
+def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoint="final"):
     """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate."""
     import gymnasium as gym
     import envs  # noqa: F401
-    config, agent = load_policy(run_dir)
+    config, agent = load_policy(run_dir, checkpoint)
     policy = lambda obs: agent.act(obs, greedy=greedy)  # noqa: E731
     env = gym.make(config["env"])
     key = config.get("success_key")
@@ -106,6 +109,9 @@ def main(argv=None):
     p.add_argument("--policy", choices=("greedy", "sampled", "both"), default="both",
                    help="which policy to evaluate (sampled: discrete actions only)")
     p.add_argument("--gif", metavar="FILE", help="save one episode as an animated GIF")
+    p.add_argument("--checkpoint", choices=("final", "best"), default="final",
+                   help="the final checkpoint (default) or best.npz, the policy of the best "
+                        "100-episode mean during training")
     try:
         args = p.parse_args(argv)
         algo = load_run_config(args.run_dir).get("algo")
@@ -115,8 +121,8 @@ def main(argv=None):
                 raise UsageError("--policy sampled needs a discrete (PPO) policy; DDPG's "
                                  "policy is deterministic")
             modes = [True]
-        results = [evaluate(args.run_dir, args.episodes, args.seed,
-                            args.gif if k == 0 else None, greedy) for k, greedy in enumerate(modes)]
+        results = [evaluate(args.run_dir, args.episodes, args.seed, args.gif if k == 0 else None,
+                            greedy, args.checkpoint) for k, greedy in enumerate(modes)]
     except UsageError as e:
         return report(p.prog, e)
     for result in results:

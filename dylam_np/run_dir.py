@@ -6,8 +6,11 @@ A run directory holds::
     metrics.csv         one row per finished episode: step, original return, each component's
                         return, length, and the success flag (``landed`` or ``goal``)
     weights.csv         step and each lambda_i, once per weight update
+    ranges.csv          step and each R_min_i, R_max_i whenever ``--ranges auto`` revises them
     losses.csv          step and each loss, once per iteration
     checkpoint.npz      networks, optimiser, weighting and RNG state (``nn.save_state``)
+    best.npz            the policy (actor) when the 100-episode mean return was at its best,
+                        with that mean and its step
     invocations.jsonl   one line per process the sweep runner started on it (``sweep.py``)
     train.log           that process's output (``sweep.py``)
     *.png               figures drawn from the CSVs at the end (``plots.plot_run``)
@@ -25,8 +28,8 @@ import numpy as np
 
 from .nn import load_state, read_state_entry, save_state
 
-CONFIG, CHECKPOINT = "config.json", "checkpoint.npz"
-METRICS, WEIGHTS, LOSSES = "metrics.csv", "weights.csv", "losses.csv"
+CONFIG, CHECKPOINT, BEST = "config.json", "checkpoint.npz", "best.npz"
+METRICS, WEIGHTS, LOSSES, RANGES = "metrics.csv", "weights.csv", "losses.csv", "ranges.csv"
 INVOCATIONS = "invocations.jsonl"
 
 
@@ -76,11 +79,12 @@ class RunWriter:
 
     ``reward_names`` name the logged components (``return_<name>`` columns),
     ``weight_names`` the weights (``lambda_<name>``; default the same), ``loss_names`` the
-    columns of ``losses.csv``; ``success_key`` adds the success column.
+    columns of ``losses.csv``; ``success_key`` adds the success column; ``log_ranges``
+    adds ``ranges.csv`` (``rmin_<name>``, ``rmax_<name>``).
     """
 
     def __init__(self, out_dir, config, reward_names, loss_names, success_key=None,
-                 resume_step=None, weight_names=None):
+                 resume_step=None, weight_names=None, log_ranges=False):
         self.dir = out_dir
         os.makedirs(out_dir, exist_ok=True)
         self.success_key = success_key
@@ -97,6 +101,10 @@ class RunWriter:
         self.losses = _Csv(os.path.join(out_dir, LOSSES), ["step"] + list(loss_names),
                            resume_step)
         self.loss_names = list(loss_names)
+        names = weight_names or reward_names
+        self.ranges = (_Csv(os.path.join(out_dir, RANGES), ["step"] + [f"rmin_{n}" for n in names]
+                            + [f"rmax_{n}" for n in names], resume_step) if log_ranges else None)
+        self._files = [f for f in (self.metrics, self.weights, self.losses, self.ranges) if f]
 
     def log_episode(self, ep):
         row = [ep["step"], ep["original_return"], *ep["returns"], ep["length"]]
@@ -107,18 +115,26 @@ class RunWriter:
     def log_weights(self, step, weights):
         self.weights.write([step, *weights])
 
+    def log_ranges(self, step, r_min, r_max):
+        self.ranges.write([step, *r_min, *r_max])
+
     def log_losses(self, step, losses):
         self.losses.write([step] + [losses.get(k, np.nan) for k in self.loss_names])
 
     def save_checkpoint(self, state):
         save_checkpoint(self.dir, state)
 
+    def save_best(self, actor_state, mean_return, step):
+        """Keep the policy of the best 100-episode mean so far (``best.npz``)."""
+        save_state(os.path.join(self.dir, BEST), {"actor": actor_state, "step": int(step),
+                                                  "mean_return": float(mean_return)})
+
     def flush(self):
-        for f in (self.metrics, self.weights, self.losses):
+        for f in self._files:
             f.flush()
 
     def close(self):
-        for f in (self.metrics, self.weights, self.losses):
+        for f in self._files:
             f.close()
 
 
@@ -167,10 +183,23 @@ def save_checkpoint(run_dir, state):
     save_state(checkpoint_path(run_dir), state)
 
 
-def load_checkpoint(run_dir):
-    if not has_checkpoint(run_dir):
-        raise NotARunDirectory(f"{run_dir!r} has no {CHECKPOINT} (is it a run directory?)")
-    return load_state(checkpoint_path(run_dir))
+def load_checkpoint(run_dir, which="final"):
+    """The final checkpoint (``checkpoint.npz``) or, ``which="best"``, ``best.npz``."""
+    name = {"final": CHECKPOINT, "best": BEST}[which]
+    path = os.path.join(run_dir, name)
+    if not os.path.isfile(path):
+        why = ("(the run has not yet had 100 episodes)" if which == "best"
+               else "(is it a run directory?)")
+        raise NotARunDirectory(f"{run_dir!r} has no {name} {why}")
+    return load_state(path)
+
+
+def best_so_far(run_dir):
+    """``(mean_return, step)`` of a run's ``best.npz``, or None if it has none."""
+    path = os.path.join(run_dir, BEST)
+    if not os.path.isfile(path):
+        return None
+    return float(read_state_entry(path, "mean_return")), int(read_state_entry(path, "step"))
 
 
 def checkpoint_step(run_dir):

@@ -20,6 +20,7 @@ reward component or loss stops the run with one line naming it and exit code 1, 
 last good checkpoint.
 """
 import math
+import os
 import signal
 import sys
 import threading
@@ -31,7 +32,7 @@ import numpy as np
 from . import config as cli
 from .agent import NonFiniteError
 from .distributions import NonFiniteLogits
-from .run_dir import RunWriter, checkpoint_step, load_checkpoint
+from .run_dir import BEST, RunWriter, best_so_far, checkpoint_step, load_checkpoint
 
 #: A monitored loss this many times its early level (the median of its first 10 values),
 #: or above ``EXPLODED`` in size, gets a warning line: finite, but exploding (a learning
@@ -55,13 +56,33 @@ class _Stop:
 
 
 class Progress:
-    """The progress line: steps, steps/s, [updates/s,] mean original return of the last 100
-    episodes, success rate, lambda. Rates are since the first line."""
+    """The last 100 episodes and the progress line: steps, steps/s, [updates/s,] mean
+    original return of the last 100 episodes, success rate, the best such mean so far and
+    lambda. Rates are since the first line."""
 
-    def __init__(self, success_key):
+    def __init__(self, success_key, best=None):
         self.success_key = success_key
         self.recent = deque(maxlen=100)
+        self.best = best  # (mean return, step) of best.npz
         self._t0 = self._step0 = self._updates0 = None
+
+    def mean_return(self):
+        """Mean original return of the last 100 episodes (the sum of the components where
+        the env has no original reward); None before 100 episodes."""
+        if len(self.recent) < self.recent.maxlen:
+            return None
+        orig = [e["original_return"] for e in self.recent]
+        if not np.isnan(orig[0]):
+            return float(np.mean(orig))
+        return float(np.mean([e["returns"].sum() for e in self.recent]))
+
+    def improved(self, step):
+        """True (and remembers it) if the 100-episode mean is the best so far."""
+        mean = self.mean_return()
+        if mean is None or (self.best is not None and mean <= self.best[0]):
+            return False
+        self.best = (mean, int(step))
+        return True
 
     def line(self, step, total_steps, weights, updates=None):
         now = time.perf_counter()
@@ -82,8 +103,9 @@ class Progress:
             ret_s, succ_s = "     n/a", "  n/a"
         w = " ".join(f"{x:.2f}" for x in weights)
         label = SUCCESS_LABELS.get(self.success_key, "success")
+        best = f" | best {self.best[0]:.1f}" if self.best else ""
         return (f"step {step:>9,}/{total_steps:,} | {sps:7.0f} steps/s{ups} | return(100) "
-                f"{ret_s} | {label} {succ_s} | lambda [{w}]")
+                f"{ret_s} | {label} {succ_s}{best} | lambda [{w}]")
 
 
 class LossWatch:
@@ -128,9 +150,14 @@ def train(config, resume=False, quiet=False, stop=None):
     if resume:
         agent.load_state_dict(load_checkpoint(config["out"]))
         resume_step = agent.global_step
+    best = best_so_far(config["out"]) if resume else None
+    if best is not None and best[1] > resume_step:  # after the checkpoint: rows dropped too
+        os.remove(os.path.join(config["out"], BEST))
+        best = None
     run = RunWriter(config["out"], config, config["reward_names"], agent.loss_names,
-                    config.get("success_key"), resume_step, config["train_reward_names"])
-    progress, watch = Progress(config.get("success_key")), LossWatch(agent)
+                    config.get("success_key"), resume_step, config["train_reward_names"],
+                    log_ranges=config.get("ranges") == "auto")
+    progress, watch = Progress(config.get("success_key"), best), LossWatch(agent)
     total = int(config["total_steps"])
     every = int(config["checkpoint_every"])
     next_ckpt = (agent.global_step // every + 1) * every
@@ -151,8 +178,13 @@ def train(config, resume=False, quiet=False, stop=None):
                 progress.recent.append(ep)
             for step, w in agent.pop_weights():
                 run.log_weights(step, w)
+            revised = agent.weighting.pop_range_updates()
+            if revised:  # the iteration's last estimate
+                run.log_ranges(agent.global_step, *revised[-1])
             run.log_losses(agent.global_step, losses)
             watch.check(losses, agent.global_step)
+            if progress.improved(agent.global_step):
+                run.save_best(agent.actor.state_dict(), *progress.best)
             if agent.global_step >= next_ckpt:
                 run.save_checkpoint(agent.state_dict())
                 run.flush()
@@ -181,7 +213,22 @@ def train(config, resume=False, quiet=False, stop=None):
     for path in plot_run(config["out"]):
         if not quiet:
             print(f"wrote {path}")
+    if not quiet:
+        print(summary(config, progress))
     return True
+
+
+def summary(config, progress):
+    """The end-of-run lines: the final and the best 100-episode mean, and where each is."""
+    out, final = config["out"], progress.mean_return()
+    lines = [f"final: 100-episode mean return "
+             f"{'n/a' if final is None else f'{final:.1f}'} -> {os.path.join(out, 'checkpoint.npz')}"]
+    if progress.best:
+        mean, step = progress.best
+        lines.append(f"best:  100-episode mean return {mean:.1f} at step {step:,} -> "
+                     f"{os.path.join(out, BEST)}  (python -m dylam_np.evaluate {out} "
+                     "--checkpoint best)")
+    return "\n".join(lines)
 
 
 def _nonfinite_message(config, error):

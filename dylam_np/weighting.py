@@ -80,6 +80,9 @@ class StaticWeights:
     def update(self):
         return self.weights.copy()
 
+    def pop_range_updates(self):
+        return []
+
     def state_dict(self):
         return {"weights": self.weights.copy()}
 
@@ -135,11 +138,20 @@ class DyLam:
         if len(self.queue) == self.queue_len:
             r_t = np.mean(self.queue, axis=0)
             self.r_bar = r_t if self.r_bar is None else smooth_returns(self.r_bar, r_t, self.tau)
-            zeta = inverse_score(self.r_bar, self.r_min, self.r_max)
-            self.weights = dynamic_weights(zeta, self.eps)
+            if self.ranges_known():
+                zeta = inverse_score(self.r_bar, self.r_min, self.r_max)
+                self.weights = dynamic_weights(zeta, self.eps)
         if self.keep_history:
             self.history.append(self.weights.copy())
         return self.weights.copy()
+
+    def ranges_known(self):
+        """Whether ``r_min``, ``r_max`` hold ranges yet (always, when they are given)."""
+        return True
+
+    def pop_range_updates(self):
+        """New ``(r_min, r_max)`` since the last call: none, the ranges are fixed."""
+        return []
 
     def state_dict(self):
         return {
@@ -154,3 +166,89 @@ class DyLam:
         r_bar = np.asarray(state["r_bar"], dtype=np.float64)
         self.r_bar = None if np.all(np.isnan(r_bar)) else r_bar.copy()
         self.weights = np.asarray(state["weights"], dtype=np.float64).copy()
+
+
+class AutoRangeDyLam(DyLam):
+    """DyLam whose ranges ``[R_min, R_max]`` are estimated from the episodes it sees.
+
+    The thesis sets each component's range by hand and lists that as a limitation
+    (Section 6.3). Here they come from the run itself (``--ranges auto``):
+
+    * ``R_min_i``: the mean return of component i over the first ``probe`` episodes, the
+      level of the initial policy ("nothing learned yet");
+    * ``R_max_i``: the highest ``quantile`` of component i over the last ``window``
+      episodes seen so far, a ratchet that only rises: the level the agent's better
+      episodes have reached. As the agent improves it rises, so a component counts as
+      mastered when the agent's *typical* return reaches what its best episodes achieved.
+    * ``R_max_i >= R_min_i + min_width`` keeps Eq. 4.6 defined where a component hardly
+      varies.
+
+    Until ``probe`` episodes have been seen the weights stay uniform, 1/N; then Eqs.
+    4.5-4.7 run as in ``DyLam`` with the current estimates. ``pop_range_updates()`` gives
+    each new ``(r_min, r_max)`` since the last call, for ``ranges.csv``.
+    """
+
+    def __init__(self, n, queue_len=10, tau=0.995, eps=1e-4, probe=100, window=100,
+                 quantile=0.9, min_width=1e-3, keep_history=True):
+        if int(n) != n or n < 1:
+            raise ValueError(f"n must be a positive integer, got {n!r}")
+        super().__init__(np.zeros(int(n)), np.ones(int(n)), queue_len, tau, eps, keep_history)
+        for name, value in (("probe", probe), ("window", window)):
+            if int(value) != value or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if not 0.0 < quantile <= 1.0:
+            raise ValueError(f"quantile must be in (0, 1], got {quantile!r}")
+        if not (np.isfinite(min_width) and min_width > 0):
+            raise ValueError(f"min_width must be positive, got {min_width!r}")
+        self.probe, self.window = int(probe), int(window)
+        self.quantile, self.min_width = float(quantile), float(min_width)
+        self.recent = deque(maxlen=self.window)
+        self.seen = 0
+        self.probe_sum = np.zeros(self.n)
+        self.settled = False
+        self._range_updates = []
+
+    def add_episode(self, returns):
+        super().add_episode(returns)
+        r = self.queue[-1]
+        self.recent.append(r)
+        self.seen += 1
+        if self.seen <= self.probe:
+            self.probe_sum += r
+        if self.seen < self.probe:
+            return
+        high = np.quantile(np.array(self.recent), self.quantile, axis=0)
+        if not self.settled:
+            self.r_min = self.probe_sum / self.probe
+            self.r_max = np.maximum(high, self.r_min + self.min_width)
+            self.settled = True
+        elif np.any(high > self.r_max):
+            self.r_max = np.maximum(self.r_max, high)
+        else:
+            return
+        self._range_updates.append((self.r_min.copy(), self.r_max.copy()))
+
+    def ranges_known(self):
+        return self.settled
+
+    def pop_range_updates(self):
+        """The ``(r_min, r_max)`` estimates made since the last call (and forget them)."""
+        records, self._range_updates = self._range_updates, []
+        return records
+
+    def state_dict(self):
+        state = super().state_dict()
+        state.update(r_min=self.r_min.copy(), r_max=self.r_max.copy(),
+                     recent=np.array(self.recent).reshape(len(self.recent), self.n),
+                     probe_sum=self.probe_sum.copy(), seen=int(self.seen),
+                     settled=bool(self.settled))
+        return state
+
+    def load_state_dict(self, state):
+        super().load_state_dict(state)
+        self.r_min = np.asarray(state["r_min"], dtype=np.float64).copy()
+        self.r_max = np.asarray(state["r_max"], dtype=np.float64).copy()
+        self.recent = deque((np.array(r, dtype=np.float64) for r in state["recent"]),
+                            maxlen=self.window)
+        self.probe_sum = np.asarray(state["probe_sum"], dtype=np.float64).copy()
+        self.seen, self.settled = int(state["seen"]), bool(state["settled"])

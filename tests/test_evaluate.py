@@ -8,6 +8,7 @@ import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyCont-v0)
 from dylam_np import config as cli
 from dylam_np import evaluate
 from dylam_np.nn import load_state
+from dylam_np.train import main as cli_main
 from tests.test_train import TOY, _train
 
 
@@ -44,3 +45,25 @@ def test_evaluate_reports_return_and_success(tmp_path, capsys):
     assert "greedy policy, 3 episodes: mean return" in capsys.readouterr().out
     assert evaluate.main([str(tmp_path), "--episodes", "3"]) == 2
     assert evaluate.main([out, "--episodes", "0"]) == 2
+
+
+def test_best_checkpoint_is_the_best_100_episode_mean_and_evaluate_can_pick_it(tmp_path, capsys):
+    out = str(tmp_path / "toy")
+    assert cli_main(TOY[:-1] + ["4000", "--out", out]) == 0
+    printed = capsys.readouterr().out
+    best = load_state(os.path.join(out, "best.npz"))
+    # the best 100-episode mean, recomputed from the CSVs: at the end of every iteration
+    # (a losses.csv row), the mean of the last 100 episodes finished by then
+    from dylam_np.run_dir import load_csv
+    m = load_csv(os.path.join(out, "metrics.csv"))
+    iterations = load_csv(os.path.join(out, "losses.csv"))["step"]
+    windows = [(m["original_return"][m["step"] <= s][-100:], s) for s in iterations]
+    means = [(w.mean(), s) for w, s in windows if len(w) == 100]
+    mean, step = max(means, key=lambda x: x[0])  # the first of equal maxima
+    assert np.isclose(best["mean_return"], mean, rtol=1e-12) and best["step"] == step
+    assert f"best:  100-episode mean return {mean:.1f} at step {int(step):,}" in printed
+    assert "--checkpoint best" in printed
+    assert evaluate.main([out, "--episodes", "2", "--checkpoint", "best"]) == 0
+    config, agent = evaluate.load_policy(out, "best")
+    for key, value in agent.actor.state_dict().items():
+        assert np.array_equal(value, best["actor"][key]), key

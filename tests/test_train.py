@@ -184,6 +184,7 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (TOY + ["--weighting", "static"], "--weighting static needs --weights"),
     (TOY + ["--ranges=0-1,0:1"], "each range must be lo:hi, got '0-1'"),
     (TOY + ["--ranges=1:0,-1:0"], "component 0: r_max (0.0) must be greater than r_min (1.0)"),
+    (TOY + ["--ranges", "auto", "--weighting", "scalar"], "--ranges auto is only used with --weighting dylam"),
     (TOY + ["--ranges=0:1"], "--ranges gives 1 ranges but 'tests.toy_envs:ToyVec-v0' has a "
                              "reward vector of length 2"),
     (["lunar", "--total-steps", "0"], "expected a positive integer, got '0'"),
@@ -329,3 +330,25 @@ def test_an_exploding_finite_loss_gets_a_warning_line(tmp_path):
     warnings = [line for line in proc.stderr.splitlines() if line.startswith("warning: ")]
     assert any(line.startswith("warning: value_loss is ") for line in warnings), proc.stderr
     assert len(warnings) == len(set(w.split(" is ")[0] for w in warnings))  # once per loss
+
+
+def test_ranges_auto_estimates_from_the_first_episodes_and_logs_ranges_csv(tmp_path):
+    out = str(tmp_path / "auto")
+    _train(["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "4000", "--ranges", "auto",
+            "--out", out])
+    import json
+    with open(os.path.join(out, "config.json")) as f:
+        assert json.load(f)["ranges"] == "auto"
+    header, rows = read_csv(os.path.join(out, "ranges.csv"))
+    assert header == ["step", "rmin_progress", "rmin_cost", "rmax_progress", "rmax_cost"]
+    _, episodes = read_csv(os.path.join(out, "metrics.csv"))
+    returns = np.array([[float(r[2]), float(r[3])] for r in episodes])
+    assert len(returns) > 100 and rows
+    # R_min: the mean of the first 100 episodes, in the order they reached the queue
+    np.testing.assert_allclose([float(x) for x in rows[0][1:3]], returns[:100].mean(axis=0),
+                               rtol=1e-12)
+    first_step = int(rows[0][0])
+    _, weights = read_csv(os.path.join(out, "weights.csv"))
+    before = [w for w in weights if int(w[0]) < first_step]
+    assert before and all(w[1:] == ["0.5", "0.5"] for w in before)  # uniform until then
+    assert any(w[1:] != ["0.5", "0.5"] for w in weights if int(w[0]) > first_step)

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from dylam_np.nn import load_state, save_state
-from dylam_np.weighting import DyLam, StaticWeights, dynamic_weights, inverse_score, smooth_returns
+from dylam_np.weighting import (AutoRangeDyLam, DyLam, StaticWeights, dynamic_weights, inverse_score,
+                                smooth_returns)
 
 EPS = 1e-4
 
@@ -326,3 +327,68 @@ def test_non_finite_ranges_raise(name, kwargs):
 def test_static_weights_with_nan_raise():
     with pytest.raises(ValueError, match=re.escape("[0.5, nan]")):
         StaticWeights([0.5, float("nan")])
+
+
+# ---- AutoRangeDyLam: ranges estimated from the run's own episodes ------------------------
+
+def _hand_weights(r_bar, r_min, r_max, eps=1e-4):
+    """Eqs. 4.6-4.7 by hand: zeta clipped to [0, 1], then (e^zeta - 1) / (sum + eps)."""
+    zeta = [min(1.0, max(0.0, (hi - rb) / (hi - lo))) for rb, lo, hi in zip(r_bar, r_min, r_max)]
+    g = [math.exp(z) - 1.0 for z in zeta]
+    return np.array([x / (sum(g) + eps) for x in g])
+
+
+def test_auto_ranges_probe_mean_high_quantile_ratchet_and_weights():
+    rng = np.random.default_rng(5)
+    probe, window, E = 20, 10, 4
+    auto = AutoRangeDyLam(2, queue_len=E, tau=0.0, probe=probe, window=window, quantile=0.9)
+    episodes = [rng.normal([0.0, 5.0], [1.0, 0.1]) + [0.05 * k, 0.0] for k in range(60)]
+    revised = []
+    for k, ep in enumerate(episodes):
+        auto.add_episode(ep)
+        lam = auto.update()
+        revised += auto.pop_range_updates()
+        if k + 1 < probe:  # uniform until the probe is over, though the queue is full
+            np.testing.assert_array_equal(lam, [0.5, 0.5])
+            assert revised == []
+            continue
+        seen = np.array(episodes[:k + 1])
+        r_min = seen[:probe].mean(axis=0)
+        # the ratchet: the highest 90% quantile of any window of the last 10 episodes so far
+        highs = [np.quantile(seen[max(0, j - window + 1):j + 1], 0.9, axis=0)
+                 for j in range(probe - 1, k + 1)]
+        r_max = np.maximum(np.max(highs, axis=0), r_min + 1e-3)
+        np.testing.assert_allclose(auto.r_min, r_min, rtol=1e-12)
+        np.testing.assert_allclose(auto.r_max, r_max, rtol=1e-12)
+        r_bar = seen[-E:].mean(axis=0)  # tau = 0: the queue mean
+        np.testing.assert_allclose(lam, _hand_weights(r_bar, r_min, r_max), rtol=1e-12)
+    # a record for the first estimate and for every rise of R_max, none otherwise
+    assert 1 < len(revised) <= 60 - probe + 1
+    np.testing.assert_allclose(revised[-1][1], auto.r_max, rtol=0)
+    # component 1 hardly varies (sd 0.1): its width is the spread of its better episodes
+    assert auto.r_max[1] - auto.r_min[1] < 0.5 < auto.r_max[0] - auto.r_min[0]
+
+
+def test_auto_ranges_state_dict_round_trip_continues_identically(tmp_path):
+    rng = np.random.default_rng(6)
+    episodes = rng.normal(size=(50, 3))
+    a = AutoRangeDyLam(3, queue_len=5, tau=0.9, probe=10, window=8)
+    for ep in episodes[:25]:
+        a.add_episode(ep)
+        a.update()
+    save_state(tmp_path / "w.npz", {"w": a.state_dict()})
+    b = AutoRangeDyLam(3, queue_len=5, tau=0.9, probe=10, window=8)
+    b.load_state_dict(load_state(tmp_path / "w.npz")["w"])
+    for ep in episodes[25:]:
+        for w in (a, b):
+            w.add_episode(ep)
+        np.testing.assert_array_equal(a.update(), b.update())
+    np.testing.assert_array_equal(a.r_max, b.r_max)
+
+
+@pytest.mark.parametrize("kwargs, message", [({"n": 0}, "n must be"), ({"probe": 0}, "probe"),
+                                             ({"quantile": 1.5}, "quantile"),
+                                             ({"min_width": 0.0}, "min_width")])
+def test_auto_ranges_bad_arguments_raise(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        AutoRangeDyLam(**dict({"n": 2}, **kwargs))
