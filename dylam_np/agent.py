@@ -103,23 +103,35 @@ class EpisodeTracker:
             return np.asarray(infos[key], dtype=np.float64).reshape(self.n_envs, -1)
         return None
 
-    def step(self, rewards, terminated, truncated, infos, valid, global_step):
+    def step(self, rewards, terminated, truncated, infos, valid, global_step, ended=None):
+        """Add one vector step (``valid`` False: a reset step, not added); returns the
+        episodes that ended (``ended``: their env indices, if the caller has them)."""
         rewards = np.asarray(rewards, dtype=np.float64).reshape(self.n_envs, -1)
         comps = self._info_array(infos, "vector_reward")
-        comps = rewards if comps is None else comps
         original = self._info_array(infos, "original_reward")
         if self.train is None:
             self.train = np.zeros_like(rewards)
-            self.comps = np.zeros_like(comps)
+            # without a separate component vector the logged returns are the trained ones
+            self.comps = self.train if comps is None else np.zeros_like(comps)
             self.has_original = original is not None
-        v = valid.astype(np.float64)[:, None]
-        self.train += rewards * v
-        self.comps += comps * v
-        if original is not None:
-            self.original += original[:, 0] * v[:, 0]
+        if valid.all():  # the common step: nothing to mask (x * 1.0 is x exactly)
+            self.train += rewards
+            if comps is not None:
+                self.comps += comps
+            if original is not None:
+                self.original += original[:, 0]
+        else:
+            v = valid.astype(np.float64)[:, None]
+            self.train += rewards * v
+            if comps is not None:
+                self.comps += comps * v
+            if original is not None:
+                self.original += original[:, 0] * v[:, 0]
         self.lengths += valid
         finished = []
-        for i in np.flatnonzero((terminated | truncated) & valid):
+        if ended is None:
+            ended = np.flatnonzero((terminated | truncated) & valid)
+        for i in ended:
             success = np.nan
             if self.success_key is not None and self.success_key in infos:
                 success = float(infos[self.success_key][i])
@@ -131,7 +143,8 @@ class EpisodeTracker:
                 "length": int(self.lengths[i]),
                 "success": success,
             })
-            self.train[i] = self.comps[i] = 0.0
+            self.train[i] = 0.0
+            self.comps[i] = 0.0
             self.original[i] = 0.0
             self.lengths[i] = 0
         return finished
@@ -178,15 +191,16 @@ class Agent:
         not transitions. A NaN or infinite reward component raises ``NonFiniteError``
         before anything of the step is booked.
         """
-        bad = ~np.isfinite(rewards) & valid[:, None]
-        if bad.any():
-            env, comp = (int(x[0]) for x in np.nonzero(bad))
-            raise NonFiniteError(f"reward component {comp} is {rewards[env, comp]} in "
-                                 f"sub-environment {env}", comp, self.global_step)
+        if not np.isfinite(rewards).all():
+            bad = ~np.isfinite(rewards) & valid[:, None]
+            if bad.any():
+                env, comp = (int(x[0]) for x in np.nonzero(bad))
+                raise NonFiniteError(f"reward component {comp} is {rewards[env, comp]} in "
+                                     f"sub-environment {env}", comp, self.global_step)
         self.global_step += int(valid.sum())
-        finished = self.tracker.step(rewards, terminated, truncated, infos, valid,
-                                     self.global_step)
         ended = np.flatnonzero((terminated | truncated) & valid)
+        finished = self.tracker.step(rewards, terminated, truncated, infos, valid,
+                                     self.global_step, ended)
         for i, episode in zip(ended, finished):  # the tracker reports them in env order
             episode["info"] = single_info(infos, i)
             self.weighting.add_episode(episode["train_returns"])

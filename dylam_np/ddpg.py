@@ -180,7 +180,7 @@ def critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma):
     diff = q - y
     critic.zero_grad()
     # d/dQ_ij of mean_ij (Q_ij - y_ij)^2 = 2 (Q_ij - y_ij) / (B N)
-    critic.backward(2.0 * diff / diff.size)
+    critic.backward(2.0 * diff / diff.size, input_grad=False)
     return float(np.mean(diff * diff)), float(np.mean(q))
 
 
@@ -198,7 +198,7 @@ def actor_loss_and_grad(actor, critic, obs, lam):
     grad_q = np.broadcast_to(-lam / q.shape[0], q.shape)
     grad_input = critic.backward(grad_q, param_grads=False)
     actor.zero_grad()
-    actor.backward(np.ascontiguousarray(grad_input[:, obs.shape[1]:]))
+    actor.backward(np.ascontiguousarray(grad_input[:, obs.shape[1]:]), input_grad=False)
     return float(-np.mean(q @ lam))
 
 

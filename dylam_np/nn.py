@@ -55,12 +55,12 @@ class Linear:
         self._x = x
         return x @ self.W + self.b
 
-    def backward(self, grad_out, param_grads=True):
+    def backward(self, grad_out, param_grads=True, input_grad=True):
         # dL/dW = x^T dL/dy ; dL/db = sum over the batch of dL/dy ; dL/dx = dL/dy W^T
         if param_grads:
             self.dW += self._x.T @ grad_out
             self.db += grad_out.sum(axis=0)
-        return grad_out @ self.W.T
+        return grad_out @ self.W.T if input_grad else None
 
     def params(self):
         return [self.W, self.b]
@@ -144,15 +144,18 @@ class MLP:
 
     __call__ = forward
 
-    def backward(self, grad_out, param_grads=True):
+    def backward(self, grad_out, param_grads=True, input_grad=True):
         """Backpropagate ``dL/d output``; returns ``dL/d input``.
 
         With ``param_grads=False`` nothing is accumulated into the parameter gradients:
-        this is how DDPG's actor update reads ``grad_a Q(s, a)`` from the critic.
+        this is how DDPG's actor update reads ``grad_a Q(s, a)`` from the critic. With
+        ``input_grad=False`` the first layer skips ``dL/dx`` (nobody needs the gradient
+        with respect to an observation) and None is returned.
         """
-        for layer in reversed(self.layers):
+        first = self.layers[0]
+        for layer in reversed(self.layers[1:]):
             grad_out = layer.backward(grad_out, param_grads)
-        return grad_out
+        return first.backward(grad_out, param_grads, input_grad)
 
     def input_grad(self, x, grad_out):
         """``d (grad_out . f(x)) / dx`` at ``x``: a forward pass, then backward without

@@ -220,15 +220,18 @@ class PPO(Agent):
             buf.actions[t] = action
             buf.log_probs[t] = dist.log_prob(action)
             obs, reward, term, trunc, infos = self.envs.step(action)
-            buf.rewards[t] = np.asarray(reward, dtype=np.float64).reshape(K, -1)
+            buf.rewards[t] = reward if np.ndim(reward) == 2 else np.reshape(reward, (K, -1))
             buf.terminated[t], buf.truncated[t] = term, trunc
             self.record_step(buf.rewards[t], term, trunc, infos, buf.valid[t])
-            self.next_obs = np.asarray(obs, dtype=np.float64).reshape(K, -1)
+            # kept in the env's dtype: buf.obs stores it as float64 and the actor reads it
+            # as self.dtype, both exact conversions of the same numbers
+            self.next_obs = obs if obs.ndim == 2 else np.reshape(obs, (K, -1))
             self.next_done = term | trunc
         # V(s_t) is only needed for GAE, after the rollout: one batched pass over the T + 1
         # observations costs much less than T + 1 small ones
         T = self.config.num_steps
-        all_obs = np.concatenate([buf.obs, self.next_obs[None]]).reshape((T + 1) * K, -1)
+        all_obs = np.concatenate([buf.obs, self.next_obs[None].astype(np.float64)]).reshape(
+            (T + 1) * K, -1)
         buf.values[:] = self.critic.forward(all_obs.astype(self.dtype)).reshape(T + 1, K, -1)
 
     # ---------------------------------------------------------------- learning
@@ -250,11 +253,11 @@ class PPO(Agent):
         entropy = dist.entropy()
         d_logits = (d_logp[:, None] * dist.grad_log_prob(mb["actions"])
                     - cfg.ent_coef / len(entropy) * dist.grad_entropy())
-        self.actor.backward(d_logits.astype(self.dtype))
+        self.actor.backward(d_logits.astype(self.dtype), input_grad=False)
         new_values = self.critic.forward(obs)
         v_loss, d_values = clipped_value_loss(new_values, mb["values"], mb["returns"],
                                               cfg.clip_coef, cfg.clip_vloss)
-        self.critic.backward((cfg.vf_coef * d_values).astype(self.dtype))
+        self.critic.backward((cfg.vf_coef * d_values).astype(self.dtype), input_grad=False)
         log_ratio = new_log_prob - mb["log_probs"]
         return {
             "loss": pg_loss - cfg.ent_coef * entropy.mean() + cfg.vf_coef * v_loss,
