@@ -21,31 +21,43 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.plots import plot_groups, plot_weights_mean, running_mean  # noqa: E402
+from dylam_np.plots import (episode_return, plot_groups, plot_weights_mean,  # noqa: E402
+                            running_mean, success_column)
 from dylam_np.run_dir import load_csv  # noqa: E402
 
 
-def run_one(out_dir, weighting, seed, total_steps, extra):
-    done = os.path.join(out_dir, "return.png")
-    if os.path.exists(done):
+def run_cli(out_dir, argv, seed, total_steps):
+    """``python -m dylam_np.train ARGV --seed S --total-steps N`` into ``out_dir``; a
+    finished run is reused, an interrupted one resumed."""
+    if os.path.exists(os.path.join(out_dir, "return.png")):
         return out_dir
-    cmd = [sys.executable, "-m", "dylam_np.train", "lunar", "--weighting", weighting,
-           "--seed", str(seed), "--total-steps", str(total_steps), "--quiet", *extra]
-    cmd += (["--resume", out_dir] if os.path.exists(os.path.join(out_dir, "checkpoint.npz"))
-            else ["--out", out_dir])
+    cmd = [sys.executable, "-m", "dylam_np.train", *argv, "--seed", str(seed),
+           "--total-steps", str(total_steps), "--quiet"]
+    if os.path.exists(os.path.join(out_dir, "checkpoint.npz")):
+        cmd = [sys.executable, "-m", "dylam_np.train", "--resume", out_dir, "--total-steps",
+               str(total_steps), "--quiet"]
+    else:
+        cmd += ["--out", out_dir]
     subprocess.run(cmd, cwd=ROOT, check=True)
     return out_dir
 
 
+def run_one(out_dir, weighting, seed, total_steps, extra):
+    return run_cli(out_dir, ["lunar", "--weighting", weighting, *extra], seed, total_steps)
+
+
 def summarise(run_dir, target=200.0, window=100):
+    """First step at which the 100-episode mean return reaches ``target``, its peak and final
+    value (the original return, or the sum of the components), and the final success rate."""
     m = load_csv(os.path.join(run_dir, "metrics.csv"))
-    ret = running_mean(m["original_return"], window)
-    landed = running_mean(m["landed"], window)
+    ret = running_mean(episode_return(m), window)
+    key = success_column(m)
+    success = running_mean(m[key], window) if key else np.full(len(ret), np.nan)
     hit = np.flatnonzero((ret >= target) & (np.arange(len(ret)) >= window - 1))
     return {
         "first_200": int(m["step"][hit[0]]) if hit.size else None,
         "final_return": float(ret[-1]),
-        "final_landed": float(landed[-1]),
+        "final_landed": float(success[-1]),
         "peak_return": float(ret[window - 1:].max()) if len(ret) >= window else float("nan"),
     }
 

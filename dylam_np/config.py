@@ -48,6 +48,8 @@ PRESETS = {
 DEFAULTS = {"total_steps": 1_000_000, "tau": 0.995, "queue_len": 10, "seed": 1,
             "checkpoint_every": 100_000}
 SUCCESS_KEYS = ("landed", "goal")
+#: Optional packages of environments, and the command that installs each.
+INSTALL_HINTS = {"mo_gymnasium": "pip install -r requirements-mo.txt"}
 
 
 class UsageError(Exception):
@@ -193,6 +195,19 @@ def make_env_fn(env_id, scalar):
     return make
 
 
+def _install_hint(env_id):
+    """``"; install it with: ..."`` when ``env_id`` names an optional package that is missing."""
+    import importlib
+    root = env_id.split(":")[0].split(".")[0] if ":" in env_id else None
+    if root not in INSTALL_HINTS:
+        return ""
+    try:
+        importlib.import_module(root)
+    except ImportError:
+        return f"; install it with: {INSTALL_HINTS[root]}"
+    return ""
+
+
 def probe_env(env_id):
     """Make one env to learn its reward layout and action space; UsageError if it can't."""
     import gymnasium as gym
@@ -200,8 +215,8 @@ def probe_env(env_id):
     from envs.vector import reward_dim
     try:
         env = gym.make(env_id)
-    except (gym.error.Error, ModuleNotFoundError, ImportError, AttributeError) as e:
-        raise UsageError(f"unknown environment {env_id!r}: {e}")
+    except (gym.error.Error, ImportError, AttributeError) as e:
+        raise UsageError(f"unknown environment {env_id!r}: {e}{_install_hint(env_id)}")
     except Exception as e:  # a registered env that fails to build
         raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: {e}")
     u = env.unwrapped

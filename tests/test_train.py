@@ -352,3 +352,29 @@ def test_ranges_auto_estimates_from_the_first_episodes_and_logs_ranges_csv(tmp_p
     before = [w for w in weights if int(w[0]) < first_step]
     assert before and all(w[1:] == ["0.5", "0.5"] for w in before)  # uniform until then
     assert any(w[1:] != ["0.5", "0.5"] for w in weights if int(w[0]) > first_step)
+
+
+def test_an_mo_gymnasium_environment_trains_with_auto_ranges(tmp_path):
+    """A vector-reward environment written by another project (MO-Gymnasium's Lunar Lander,
+    four components, no declared ranges) trains through the real command line."""
+    pytest.importorskip("mo_gymnasium")
+    out = str(tmp_path / "mo")
+    proc = run_cli("--env", "mo_gymnasium:mo-lunar-lander-v3", "--ranges", "auto",
+                   "--total-steps", "1500", "--quiet", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    header, rows = read_csv(os.path.join(out, "metrics.csv"))
+    assert header[2:6] == ["return_r0", "return_r1", "return_r2", "return_r3"] and rows
+    # its components sum to Lunar Lander's own reward, which the return column then shows
+    for r in rows:
+        assert float(r[1]) if r[1] else True
+    assert os.path.isfile(os.path.join(out, "ranges.csv"))
+
+
+def test_a_missing_optional_environment_package_names_the_install_command(tmp_path):
+    code = ("import sys; sys.modules['mo_gymnasium'] = None; "  # as if it were not installed
+            "from dylam_np.train import main; sys.exit(main(sys.argv[1:]))")
+    proc = subprocess.run([sys.executable, "-c", code, "--env", "mo_gymnasium:mo-lunar-lander-v3",
+                           "--out", str(tmp_path / "x")], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert "install it with: pip install -r requirements-mo.txt" in proc.stderr

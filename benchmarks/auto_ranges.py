@@ -1,0 +1,72 @@
+"""DyLam with hand-set ranges against ``--ranges auto``, on the same seeds, on two tasks.
+
+    python benchmarks/auto_ranges.py                     # 3 seeds, 1M steps, 1 run at a time
+    python benchmarks/auto_ranges.py --seeds 1 2 3 4 5 --workers 2
+
+* LunarLanderStrat (this project): the thesis's ranges (Section 5.1.2) against auto.
+* ``mo-lunar-lander-v3`` from MO-Gymnasium (``pip install -r requirements-mo.txt``), a
+  vector-reward environment written by another project: landing +-100, shaping, main-engine
+  fuel, side-engine fuel. It declares no DyLam ranges; the hand-set ones below are a
+  designer's reading of its reward definition (the terminal reward is +-100; the shaping
+  return runs from about -100 for a crash far away to about +150 for a landing from the
+  start; each fuel component costs at most about 0.3 a step, so -100 bounds any episode).
+
+Each run is the real command line in its own process and run directory (finished runs are
+reused). Prints, per arm and seed, the step at which the 100-episode mean return (the
+original return; for MO-Gymnasium the sum of its components, which is Lunar Lander's own
+reward) first reaches 200, its peak and final value, and the final success rate.
+"""
+import argparse
+import os
+import sys
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from ppo_lunar import ROOT, run_cli, summarise  # noqa: E402
+
+MO_ENV = ["--env", "mo_gymnasium:mo-lunar-lander-v3"]
+ARMS = {
+    "lunar/thesis": ["lunar"],
+    "lunar/auto": ["lunar", "--ranges", "auto"],
+    "mo-lunar/hand": MO_ENV + ["--ranges=-100:100,-100:150,-100:0,-100:0"],
+    "mo-lunar/auto": MO_ENV + ["--ranges", "auto"],
+}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--total-steps", type=int, default=1_000_000)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--arms", nargs="+", default=list(ARMS), choices=list(ARMS))
+    p.add_argument("--out", default=os.path.join(ROOT, "runs", "bench_auto_ranges"))
+    args = p.parse_args()
+    if any(a.startswith("mo-") for a in args.arms):
+        try:
+            import mo_gymnasium  # noqa: F401
+        except ImportError:
+            sys.exit("benchmarks/auto_ranges.py: MO-Gymnasium is not installed: "
+                     "pip install -r requirements-mo.txt (or --arms lunar/thesis lunar/auto)")
+    jobs = [(os.path.join(args.out, f"{a.replace('/', '_')}__{s}"), ARMS[a], s)
+            for a in args.arms for s in args.seeds]
+    with ThreadPoolExecutor(args.workers) as pool:
+        list(pool.map(lambda j: run_cli(*j, args.total_steps), jobs))
+    print(f"PPO + DyLam, {args.total_steps:,} steps per run, 100-episode means of the return")
+    print(f"{'arm':<15}{'seed':>5}{'first >= 200':>14}{'peak':>9}{'final':>9}{'success':>9}")
+    for a in args.arms:
+        rows = [summarise(os.path.join(args.out, f"{a.replace('/', '_')}__{s}"))
+                for s in args.seeds]
+        for s, r in zip(args.seeds, rows):
+            first = f"{r['first_200']:,}" if r["first_200"] is not None else "never"
+            print(f"{a:<15}{s:>5}{first:>14}{r['peak_return']:9.1f}{r['final_return']:9.1f}"
+                  f"{r['final_landed']:9.2f}")
+        reached = sum(r["first_200"] is not None for r in rows)
+        print(f"{a:<15}{'med':>5}{'':>14}{np.median([r['peak_return'] for r in rows]):9.1f}"
+              f"{np.median([r['final_return'] for r in rows]):9.1f}"
+              f"   reached 200 in {reached}/{len(rows)} seeds")
+
+
+if __name__ == "__main__":
+    main()
