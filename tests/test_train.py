@@ -364,9 +364,13 @@ def test_an_mo_gymnasium_environment_trains_with_auto_ranges(tmp_path):
     assert proc.returncode == 0, proc.stderr
     header, rows = read_csv(os.path.join(out, "metrics.csv"))
     assert header[2:6] == ["return_r0", "return_r1", "return_r2", "return_r3"] and rows
-    # its components sum to Lunar Lander's own reward, which the return column then shows
-    for r in rows:
-        assert float(r[1]) if r[1] else True
+    # no original reward in its info: the return the figures and the best checkpoint use is
+    # the sum of the components (which for this env is Lunar Lander's own reward)
+    from dylam_np.plots import episode_return
+    from dylam_np.run_dir import load_csv
+    m = load_csv(os.path.join(out, "metrics.csv"))
+    assert np.all(np.isnan(m["original_return"]))
+    np.testing.assert_allclose(episode_return(m), sum(m[f"return_r{i}"] for i in range(4)))
     assert os.path.isfile(os.path.join(out, "ranges.csv"))
 
 
