@@ -12,9 +12,9 @@
   start; each fuel component costs at most about 0.3 a step, so -100 bounds any episode).
 
 Each run is the real command line in its own process and run directory (finished runs are
-reused). Prints, per arm and seed, the step at which the 100-episode mean return (the
-original return; for MO-Gymnasium the sum of its components, which is Lunar Lander's own
-reward) first reaches 200, its peak and final value, and the final success rate.
+reused). Prints, per arm and seed, the step at which the 100-episode mean of Gymnasium's own
+Lunar Lander return (both environments pass it in ``info["original_reward"]``) first
+reaches 200, its peak and final value, and the final landing rate where there is one.
 """
 import argparse
 import os

@@ -364,13 +364,13 @@ def test_an_mo_gymnasium_environment_trains_with_auto_ranges(tmp_path):
     assert proc.returncode == 0, proc.stderr
     header, rows = read_csv(os.path.join(out, "metrics.csv"))
     assert header[2:6] == ["return_r0", "return_r1", "return_r2", "return_r3"] and rows
-    # no original reward in its info: the return the figures and the best checkpoint use is
-    # the sum of the components (which for this env is Lunar Lander's own reward)
+    # MO-Gymnasium passes Lunar Lander's own reward as info["original_reward"]: the return
+    # of the figures, the progress line and best.npz is then the task's, not the components' sum
     from dylam_np.plots import episode_return
     from dylam_np.run_dir import load_csv
     m = load_csv(os.path.join(out, "metrics.csv"))
-    assert np.all(np.isnan(m["original_return"]))
-    np.testing.assert_allclose(episode_return(m), sum(m[f"return_r{i}"] for i in range(4)))
+    assert np.all(np.isfinite(m["original_return"]))
+    np.testing.assert_array_equal(episode_return(m), m["original_return"])
     assert os.path.isfile(os.path.join(out, "ranges.csv"))
 
 
