@@ -72,9 +72,12 @@ def policy_loss_variance(dirs, window):
     return np.array(out, dtype=np.float64).reshape(-1, 2)
 
 
-def plot_policy_loss(groups, out_path, window, grid_points=200):
-    """Fig. 18b: the actor loss (left) and its rolling standard deviation over ``window``
-    iterations (right) of each group, mean over seeds with the standard error shaded."""
+def plot_policy_loss(groups, out_path, window, grid_points=200,
+                     title="Fig. 18b: DDPG policy loss with and without smoothing of lambda",
+                     loss="actor loss, Eq. (4.11)"):
+    """Figs. 18b and 19b: the policy loss (left) and its rolling standard deviation over
+    ``window`` iterations (right) of each group, mean over seeds with the standard error
+    shaded. ``loss`` names it on the axes (PPO's is the clipped surrogate, Eq. 4.13)."""
     fig = Figure(figsize=(11, 4))  # off-screen, without pyplot's global state
     axes = fig.subplots(1, 2, sharex=True)
     for label, dirs in groups.items():
@@ -94,14 +97,13 @@ def plot_policy_loss(groups, out_path, window, grid_points=200):
             mean, se = mean_and_stderr(curves)
             ax.plot(grid, mean, label=f"{label} (n={len(series)})")
             ax.fill_between(grid, mean - se, mean + se, alpha=0.25)
-    axes[0].set_ylabel("actor loss, Eq. (4.11) (mean of an iteration)")
-    axes[1].set_ylabel(f"rolling std of the actor loss ({window} iterations)")
+    axes[0].set_ylabel(f"{loss} (mean of an iteration)")
+    axes[1].set_ylabel(f"rolling std of the {loss.split(',')[0]} ({window} iterations)")
     for ax in axes:
         ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Fig. 18b: DDPG policy loss with and without smoothing of lambda "
-                 "(mean +- s.e. over seeds)", fontsize=9)
+    fig.suptitle(f"{title} (mean +- s.e. over seeds)", fontsize=9)
     fig.tight_layout()
     fig.savefig(out_path, dpi=110)
     return out_path

@@ -95,3 +95,28 @@ def test_plot_draws_what_the_runs_allow_and_prints_the_policy_loss_variance(tmp_
 
 def test_plot_with_a_missing_directory_is_bad_input(tmp_path):
     assert thesis_figures.main([str(tmp_path / "nope")]) == 2
+
+
+def test_fig_19_policy_loss_from_tiny_real_ppo_runs(tmp_path):
+    """Fig. 19b is drawn from PPO runs: their policy_loss column, not DDPG's actor_loss."""
+    from dylam_np import train
+    from dylam_np.run_dir import load_csv
+    groups = {}
+    for tau in ("0.995", "0"):
+        dirs = []
+        for seed in (1, 2):
+            out = str(tmp_path / f"tau{tau}__{seed}")
+            assert train.main(["--env", "tests.toy_envs:ToyVec-v0", "--tau", tau, "--seed",
+                               str(seed), "--total-steps", "3000", "--quiet", "--out", out]) == 0
+            dirs.append(out)
+        groups[f"tau={tau}"] = dirs
+    steps, loss = thesis_figures.actor_loss_series(groups["tau=0"][0])
+    expected = load_csv(os.path.join(groups["tau=0"][0], "losses.csv"))
+    np.testing.assert_array_equal(loss, expected["policy_loss"])
+    np.testing.assert_array_equal(steps, expected["step"])
+    path = thesis_figures.plot_policy_loss(groups, str(tmp_path / "fig19b.png"), window=2,
+                                           title="Fig. 19b", loss="policy loss, Eq. (4.13)")
+    assert os.path.getsize(path) > 1000
+    v = thesis_figures.policy_loss_variance(groups["tau=0"], 2)
+    assert v.shape == (2, 2)
+    np.testing.assert_allclose(v[0, 0], np.var(expected["policy_loss"], ddof=1), rtol=1e-12)
