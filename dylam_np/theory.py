@@ -3,8 +3,10 @@
 Read this module next to Chapter 4. Everything here is *exact*: value functions come from a
 linear solve, policy gradients from the Policy Gradient theorem summed over every state and
 action, so the theorem checks in ``tests/`` compare numbers that are equal up to round-off,
-not up to sampling noise. The one exception is the Theorem 4.2 study at the end, which samples
-episodes on purpose, because Theorem 4.2 is a statement about sampled returns.
+not up to sampling noise. The exceptions sample on purpose: the Theorem 4.2 study, because
+Theorem 4.2 is a statement about sampled returns, and the last section's sampled counterparts
+of Chapter 2's exact quantities (tabular Q-learning, the score-function estimate of Eq. 2.8),
+whose point is to converge to them.
 
 Shapes (S states, A actions, N reward components)::
 
@@ -611,3 +613,123 @@ def dylam_gap_study(mdp=None, theta=None, r_min=(0.0, 0.0), r_max=(1.0, 1.0),
                 max_ratio = max(max_ratio, float(np.max(g / np.maximum(b, 1e-300))))
     return GapStudy(tuple(queue_lens), tuple(taus), expected, lam_star, grad_norms,
                     change, distance, gap, bound, max_ratio)
+
+
+# ---------------------------------------------------------------------------------------------
+# Sampled counterparts of the exact tools, for Chapter 2's notebook: tabular Q-learning
+# (Section 2.3), the score-function estimate of Eq. (2.8) and the KL of Eq. (2.13)
+# ---------------------------------------------------------------------------------------------
+
+
+def _inverse_cdf(rng, cum):
+    """One draw per row of cumulative probabilities ``cum[m, K]`` (rows may sum to < 1 by round-off)."""
+    u = rng.random(len(cum)) * cum[:, -1]
+    return np.minimum((u[:, None] >= cum).sum(axis=1), cum.shape[1] - 1)
+
+
+def q_learning(mdp: FiniteMDP, rng, n_steps, epsilon=0.2, step_exponent=0.8, lam=None,
+               target_every=1, record_every=0):
+    """Tabular Q-learning, the sampled form of Eq. (2.6) with epsilon-greedy exploration; needs gamma < 1.
+
+    One agent walks the MDP from mu0 for ``n_steps`` steps, restarting from mu0 whenever it
+    enters a terminal state. In state s it takes a uniformly random action with probability
+    ``epsilon``, otherwise the greedy one (ties go to the lowest index), observes r and s' and
+    moves one entry of the Q-table towards the sampled Bellman target of Eq. (2.6):
+
+        Q(s, a) <- Q(s, a) + alpha_n (r + gamma max_a' Qbar(s', a') - Q(s, a)),
+
+    with max_a' Qbar(s', .) = 0 for a terminal s'. The step is alpha_n = n^-step_exponent on
+    the n-th visit of (s, a); an exponent in (0.5, 1] meets the Robbins-Monro conditions under
+    which Q converges to Q* when every pair keeps being visited. ``Qbar`` is a *target
+    table*, a copy of Q refreshed every ``target_every`` updates: 1 is plain Q-learning
+    (Qbar = Q), larger values are the tabular form of DQN's target network. The reward is
+    sum_i lam_i r_i (default: the plain sum), as in ``value_iteration``.
+
+    Returns ``(Q, history)``: the final table (S, A), and the table after every
+    ``record_every`` steps, shape (n_steps // record_every, S, A) (empty if 0).
+    """
+    lam = np.ones(mdp.n_components) if lam is None else _check_lam(mdp, lam)
+    S, A = mdp.n_states, mdp.n_actions
+    terminal = np.zeros(S, bool) if mdp.terminal is None else mdp.terminal
+    R = np.tensordot(lam, mdp.R, axes=1)  # (S, A, S), the composed reward
+    cum_P = np.cumsum(mdp.P, axis=2)
+    cum_mu0 = np.cumsum(mdp.mu0)
+    explore, random_action, u_next = rng.random(n_steps), rng.integers(A, size=n_steps), rng.random(n_steps)
+    Q, Q_bar, visits = np.zeros((S, A)), np.zeros((S, A)), np.zeros((S, A))
+    history = []
+    s = int(np.searchsorted(cum_mu0, rng.random() * cum_mu0[-1], side="right"))
+    for t in range(n_steps):
+        a = int(random_action[t]) if explore[t] < epsilon else int(np.argmax(Q[s]))
+        row = cum_P[s, a]
+        s_next = min(int(np.searchsorted(row, u_next[t] * row[-1], side="right")), S - 1)
+        bootstrap = 0.0 if terminal[s_next] else Q_bar[s_next].max()
+        visits[s, a] += 1
+        Q[s, a] += visits[s, a] ** -step_exponent * (R[s, a, s_next] + mdp.gamma * bootstrap - Q[s, a])
+        if target_every == 1:
+            Q_bar = Q
+        elif (t + 1) % target_every == 0:
+            Q_bar = Q.copy()
+        s = s_next
+        if terminal[s]:  # the episode is over: start the next one
+            s = int(np.searchsorted(cum_mu0, rng.random() * cum_mu0[-1], side="right"))
+        if record_every and (t + 1) % record_every == 0:
+            history.append(Q.copy())
+    return Q, np.array(history).reshape(-1, S, A)
+
+
+def sample_policy_gradient(mdp: FiniteMDP, theta, rng, n_episodes, max_steps=1000) -> np.ndarray:
+    """Score-function estimates of Eq. (2.8), one per sampled episode of pi_theta; needs gamma < 1.
+
+    An episode s_0, a_0, r_1, s_1, a_1, r_2, ... from mu0 gives, per reward component,
+
+        g = sum_t gamma^t grad log pi_theta(a_t|s_t) G_t,   G_t = sum_{k>=t} gamma^(k-t) r_{k+1},
+
+    the second line of Eq. (2.8) with the expectation over s ~ p_pi and a ~ pi_theta replaced
+    by the states and actions of one episode (the gamma^t is the weighting of the
+    unnormalised p_pi) and Q_pi(s_t, a_t) by its unbiased sample G_t (REINFORCE). So E[g] is
+    exactly ``policy_gradient(mdp, theta)``, up to the gamma^max_steps of the episodes cut at
+    ``max_steps``. For the softmax, grad log pi(a|s) is 1[a = b] - pi(b|s) in row s of theta.
+    The sum is regrouped to run forward in time, g = sum_k gamma^k r_{k+1} e_k with
+    e_k = sum_{t<=k} grad log pi(a_t|s_t) (the same terms, summed over k instead of t).
+    Episodes run vectorised. Returns shape (n_episodes, N, S, A).
+    """
+    theta = np.asarray(theta, dtype=np.float64)
+    pi = softmax_policy(theta)
+    S, A, N = mdp.n_states, mdp.n_actions, mdp.n_components
+    terminal = np.zeros(S, bool) if mdp.terminal is None else mdp.terminal
+    cum_pi, cum_P = np.cumsum(pi, axis=1), np.cumsum(mdp.P, axis=2)
+    s = _inverse_cdf(rng, np.broadcast_to(np.cumsum(mdp.mu0), (n_episodes, S)))
+    e = np.zeros((n_episodes, S, A))  # running sum of grad log pi over the episode so far
+    g = np.zeros((n_episodes, N, S, A))
+    discount = np.ones(n_episodes)
+    alive = ~terminal[s]
+    for _ in range(max_steps):
+        idx = np.flatnonzero(alive)
+        if idx.size == 0:
+            break
+        s_idx = s[idx]
+        a = _inverse_cdf(rng, cum_pi[s_idx])
+        s_next = _inverse_cdf(rng, cum_P[s_idx, a])
+        e[idx, s_idx] += np.eye(A)[a] - pi[s_idx]  # grad log pi(a_t|s_t), in row s_t of theta
+        reward = discount[idx, None] * mdp.R[:, s_idx, a, s_next].T  # gamma^k r_{k+1}, (m, N)
+        g[idx] += reward[:, :, None, None] * e[idx][:, None]
+        discount[idx] *= mdp.gamma
+        s[idx] = s_next
+        alive[idx] = ~terminal[s_next]
+    return g
+
+
+def kl_divergence(p, q) -> np.ndarray:
+    """KL[p || q] = sum_a p(a) log(p(a) / q(a)) along the last axis, the divergence bounded in Eq. (2.13).
+
+    ``p`` and ``q`` are probability vectors (rows of a tabular policy, or
+    ``distributions.Categorical.probs``) of the same shape (..., A); terms with p(a) = 0 count
+    0. Returns shape (...,); ``inf`` where q(a) = 0 < p(a). Eq. (2.13) takes p = pi_old and
+    q = pi_theta, averaged over the visited states.
+    """
+    p, q = np.asarray(p, dtype=np.float64), np.asarray(q, dtype=np.float64)
+    if p.shape != q.shape:
+        raise ValueError(f"p and q must have the same shape, got {p.shape} and {q.shape}")
+    with np.errstate(divide="ignore"):
+        terms = np.where(p > 0, p * (np.log(np.where(p > 0, p, 1.0)) - np.log(q)), 0.0)
+    return terms.sum(axis=-1)

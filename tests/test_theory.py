@@ -200,3 +200,82 @@ def test_other_validation_errors_name_the_bad_value():
     stay = np.array([[0.0, 1.0]] * 4)  # a1 shuttles S1 <-> S2 and never finishes
     with pytest.raises(ValueError, match="does not reach a terminal state"):
         T.expected_episode_return(mdp, stay)
+
+
+# ---- sampled counterparts: Q-learning (Section 2.3), REINFORCE (Eq. 2.8), KL (Eq. 2.13) ------
+
+
+@pytest.mark.parametrize("target_every", [1, 25])
+def test_q_learning_converges_to_the_q_star_of_value_iteration(target_every):
+    # Independent computation: value iteration uses the model P, R; Q-learning only samples it.
+    # Rewards depend on (s, a) only (the same for every s'), so the sampled targets are noisy
+    # through the transitions alone and 60k steps bring Q within a few per cent of Q*.
+    m = _mdp(20, n_states=5, n_actions=2, n_components=2, n_terminal=1)
+    R = np.broadcast_to(m.R[..., :1], m.R.shape).copy()
+    R[:, m.terminal] = 0.0
+    mdp = T.FiniteMDP(m.P, R, m.mu0, m.gamma, m.terminal)
+    lam = np.array([1.0, -0.5])
+    _, Q_star = T.value_iteration(mdp, lam)
+    Q, history = T.q_learning(mdp, np.random.default_rng(21), 60_000, epsilon=0.5, lam=lam,
+                              target_every=target_every, record_every=10_000)
+    live = ~mdp.terminal
+    assert history.shape == (6, mdp.n_states, mdp.n_actions)
+    np.testing.assert_array_equal(history[-1], Q)
+    assert np.all(Q[~live] == 0)  # terminal states are never updated
+    errors = np.abs(history - Q_star)[:, live].max(axis=(1, 2))
+    assert errors[-1] < 0.05 * np.abs(Q_star).max(), errors
+    assert errors[-1] < errors[0]
+    greedy = np.eye(mdp.n_actions)[Q.argmax(axis=1)]  # the learned greedy policy is optimal
+    np.testing.assert_allclose(T.V_pi(T.compose_rewards(mdp, lam), greedy)[0][live],
+                               Q_star.max(axis=1)[live], atol=1e-9)
+
+
+def test_sample_policy_gradient_averages_to_the_exact_gradient_of_eq_2_8():
+    mdp = _mdp(22, n_states=4, n_actions=3, n_components=2, n_terminal=1)
+    theta = np.random.default_rng(23).normal(size=(mdp.n_states, mdp.n_actions))
+    g = T.sample_policy_gradient(mdp, theta, np.random.default_rng(24), 40_000, max_steps=400)
+    assert g.shape == (40_000, 2, mdp.n_states, mdp.n_actions)
+    exact = T.policy_gradient(mdp, theta)  # from a linear solve, no sampling
+    standard_error = g.std(axis=0) / np.sqrt(len(g))
+    # 4.5 standard errors on each of 16 non-trivial entries: a correct estimator fails ~1e-4.
+    assert np.all(np.abs(g.mean(axis=0) - exact) <= 4.5 * standard_error + 1e-12)
+    # Each estimate sums to zero over the actions of a state: sum_b grad log pi(a|s)_b = 0.
+    np.testing.assert_allclose(g.sum(axis=-1), 0, atol=1e-9)
+
+
+def test_sample_policy_gradient_of_one_episode_is_the_reinforce_sum_written_backwards():
+    # A deterministic chain s0 -> s1 -> s2 (terminal) with one action: no randomness, so the
+    # estimate is a fixed number; with two actions of equal effect it is sum_t gamma^t e_t G_t.
+    P = np.zeros((3, 2, 3))
+    P[0, :, 1] = P[1, :, 2] = P[2, :, 2] = 1.0
+    R = np.zeros((1, 3, 2, 3))
+    R[0, 0, :, 1], R[0, 1, :, 2] = 2.0, 3.0
+    mdp = T.FiniteMDP(P, R, np.eye(3)[0], 0.5, np.array([False, False, True]))
+    theta = np.array([[0.3, -0.2], [1.0, 0.0], [0.0, 0.0]])
+    pi = T.softmax_policy(theta)
+    rng = np.random.default_rng(25)
+    g = T.sample_policy_gradient(mdp, theta, rng, 200)[:, 0]
+    # Rebuild each episode's actions from its own estimate: row s of g is c_s (e_a - pi(s)).
+    G = [2.0 + 0.5 * 3.0, 3.0]  # G_0 = r_1 + gamma r_2, G_1 = r_2
+    for est in g:
+        expected = np.zeros((3, 2))
+        for t, s in enumerate((0, 1)):
+            a = 0 if est[s, 0] > 0 else 1  # the sign of the a0 entry tells which action
+            expected[s] = 0.5**t * G[t] * (np.eye(2)[a] - pi[s])
+        np.testing.assert_allclose(est, expected, rtol=1e-12, atol=1e-12)
+
+
+def test_kl_divergence_matches_explicit_sums_and_the_ppo_estimator_identity():
+    import math
+    rng = np.random.default_rng(26)
+    p, q = rng.dirichlet(np.ones(4), size=5), rng.dirichlet(np.ones(4), size=5)
+    loops = [sum(pa * math.log(pa / qa) for pa, qa in zip(pr, qr)) for pr, qr in zip(p, q)]
+    np.testing.assert_allclose(T.kl_divergence(p, q), loops, rtol=1e-12)
+    # E_{a~p}[(r - 1) - log r] with r = q/p (PPO's approx_kl) is exactly KL[p || q].
+    r = q / p
+    np.testing.assert_allclose((p * ((r - 1) - np.log(r))).sum(axis=1), loops, rtol=1e-10)
+    assert np.all(T.kl_divergence(p, p) == 0)
+    assert T.kl_divergence([0.5, 0.5, 0.0], [0.25, 0.25, 0.5]) == pytest.approx(math.log(2))
+    assert T.kl_divergence([0.5, 0.5], [1.0, 0.0]) == np.inf
+    with pytest.raises(ValueError, match="same shape"):
+        T.kl_divergence(p, q[:, :3])
