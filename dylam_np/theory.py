@@ -733,3 +733,106 @@ def kl_divergence(p, q) -> np.ndarray:
     with np.errstate(divide="ignore"):
         terms = np.where(p > 0, p * (np.log(np.where(p > 0, p, 1.0)) - np.log(q)), 0.0)
     return terms.sum(axis=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# DyLam in the loop: exact policy-gradient ascent whose weights come from sampled returns
+# ---------------------------------------------------------------------------------------------
+
+
+def skills_mdp(lengths=(1, 3, 6), n_actions=3, gamma=0.99) -> FiniteMDP:
+    """N skills of graded difficulty for DyLam's curriculum (Section 4.2); gamma < 1, episodic.
+
+    Skill i is a chain of ``lengths[i]`` decisions; the skills are played one after the
+    other, skill 0 first. In each decision of skill i action 0 is right and every other action
+    wrong; the skill pays 1 on component i at its last decision if every decision was right.
+    A wrong action does not end the episode: the agent plays out the rest of the chain on a
+    "failed" track (where actions do nothing) and moves on to the next skill. So every episode
+    lasts exactly ``sum(lengths)`` steps, skill i's reward can only arrive at step
+    ``t_i = lengths[0] + ... + lengths[i] - 1``, and
+
+        E[G_i] = prod_j pi(0 | (i, j, on)),    J_i = gamma^t_i E[G_i],
+
+    the product over the chain's "on" states. The undiscounted return of each component is 0 or
+    1, so DyLam's ranges are [R_min, R_max] = [0, 1]. A uniform policy masters skill i with
+    probability ``n_actions ** -lengths[i]``: a long chain is a hard skill, with a gradient
+    about that small. The skills share no state, so in Theorem 4.1.1's gradient
+    sum_i lam_i grad J_i the weight lam_i is the step size of skill i alone.
+
+    States, in order: for each skill i, (i, 0, on), then (i, j, on), (i, j, off) for
+    j = 1..lengths[i]-1; the terminal state "end" last. ``state_names`` spells them.
+    """
+    lengths = tuple(int(n) for n in lengths)
+    if not lengths or min(lengths) < 1:
+        raise ValueError(f"lengths must be positive integers, got {lengths!r}")
+    if int(n_actions) < 2:
+        raise ValueError(f"n_actions must be >= 2 (one right, at least one wrong), got {n_actions!r}")
+    states = [(i, j, on) for i, L in enumerate(lengths) for j in range(L)
+              for on in ((True,) if j == 0 else (True, False))]
+    index = {s: k for k, s in enumerate(states)}
+    end = len(states)
+    S, A, N = end + 1, int(n_actions), len(lengths)
+    P = np.zeros((S, A, S))
+    R = np.zeros((N, S, A, S))
+    for k, (i, j, on) in enumerate(states):
+        for a in range(A):
+            right = on and a == 0
+            if j + 1 < lengths[i]:  # the chain goes on, on the "on" track only if right so far
+                P[k, a, index[(i, j + 1, right)]] = 1.0
+            else:  # the skill's last decision: pay if right, then start the next skill
+                nxt = index[(i + 1, 0, True)] if i + 1 < N else end
+                P[k, a, nxt] = 1.0
+                R[i, k, a, nxt] = float(right)
+    P[end, :, end] = 1.0
+    terminal = np.arange(S) == end
+    names = tuple(f"skill{i}[{j}]{'' if on else ' off'}" for i, j, on in states) + ("end",)
+    return FiniteMDP(P, R, np.eye(S)[0], gamma, terminal,
+                     tuple(f"L={L}" for L in lengths), names)
+
+
+@dataclass
+class AscentHistory:
+    """What ``weighted_policy_ascent`` measured; row k is iteration k (arrays are float64)."""
+
+    theta: np.ndarray  # (K + 1, S, A) softmax parameters before iteration k (last: after all)
+    lam: np.ndarray  # (K, N) the weights used by iteration k's step
+    sampled_returns: np.ndarray  # (K, n_episodes, N) the episodes of iteration k, fed to RQ
+    J: np.ndarray  # (K + 1, N) exact discounted J_i(theta_k), what the ascent climbs
+    expected_returns: np.ndarray  # (K + 1, N) exact undiscounted E[G_i], what RQ estimates
+
+
+def weighted_policy_ascent(mdp: FiniteMDP, weighting, n_iterations, step_size, n_episodes,
+                           seed, theta=None) -> AscentHistory:
+    """Eq. (2.7) ascent on Theorem 4.1.1's exact gradient, lambda from sampled episodes (Algorithm 4's order); episodic.
+
+    Each iteration k, in the order of Algorithm 4 (run the policy, fill the reward queue, move
+    lambda, update the actor), with an exact gradient in place of PPO's minibatch estimate:
+
+    1. play ``n_episodes`` episodes of pi_theta_k and push each one's undiscounted
+       per-component return into the weighting (``weighting.add_episode``: the queue RQ);
+    2. ``lam_k = weighting.update()`` (Eqs. 4.5-4.7 for ``weighting.DyLam``; fixed for
+       ``weighting.StaticWeights``);
+    3. ``theta_k+1 = theta_k + step_size * weighted_policy_gradient(mdp, theta_k, lam_k)``,
+       i.e. Eq. 2.7 with sum_i lam_k,i grad J_i (Eq. 4.1).
+
+    Only step 1 is random (the generator ``np.random.default_rng(seed)``); with static weights
+    the path of theta does not depend on the seed. ``theta`` defaults to zeros (the uniform
+    policy). The weighting object is updated in place (its ``history`` grows).
+    """
+    rng = np.random.default_rng(seed)
+    theta = np.zeros((mdp.n_states, mdp.n_actions)) if theta is None else np.array(theta, float)
+    thetas, lams, sampled = [theta.copy()], [], []
+    for _ in range(int(n_iterations)):
+        returns = sample_episode_returns(mdp, softmax_policy(theta), rng, int(n_episodes))
+        for g in returns:
+            weighting.add_episode(g)
+        lam = np.array(weighting.update(), dtype=np.float64)
+        theta = theta + step_size * weighted_policy_gradient(mdp, theta, lam)
+        thetas.append(theta.copy())
+        lams.append(lam)
+        sampled.append(returns)
+    thetas = np.array(thetas)
+    J_i = np.array([J(mdp, th) for th in thetas])
+    expected = np.array([expected_episode_return(mdp, softmax_policy(th)) for th in thetas])
+    return AscentHistory(thetas, np.array(lams).reshape(-1, mdp.n_components),
+                         np.array(sampled).reshape(len(lams), int(n_episodes), -1), J_i, expected)

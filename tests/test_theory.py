@@ -279,3 +279,63 @@ def test_kl_divergence_matches_explicit_sums_and_the_ppo_estimator_identity():
     assert T.kl_divergence([0.5, 0.5], [1.0, 0.0]) == np.inf
     with pytest.raises(ValueError, match="same shape"):
         T.kl_divergence(p, q[:, :3])
+
+
+# ---- DyLam in the loop: skills_mdp and weighted_policy_ascent --------------------------------
+
+
+def test_skills_mdp_success_is_the_product_of_right_choices_along_each_chain():
+    lengths, gamma = (1, 2, 4), 0.9
+    mdp = T.skills_mdp(lengths, n_actions=3, gamma=gamma)
+    assert mdp.n_components == 3 and mdp.n_states == 1 + 3 + 7 + 1
+    theta = np.random.default_rng(30).normal(size=(mdp.n_states, mdp.n_actions))
+    pi = T.softmax_policy(theta)
+    on = {name: s for s, name in enumerate(mdp.state_names) if not name.endswith("off")}
+    success = [np.prod([pi[on[f"skill{i}[{j}]"], 0] for j in range(L)])
+               for i, L in enumerate(lengths)]  # right at every decision of the chain
+    np.testing.assert_allclose(T.expected_episode_return(mdp, pi), success, rtol=1e-12)
+    t = np.cumsum(lengths) - 1  # the one step at which skill i can pay
+    np.testing.assert_allclose(T.J(mdp, theta), gamma**t * np.array(success), rtol=1e-12)
+    G = T.sample_episode_returns(mdp, pi, np.random.default_rng(31), 20_000)
+    assert set(np.unique(G)) <= {0.0, 1.0}  # each component's return is 0 or 1
+    assert np.all(np.abs(G.mean(axis=0) - success) < 4 * G.std(axis=0) / np.sqrt(len(G)) + 1e-12)
+
+
+def test_weighted_policy_ascent_with_static_weights_is_ascent_on_the_composed_reward():
+    from dylam_np.weighting import StaticWeights
+    mdp = T.skills_mdp((1, 3))
+    lam = np.array([0.3, 0.7])
+    hist = T.weighted_policy_ascent(mdp, StaticWeights(lam), 25, 2.0, 4, seed=0)
+    composed = T.compose_rewards(mdp, lam)  # one reward 0.3 r_1 + 0.7 r_2: Eq. 2.8 alone
+    theta = np.zeros((mdp.n_states, mdp.n_actions))
+    for k in range(25):
+        np.testing.assert_allclose(hist.theta[k], theta, rtol=0, atol=1e-12)
+        theta = theta + 2.0 * T.policy_gradient(composed, theta)[0]
+    np.testing.assert_allclose(hist.theta[-1], theta, rtol=0, atol=1e-12)
+    assert np.all(hist.lam == lam) and hist.sampled_returns.shape == (25, 4, 2)
+
+
+def test_weighted_policy_ascent_moves_lambda_with_dylam_on_the_sampled_returns():
+    from dylam_np.gradcheck import numerical_grad, rel_error
+    from dylam_np.weighting import DyLam
+    mdp = T.skills_mdp((1, 4))
+    hist = T.weighted_policy_ascent(mdp, DyLam([0, 0], [1, 1], queue_len=6, tau=0.5), 30, 3.0,
+                                    3, seed=1)
+    # A fresh DyLam fed the recorded episodes, in the same order, gives the same weights.
+    fresh, lams = DyLam([0, 0], [1, 1], queue_len=6, tau=0.5), []
+    for episodes in hist.sampled_returns:
+        for g in episodes:
+            fresh.add_episode(g)
+        lams.append(fresh.update())
+    np.testing.assert_array_equal(hist.lam, lams)
+    assert np.allclose(hist.lam[0], 0.5) and not np.allclose(hist.lam[-1], 0.5)
+    # Each step is step_size times the finite-difference gradient of sum_i lam_k,i J_i.
+    for k in (0, 10, 29):
+        theta, lam = hist.theta[k].copy(), hist.lam[k]
+        numeric = numerical_grad(lambda: T.J(mdp, theta, lam), theta)
+        assert rel_error((hist.theta[k + 1] - hist.theta[k]) / 3.0, numeric) < 1e-7
+    for k in (0, 30):  # the recorded J_i and E[G_i] are the exact ones at theta_k
+        np.testing.assert_allclose(hist.J[k], T.J(mdp, hist.theta[k]), rtol=1e-12)
+        np.testing.assert_allclose(hist.expected_returns[k],
+                                   T.expected_episode_return(mdp, T.softmax_policy(hist.theta[k])),
+                                   rtol=1e-12)
