@@ -1,0 +1,217 @@
+"""Re-execute the chapter notebooks in place, so that they are committed with their outputs.
+
+Usage, from anywhere (paths are resolved from this file)::
+
+    python notebooks/execute.py                  # every notebooks/*.ipynb, in name order
+    python notebooks/execute.py ch2 ch3          # by chapter prefix, stem or file name
+    python notebooks/execute.py --check          # list stale or unexecuted notebooks; run nothing
+
+Each notebook runs top to bottom in a fresh kernel of *this* interpreter (``sys.executable``,
+through a kernelspec written to a temporary directory, so no ``python3`` kernelspec elsewhere
+on the machine is used), with the repository root as working directory and on ``PYTHONPATH``.
+If every cell succeeds, the notebook is written back with its outputs, inline figures
+included, and with ``metadata["dylam_np"]["code_sha256"]``: the SHA-256 of its code cells'
+sources (``code_sha256``). ``tests/test_notebooks.py`` recomputes that hash and fails when a
+code cell changed after the outputs were made. If a cell fails, the file is left untouched
+and the command exits with status 1 after the other notebooks have run.
+
+What is written must not depend on the machine beyond float noise: cell timings are not
+recorded, the kernelspec is the plain ``python3`` one, and a notebook whose outputs mention
+this machine's paths (the repository root, the home or temporary directory, the Python
+prefix) is refused (``machine_paths``). Seeding is the notebooks' own job.
+
+This script is the one place that knows how a notebook is executed; the test suite imports
+``run``, ``code_sha256`` and ``machine_paths`` from it. It is not part of the ``dylam_np``
+package, which stays free of Jupyter.
+"""
+import argparse
+import hashlib
+import json
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOK_DIR = ROOT / "notebooks"
+KERNEL_NAME = "dylam-np-python"
+#: The kernelspec recorded in every notebook: the ordinary one a reader's Jupyter has.
+KERNELSPEC = {"display_name": "Python 3", "language": "python", "name": "python3"}
+METADATA_KEY = "dylam_np"
+
+
+def code_sha256(nb):
+    """SHA-256 of the sources of ``nb``'s code cells, in order (markdown does not count)."""
+    sources = [cell.source for cell in nb.cells if cell.cell_type == "code"]
+    return hashlib.sha256(json.dumps(sources, ensure_ascii=False).encode("utf-8")).hexdigest()
+
+
+def recorded_sha256(nb):
+    """The hash ``execute.py`` recorded when it last wrote ``nb``'s outputs, or None."""
+    return nb.metadata.get(METADATA_KEY, {}).get("code_sha256")
+
+
+def write_kernel_spec(directory):
+    """A kernelspec in ``directory`` whose argv runs ipykernel under ``sys.executable``.
+
+    Returns a ``KernelSpecManager`` that sees only that kernelspec.
+    """
+    from jupyter_client.kernelspec import KernelSpecManager
+
+    spec_dir = Path(directory) / KERNEL_NAME
+    spec_dir.mkdir(parents=True, exist_ok=True)
+    pythonpath = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
+    spec = {
+        "argv": [sys.executable, "-Xfrozen_modules=off", "-m", "ipykernel_launcher",
+                 "-f", "{connection_file}"],
+        "display_name": f"dylam-np ({sys.executable})",
+        "language": "python",
+        "env": {"PYTHONPATH": pythonpath, "PYDEVD_DISABLE_FILE_VALIDATION": "1"},
+    }
+    (spec_dir / "kernel.json").write_text(json.dumps(spec))
+    return KernelSpecManager(kernel_dirs=[str(directory)], ensure_native_kernel=False)
+
+
+def run(nb, kernel_spec_manager, timeout_s=600):
+    """Execute ``nb`` in place in a fresh kernel, cwd = the repository root.
+
+    ``timeout_s`` bounds the whole notebook (each cell may use what the earlier ones left).
+    Raises ``nbclient.exceptions.CellExecutionError`` on the first failing cell and
+    ``CellTimeoutError`` past the deadline. Returns the elapsed seconds (for the caller to
+    print; it is never written into the notebook).
+    """
+    import nbclient
+    from jupyter_client.manager import AsyncKernelManager
+
+    start = time.perf_counter()
+
+    def remaining(cell):
+        # nbclient treats a timeout <= 0 as "no timeout"; keep at least one second
+        return max(1.0, timeout_s - (time.perf_counter() - start))
+
+    km = AsyncKernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=kernel_spec_manager)
+    client = nbclient.NotebookClient(
+        nb, km=km, timeout_func=remaining, startup_timeout=120, allow_errors=False,
+        record_timing=False, resources={"metadata": {"path": str(ROOT)}})
+    client.execute(cwd=str(ROOT))
+    nb.metadata["kernelspec"] = dict(KERNELSPEC)
+    return time.perf_counter() - start
+
+
+def _output_texts(nb):
+    """Every text an output of ``nb`` carries (streams, text/* data, tracebacks)."""
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            if "text" in out:
+                yield out["text"]
+            for mime, value in out.get("data", {}).items():
+                if mime.startswith("text/") or mime.endswith("json"):
+                    yield value if isinstance(value, str) else json.dumps(value)
+            yield "\n".join(out.get("traceback", []))
+
+
+def machine_paths(nb):
+    """The absolute paths of this machine that ``nb``'s outputs mention (should be none)."""
+    candidates = {str(ROOT), os.path.realpath(ROOT), tempfile.gettempdir(),
+                  os.path.realpath(tempfile.gettempdir()), str(Path.home()), sys.prefix,
+                  sys.base_prefix}
+    candidates = {c for c in candidates if len(c) > 1}  # never "/"
+    found = set()
+    for text in _output_texts(nb):
+        found.update(c for c in candidates if c in text)
+    return sorted(found)
+
+
+def resolve(names):
+    """Notebook paths for command-line names: "ch2", "ch2_background", "ch2_background.ipynb"
+    or a path; no names means every notebook."""
+    notebooks = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
+    if not names:
+        return notebooks
+    chosen = []
+    for name in names:
+        path = Path(name)
+        if path.suffix == ".ipynb" and path.exists():
+            matches = [path.resolve()]
+        else:
+            stem = path.name.removesuffix(".ipynb")
+            matches = [p for p in notebooks if p.stem == stem or p.stem.startswith(stem + "_")]
+        if len(matches) != 1:
+            known = ", ".join(p.stem for p in notebooks)
+            raise SystemExit(f"execute.py: {name!r} names {len(matches)} notebooks; "
+                             f"known: {known}")
+        chosen.append(matches[0])
+    return chosen
+
+
+def _relative(path):
+    try:
+        return path.relative_to(ROOT)
+    except ValueError:
+        return path
+
+
+def status(nb):
+    """"ok", "stale" (code changed since the outputs) or "unexecuted" (no recorded run)."""
+    recorded = recorded_sha256(nb)
+    if recorded is None:
+        return "unexecuted"
+    return "ok" if recorded == code_sha256(nb) else "stale"
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(
+        description="Re-execute notebooks in place with their outputs (see the module docstring).")
+    parser.add_argument("names", nargs="*", help="notebooks to run (default: all)")
+    parser.add_argument("--check", action="store_true",
+                        help="only report which notebooks are stale or unexecuted")
+    parser.add_argument("--timeout", type=float, default=600,
+                        help="seconds allowed per notebook (default 600)")
+    args = parser.parse_args(argv)
+
+    import nbformat
+
+    paths = resolve(args.names)
+    if args.check:
+        bad = 0
+        for path in paths:
+            state = status(nbformat.read(path, as_version=4))
+            bad += state != "ok"
+            print(f"{state:>10}  {_relative(path)}")
+        return 1 if bad else 0
+
+    import nbclient
+
+    failed = []
+    with tempfile.TemporaryDirectory() as kernels:
+        ksm = write_kernel_spec(kernels)
+        for path in paths:
+            nb = nbformat.read(path, as_version=4)
+            print(f"{_relative(path)}: running ...", flush=True)
+            try:
+                elapsed = run(nb, ksm, args.timeout)
+            except (nbclient.exceptions.CellExecutionError,
+                    nbclient.exceptions.CellTimeoutError) as err:
+                print(f"{_relative(path)}: FAILED, file left unchanged\n{err}", file=sys.stderr)
+                failed.append(path)
+                continue
+            leaked = machine_paths(nb)
+            if leaked:
+                print(f"{_relative(path)}: FAILED, outputs mention this machine's paths "
+                      f"{leaked}; file left unchanged", file=sys.stderr)
+                failed.append(path)
+                continue
+            nb.metadata[METADATA_KEY] = {"code_sha256": code_sha256(nb)}
+            nbformat.write(nb, path)
+            size_kb = path.stat().st_size / 1024
+            print(f"{_relative(path)}: executed in {elapsed:.1f} s, written ({size_kb:.0f} kB)",
+                  flush=True)
+    if failed:
+        print("failed: " + ", ".join(str(_relative(p)) for p in failed), file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
