@@ -50,7 +50,7 @@ def smooth_returns(r_bar_prev, r_t, tau):
 
 
 def inverse_score(r_bar, r_min, r_max):
-    """Inverse score ``zeta``, Eq. (4.6), clipped to [0, 1] (NOTES section 1).
+    """Inverse score ``zeta``, Eq. (4.6), clipped to [0, 1] (docs/errata.md, entry 2).
 
     ``zeta = 1`` at or below ``R_min`` (nothing learned), ``0`` at or above ``R_max``.
     """
