@@ -16,7 +16,8 @@ code cell changed after the outputs were made. If a cell fails, the file is left
 and the command exits with status 1 after the other notebooks have run.
 
 What is written must not depend on the machine beyond float noise: cell timings are not
-recorded, the kernelspec is the plain ``python3`` one, and a notebook whose outputs mention
+recorded, consecutive prints of a cell are merged into one output (the kernel splits them by
+timing), the kernelspec is the plain ``python3`` one, and a notebook whose outputs mention
 this machine's paths (the repository root, the home or temporary directory, the Python
 prefix) is refused (``machine_paths``). Seeding is the notebooks' own job.
 
@@ -95,8 +96,28 @@ def run(nb, kernel_spec_manager, timeout_s=600):
         nb, km=km, timeout_func=remaining, startup_timeout=120, allow_errors=False,
         record_timing=False, resources={"metadata": {"path": str(ROOT)}})
     client.execute(cwd=str(ROOT))
+    coalesce_streams(nb)
     nb.metadata["kernelspec"] = dict(KERNELSPEC)
     return time.perf_counter() - start
+
+
+def coalesce_streams(nb):
+    """Merge consecutive stream outputs of one cell (stdout with stdout, stderr with stderr).
+
+    The kernel splits a cell's prints into messages by timing, so the same run can come back
+    as one output or as two; merged, the written file is the same from run to run.
+    """
+    for cell in nb.cells:
+        merged = []
+        for out in cell.get("outputs", []):
+            if (merged and out.get("output_type") == "stream"
+                    and merged[-1].get("output_type") == "stream"
+                    and merged[-1].get("name") == out.get("name")):
+                merged[-1]["text"] += out["text"]
+            else:
+                merged.append(out)
+        if "outputs" in cell:
+            cell["outputs"] = merged
 
 
 def _output_texts(nb):
