@@ -1,24 +1,30 @@
-"""The notebooks are tests: execute every ``notebooks/*.ipynb``, and check the equation map.
+"""The notebooks are tests, and they are committed executed; the equation map is checked too.
 
-Each notebook walks through one chapter of the thesis and asserts the numeric identities it
-shows (``assert np.allclose(...)``), so running it top to bottom is a test of the library.
-They run in a fresh kernel started from *this* interpreter (``sys.executable``) through a
-temporary kernelspec, so the result does not depend on which Python a ``python3``
-kernelspec elsewhere on the machine points at; the working directory is the repository root.
+Execution. Every ``notebooks/*.ipynb`` runs top to bottom in a fresh kernel, on a copy held in
+memory (the committed file is not touched), exactly as ``notebooks/execute.py`` runs it: a
+kernel of *this* interpreter (``sys.executable``) through a temporary kernelspec, with the
+repository root as working directory. Each notebook asserts the numeric identities it shows, so a
+clean run is a test of the library.
 
-The notebooks are committed without outputs (small repository, clean diffs); a test checks it.
+Committed state. A reader of the repository sees the committed outputs, so they must be real
+and current. Each notebook must be committed from one top-to-bottom run (execution counts 1, 2,
+3, ... and no error output), with the hash of its code cells that ``execute.py`` recorded equal
+to the current one (else it is *stale*: code changed after the outputs were made), without
+absolute paths of this machine in its outputs, and under 1.5 MB. The fresh run's outputs must
+match the committed ones up to numbers: the same kinds of output per cell, the same text once
+every number (and memory address) is masked, the same count of figures. Digits may move with
+float noise or another machine's BLAS; words, lines and figures may not. The fix for any of
+these failures is ``python notebooks/execute.py NAME`` and a commit of the result.
 
-The equation map ``docs/equations.md`` is checked too: every numbered equation of Chapters 2
-and 4 (2.1-2.14, 4.1-4.13), every algorithm (1-4) and every theorem must be cited both there
-and in the markdown of at least one notebook; every ``dylam_np.`` / ``envs.`` name it lists
-must exist; every notebook section it points to must exist.
+Equation map. ``docs/equations.md``: every numbered equation of Chapters 2 and 4 (2.1-2.14,
+4.1-4.13), every algorithm (1-4) and every theorem must be cited both there and in the markdown
+of at least one notebook; every ``dylam_np.`` / ``envs.`` name it lists must exist; every
+notebook section it points to must exist.
 """
 import importlib
-import json
-import os
+import importlib.util
 import re
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -26,19 +32,30 @@ import pytest
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
-from jupyter_client.kernelspec import KernelSpecManager  # noqa: E402  (after the skips)
-from jupyter_client.manager import AsyncKernelManager  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK_DIR = ROOT / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 EQUATIONS_MD = ROOT / "docs" / "equations.md"
+IDS = [p.stem for p in NOTEBOOKS]
+
+
+def _load_execute_script():
+    """``notebooks/execute.py`` as a module: the one definition of how a notebook is run."""
+    spec = importlib.util.spec_from_file_location("notebook_execute", NOTEBOOK_DIR / "execute.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+execute_script = _load_execute_script()
 
 #: Whole-notebook deadlines in seconds: a guard against hangs, far above the normal run time
 #: (each notebook takes seconds to tens of seconds), not a speed test.
 DEADLINE = {"ch5_experiments.ipynb": 300}
 DEFAULT_DEADLINE = 240
-KERNEL_NAME = "dylam-np-test-python"
+MAX_BYTES = 1_500_000
+RERUN = "re-run `python notebooks/execute.py {stem}` and commit the notebook"
 
 #: Everything the thesis numbers in Chapters 2 and 4.
 EQUATIONS = [f"2.{i}" for i in range(1, 15)] + [f"4.{i}" for i in range(1, 14)]
@@ -50,20 +67,14 @@ THEOREMS = ["2.4.1", "4.1.1", "4.2.1"]
 
 @pytest.fixture(scope="session")
 def kernel_spec_manager(tmp_path_factory):
-    """A kernelspec whose argv runs ipykernel under ``sys.executable``, in a temporary dir."""
-    kernels = tmp_path_factory.mktemp("kernels")
-    spec_dir = kernels / KERNEL_NAME
-    spec_dir.mkdir()
-    pythonpath = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p)
-    spec = {
-        "argv": [sys.executable, "-Xfrozen_modules=off", "-m", "ipykernel_launcher",
-                 "-f", "{connection_file}"],
-        "display_name": f"dylam-np tests ({sys.executable})",
-        "language": "python",
-        "env": {"PYTHONPATH": pythonpath, "PYDEVD_DISABLE_FILE_VALIDATION": "1"},
-    }
-    (spec_dir / "kernel.json").write_text(json.dumps(spec))
-    return KernelSpecManager(kernel_dirs=[str(kernels)], ensure_native_kernel=False)
+    """``execute.py``'s kernelspec (``sys.executable``), written to a temporary directory."""
+    return execute_script.write_kernel_spec(tmp_path_factory.mktemp("kernels"))
+
+
+@pytest.fixture(scope="session")
+def fresh_runs():
+    """Notebooks executed during this session, by file name: the executed copy or the error."""
+    return {}
 
 
 def _cell_error_report(err):
@@ -71,37 +82,28 @@ def _cell_error_report(err):
     return re.sub(r"\x1b\[[0-9;]*m", "", str(err))[-6000:]
 
 
-def execute(nb, kernel_spec_manager, deadline_s):
-    """Run ``nb`` in place in a fresh kernel of ``KERNEL_NAME`` with cwd = the repository root.
+def _fresh_run(path, kernel_spec_manager, fresh_runs):
+    """Execute a copy of the notebook at ``path`` once per session; return it (or fail)."""
+    if path.name not in fresh_runs:
+        nb = nbformat.read(path, as_version=4)  # a copy in memory: the file stays as committed
+        deadline_s = DEADLINE.get(path.name, DEFAULT_DEADLINE)
+        try:
+            elapsed = execute_script.run(nb, kernel_spec_manager, deadline_s)
+            fresh_runs[path.name] = nb
+            print(f"{path.name}: executed in {elapsed:.1f} s")
+        except nbclient.exceptions.CellTimeoutError as err:
+            fresh_runs[path.name] = f"{path.name} passed its {deadline_s} s deadline:\n{err}"
+        except nbclient.exceptions.CellExecutionError as err:
+            fresh_runs[path.name] = f"{path.name} failed:\n{_cell_error_report(err)}"
+    result = fresh_runs[path.name]
+    if isinstance(result, str):
+        pytest.fail(result, pytrace=False)
+    return result
 
-    ``deadline_s`` bounds the whole notebook: each cell may use what the earlier ones left.
-    """
-    start = time.perf_counter()
 
-    def remaining(cell):
-        # nbclient treats a timeout <= 0 as "no timeout"; keep at least one second
-        return max(1.0, deadline_s - (time.perf_counter() - start))
-
-    km = AsyncKernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=kernel_spec_manager)
-    client = nbclient.NotebookClient(
-        nb, km=km, timeout_func=remaining, startup_timeout=120, allow_errors=False,
-        resources={"metadata": {"path": str(ROOT)}})
-    client.execute(cwd=str(ROOT))
-    return time.perf_counter() - start
-
-
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_runs(path, kernel_spec_manager, record_property):
-    nb = nbformat.read(path, as_version=4)
-    deadline_s = DEADLINE.get(path.name, DEFAULT_DEADLINE)
-    try:
-        elapsed = execute(nb, kernel_spec_manager, deadline_s)
-    except nbclient.exceptions.CellTimeoutError as err:
-        pytest.fail(f"{path.name} passed its {deadline_s} s deadline:\n{err}", pytrace=False)
-    except nbclient.exceptions.CellExecutionError as err:
-        pytest.fail(f"{path.name} failed:\n{_cell_error_report(err)}", pytrace=False)
-    record_property("execution_seconds", round(elapsed, 2))
-    print(f"{path.name}: executed in {elapsed:.1f} s")
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_notebook_runs(path, kernel_spec_manager, fresh_runs):
+    _fresh_run(path, kernel_spec_manager, fresh_runs)
 
 
 def test_kernel_runs_this_interpreter_in_the_repository_root(kernel_spec_manager):
@@ -110,13 +112,13 @@ def test_kernel_runs_this_interpreter_in_the_repository_root(kernel_spec_manager
     nb = nbformat.v4.new_notebook(cells=[
         nbformat.v4.new_code_cell("import os, sys\nprint(sys.executable)\nprint(os.getcwd())"),
     ])
-    execute(nb, kernel_spec_manager, 60)
+    execute_script.run(nb, kernel_spec_manager, 60)
     lines = nb.cells[0].outputs[0]["text"].splitlines()
-    assert os.path.realpath(lines[0]) == os.path.realpath(sys.executable)
-    assert os.path.realpath(lines[1]) == os.path.realpath(ROOT)
+    assert Path(lines[0]).resolve() == Path(sys.executable).resolve()
+    assert Path(lines[1]).resolve() == ROOT
     failing = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("assert 1 == 2, 'boom'")])
     with pytest.raises(nbclient.exceptions.CellExecutionError, match="boom"):
-        execute(failing, kernel_spec_manager, 60)
+        execute_script.run(failing, kernel_spec_manager, 60)
 
 
 def test_there_is_a_notebook_per_chapter():
@@ -125,14 +127,142 @@ def test_there_is_a_notebook_per_chapter():
         assert any(n.startswith(f"ch{chapter}_") for n in names), (chapter, names)
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_notebook_is_committed_without_outputs(path):
+# ------------------------------------------------------------------------------ committed state
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_notebook_is_committed_executed(path):
+    """One top-to-bottom run, every code cell executed in order, no error, some output."""
     nb = nbformat.read(path, as_version=4)
-    for i, cell in enumerate(nb.cells):
-        if cell.cell_type == "code":
-            assert cell.get("outputs", []) == [] and cell.get("execution_count") is None, (
-                f"{path.name} cell {i} holds outputs; clear them before committing "
-                "(jupyter nbconvert --clear-output --inplace notebooks/*.ipynb)")
+    code = [cell for cell in nb.cells if cell.cell_type == "code"]
+    counts = [cell.get("execution_count") for cell in code]
+    assert counts == list(range(1, len(code) + 1)), (
+        f"{path.name} is not one clean top-to-bottom run (execution counts {counts}); "
+        + RERUN.format(stem=path.stem))
+    errors = [i for i, cell in enumerate(nb.cells)
+              for out in cell.get("outputs", []) if out.get("output_type") == "error"]
+    assert not errors, f"{path.name}: error outputs in cells {errors}; " + RERUN.format(stem=path.stem)
+    assert any(cell.get("outputs") for cell in code), f"{path.name} has no outputs; " + RERUN.format(
+        stem=path.stem)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_notebook_outputs_are_not_stale(path):
+    """The code cells are the ones that made the outputs (the hash ``execute.py`` recorded)."""
+    nb = nbformat.read(path, as_version=4)
+    recorded = execute_script.recorded_sha256(nb)
+    assert recorded is not None, (f"{path.name} was not written by notebooks/execute.py (no "
+                                  "metadata.dylam_np.code_sha256); " + RERUN.format(stem=path.stem))
+    assert recorded == execute_script.code_sha256(nb), (
+        f"{path.name} is stale: its code cells changed after its outputs were made; "
+        + RERUN.format(stem=path.stem))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_notebook_outputs_name_no_path_of_this_machine_and_the_file_is_small(path):
+    nb = nbformat.read(path, as_version=4)
+    leaked = execute_script.machine_paths(nb)
+    assert not leaked, f"{path.name}: outputs mention {leaked}; print relative paths"
+    size = path.stat().st_size
+    assert size < MAX_BYTES, (f"{path.name} is {size / 1e6:.2f} MB; lower the figures' dpi or "
+                              "their number")
+
+
+#: Notebooks outside this rule for now, with the reason; strict, so the marker must go once fixed.
+NO_RUN_TIME_YET = {"ch5_experiments": "chapter 5's notebook belongs to a later issue; its owner "
+                                      "adds the run time to its first cell"}
+
+
+@pytest.mark.parametrize("path", [
+    pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=NO_RUN_TIME_YET[p.stem]))
+    if p.stem in NO_RUN_TIME_YET else p for p in NOTEBOOKS], ids=IDS)
+def test_first_cell_says_how_long_the_notebook_takes(path):
+    first = nbformat.read(path, as_version=4).cells[0]
+    assert first.cell_type == "markdown" and re.search(r"\b(seconds?|minutes?)\b", first.source), (
+        f"{path.name}: the first cell should say how long the notebook takes to run")
+
+
+_NUMBER = re.compile(r"0x[0-9a-fA-F]+|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|\bnan\b|\binf\b")
+
+
+def _mask(text):
+    """Numbers -> "#", and spaces dropped (a sign flip of a ~0 entry re-aligns an array's columns)."""
+    return re.sub(r"[ \t]+", "", _NUMBER.sub("#", text))
+
+
+def outputs_up_to_numbers(nb):
+    """Per code cell, its outputs up to numbers: consecutive stream outputs merged (the kernel may
+    split one print across several), text through ``_mask``, figures by their MIME type only."""
+    cells = []
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        outs = []
+        for out in cell.get("outputs", []):
+            kind = out["output_type"]
+            if kind == "stream":
+                text = _mask(out["text"])
+                if outs and outs[-1][0] == ("stream", out["name"]):
+                    outs[-1] = (outs[-1][0], outs[-1][1] + text)
+                else:
+                    outs.append((("stream", out["name"]), text))
+            elif kind in ("display_data", "execute_result"):
+                data = out.get("data", {})
+                text = _mask(data.get("text/plain", ""))
+                outs.append(((kind, tuple(sorted(m for m in data if m != "text/plain"))), text))
+            else:
+                outs.append(((kind,), ""))
+        cells.append(outs)
+    return cells
+
+
+def test_outputs_up_to_numbers_ignores_digits_and_stream_splits_only():
+    stream = lambda text: nbformat.v4.new_output("stream", name="stdout", text=text)  # noqa: E731
+    one = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        "x", outputs=[stream("loss 0.1234\n"), stream("err 1e-10 at <obj 0x7f3a9c>\n")])])
+    two = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        "x", outputs=[stream("loss -0.1301\nerr 9.8e-11 at <obj 0x55d1>\n")])])
+    assert outputs_up_to_numbers(one) == outputs_up_to_numbers(two)
+    three = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        "x", outputs=[stream("loss 0.1234\nerror 1e-10\n")])])
+    assert outputs_up_to_numbers(one) != outputs_up_to_numbers(three)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_fresh_outputs_match_the_committed_ones_up_to_numbers(path, kernel_spec_manager, fresh_runs):
+    """Outputs are seeded and machine-independent: a re-run reproduces them, digits aside."""
+    fresh = outputs_up_to_numbers(_fresh_run(path, kernel_spec_manager, fresh_runs))
+    committed = outputs_up_to_numbers(nbformat.read(path, as_version=4))
+    for i, (new, old) in enumerate(zip(fresh, committed)):
+        assert new == old, (f"{path.name}, code cell {i}: the committed outputs differ from a fresh "
+                            f"run beyond numbers (unseeded randomness, or the library changed "
+                            f"since they were made?);\ncommitted: {old}\nfresh:     {new}\n"
+                            + RERUN.format(stem=path.stem))
+    assert len(fresh) == len(committed)
+
+
+def test_the_hash_covers_code_cells_only():
+    cells = [nbformat.v4.new_markdown_cell("# text"), nbformat.v4.new_code_cell("x = 1")]
+    nb = nbformat.v4.new_notebook(cells=cells)
+    before = execute_script.code_sha256(nb)
+    nb.cells[0].source = "# other text"
+    nb.cells[1].outputs = [nbformat.v4.new_output("stream", name="stdout", text="1")]
+    assert execute_script.code_sha256(nb) == before        # markdown and outputs do not count
+    assert execute_script.status(nb) == "unexecuted"
+    nb.metadata["dylam_np"] = {"code_sha256": before}
+    assert execute_script.status(nb) == "ok"
+    nb.cells[1].source = "x = 2"
+    assert execute_script.code_sha256(nb) != before and execute_script.status(nb) == "stale"
+    nb.cells[1].source = "x = 1"
+    nb.cells.append(nbformat.v4.new_code_cell(""))          # even an empty new cell counts
+    assert execute_script.status(nb) == "stale"
+
+
+def test_execute_script_resolves_chapter_names():
+    assert execute_script.resolve(["ch2"]) == [NOTEBOOK_DIR / "ch2_background.ipynb"]
+    assert execute_script.resolve(["ch3_related_work.ipynb"]) == [NOTEBOOK_DIR / "ch3_related_work.ipynb"]
+    assert execute_script.resolve([]) == NOTEBOOKS
+    with pytest.raises(SystemExit, match="names 0 notebooks"):
+        execute_script.resolve(["ch9"])
 
 
 # ------------------------------------------------------------------------------ citations
