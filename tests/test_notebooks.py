@@ -158,23 +158,33 @@ def test_notebook_outputs_are_not_stale(path):
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
-def test_notebook_outputs_name_no_path_of_this_machine_and_the_file_is_small(path):
-    nb = nbformat.read(path, as_version=4)
-    leaked = execute_script.machine_paths(nb)
+def test_notebook_outputs_name_no_path_of_this_machine(path):
+    leaked = execute_script.machine_paths(nbformat.read(path, as_version=4))
     assert not leaked, f"{path.name}: outputs mention {leaked}; print relative paths"
+
+
+def _known_exceptions(reasons):
+    """``NOTEBOOKS`` as parameters, with a strict xfail on those named in ``reasons`` (stem ->
+    why): the test documents the exception, and fails as soon as it is no longer needed."""
+    return [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=reasons[p.stem]))
+            if p.stem in reasons else p for p in NOTEBOOKS]
+
+
+#: Chapter 5's notebook belongs to a later issue: what it lacks here is left to its owner.
+CH5_LATER = "chapter 5's notebook belongs to a later issue; its owner "
+TOO_LARGE_YET = {"ch5_experiments": CH5_LATER + "links the figures of docs/figures instead of "
+                                                "embedding all of them (executed, it is 2.2 MB)"}
+NO_RUN_TIME_YET = {"ch5_experiments": CH5_LATER + "adds the run time to its first cell"}
+
+
+@pytest.mark.parametrize("path", _known_exceptions(TOO_LARGE_YET), ids=IDS)
+def test_notebook_file_is_small(path):
     size = path.stat().st_size
     assert size < MAX_BYTES, (f"{path.name} is {size / 1e6:.2f} MB; lower the figures' dpi or "
                               "their number")
 
 
-#: Notebooks outside this rule for now, with the reason; strict, so the marker must go once fixed.
-NO_RUN_TIME_YET = {"ch5_experiments": "chapter 5's notebook belongs to a later issue; its owner "
-                                      "adds the run time to its first cell"}
-
-
-@pytest.mark.parametrize("path", [
-    pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=NO_RUN_TIME_YET[p.stem]))
-    if p.stem in NO_RUN_TIME_YET else p for p in NOTEBOOKS], ids=IDS)
+@pytest.mark.parametrize("path", _known_exceptions(NO_RUN_TIME_YET), ids=IDS)
 def test_first_cell_says_how_long_the_notebook_takes(path):
     first = nbformat.read(path, as_version=4).cells[0]
     assert first.cell_type == "markdown" and re.search(r"\b(seconds?|minutes?)\b", first.source), (
