@@ -64,7 +64,7 @@ def main():
         static, tau0 = (j.result() for j in jobs)
     print(f"LunarLanderStrat, PPO, {args.total_steps:,} steps per run, seeds {args.seeds}")
     print(f"static_mean weights (mean of DyLam's weights.csv rows, then seeds): [{weights}]")
-    print(f"{'arm':<12}{'first >= 200':>14}{'peak':>9}{'final return':>14}{'final landed':>14}")
+    print(f"{'arm':<12}{'first >= 200':>14}{'peak':>9}{'final return':>17}{'final landed':>15}")
     groups = {"DyLam": dylam, "static_mean": static, "DyLam tau=0": tau0}
     for name, dirs in groups.items():
         rows = [summarise(d) for d in dirs]
@@ -73,8 +73,8 @@ def main():
         reached = sum(r["first_200"] is not None for r in rows)
         print(f"{name:<12}{f'{reached}/{len(rows)} seeds':>14}"
               f"{np.mean([r['peak_return'] for r in rows]):9.1f}"
-              f"{f'{final[0][0]:.1f} +- {final[1][0]:.1f}':>14}"
-              f"{f'{landed[0][0]:.2f} +- {landed[1][0]:.2f}':>14}")
+              f"{f'{final[0][0]:.1f} +- {final[1][0]:.1f}':>17}"
+              f"{f'{landed[0][0]:.2f} +- {landed[1][0]:.2f}':>15}")
     for name in ("DyLam", "DyLam tau=0"):
         v = policy_loss_variance(groups[name], args.loss_window)
         print(f"policy loss variance, {name:<12} whole run {np.mean(v[:, 0]):.3g}, "
