@@ -28,8 +28,8 @@ from ppo_lunar import ROOT, run_cli, summarise  # noqa: E402
 
 MO_ENV = ["--env", "mo_gymnasium:mo-lunar-lander-v3"]
 ARMS = {
-    "lunar/thesis": ["lunar"],
-    "lunar/auto": ["lunar", "--ranges", "auto"],
+    "lunar/thesis": ["lunar-thesis"],
+    "lunar/auto": ["lunar-thesis", "--ranges", "auto"],
     "mo-lunar/hand": MO_ENV + ["--ranges=-100:100,-100:150,-100:0,-100:0"],
     "mo-lunar/auto": MO_ENV + ["--ranges", "auto"],
 }

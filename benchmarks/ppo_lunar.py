@@ -2,6 +2,10 @@
 
     python benchmarks/ppo_lunar.py                 # 3 seeds each, 1M steps, 2 at a time
     python benchmarks/ppo_lunar.py --seeds 1 2 --total-steps 500000 --workers 1
+    python benchmarks/ppo_lunar.py --preset lunar --seeds 1 2 3 4 5 --out runs/bench_lunar_default
+
+``--preset lunar-thesis`` (the default here) is Table 3 and the thesis's DyLam as printed, the
+configuration of the thesis's Fig. 15; ``--preset lunar`` is the main job's (docs/results.md).
 
 Each run is the real command line (``python -m dylam_np.train lunar --weighting ...``) in
 its own process and run directory; finished runs are reused, so rerunning only redraws.
@@ -42,8 +46,8 @@ def run_cli(out_dir, argv, seed, total_steps):
     return out_dir
 
 
-def run_one(out_dir, weighting, seed, total_steps, extra):
-    return run_cli(out_dir, ["lunar", "--weighting", weighting, *extra], seed, total_steps)
+def run_one(out_dir, weighting, seed, total_steps, extra, preset="lunar-thesis"):
+    return run_cli(out_dir, [preset, "--weighting", weighting, *extra], seed, total_steps)
 
 
 def summarise(run_dir, target=200.0, window=100):
@@ -70,13 +74,15 @@ def main():
     p.add_argument("--weightings", nargs="+", default=["dylam", "scalar"])
     p.add_argument("--out", default=os.path.join(ROOT, "runs", "bench_ppo_lunar"))
     p.add_argument("--extra", default="", help="more train options, e.g. '--adv-norm joint'")
+    p.add_argument("--preset", default="lunar-thesis", choices=("lunar-thesis", "lunar"),
+                   help="the thesis's configuration (default) or the main job's")
     args = p.parse_args()
     extra = args.extra.split()
     jobs = [(os.path.join(args.out, f"{w}__{s}"), w, s) for w in args.weightings for s in args.seeds]
     with ThreadPoolExecutor(args.workers) as pool:
-        list(pool.map(lambda j: run_one(*j, args.total_steps, extra), jobs))
+        list(pool.map(lambda j: run_one(*j, args.total_steps, extra, args.preset), jobs))
 
-    print(f"LunarLanderStrat, PPO, {args.total_steps:,} steps per run, "
+    print(f"LunarLanderStrat, PPO ({args.preset}), {args.total_steps:,} steps per run, "
           "100-episode means of the original return")
     print(f"{'weighting':<10}{'seed':>5}{'first >= 200':>14}{'peak':>9}{'final':>9}{'landed':>8}")
     groups = {}

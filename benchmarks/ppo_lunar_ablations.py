@@ -4,7 +4,7 @@ without smoothing, each against DyLam on LunarLanderStrat (PPO, the thesis's set
     python benchmarks/ppo_lunar_ablations.py              # 3 seeds, 1M steps, 1 run at a time
     python benchmarks/ppo_lunar_ablations.py --seeds 1 2 3 --workers 2
 
-* DyLam: ``python -m dylam_np.train lunar`` (the runs of ``benchmarks/ppo_lunar.py``, reused
+* DyLam: ``python -m dylam_np.train lunar-thesis`` (the runs of ``benchmarks/ppo_lunar.py``, reused
   from the same output directory when they are there).
 * Fig. 17, ``static_mean``: ``--weighting static --weights W``, W the mean of every row of
   every DyLam run's ``weights.csv`` (over time, then over seeds), computed here from the
@@ -54,13 +54,13 @@ def main():
                                       args.total_steps) for s in args.seeds]
     with ThreadPoolExecutor(args.workers) as pool:  # DyLam first: static_mean needs it
         dylam = [f.result() for f in [pool.submit(run_cli, os.path.join(args.out, f"dylam__{s}"),
-                                                  ["lunar", "--weighting", "dylam"], s,
+                                                  ["lunar-thesis", "--weighting", "dylam"], s,
                                                   args.total_steps) for s in args.seeds]]
         w = mean_weights(dylam)
         weights = ",".join(f"{x:.6f}" for x in w)
-        jobs = [pool.submit(run, "static_mean", ["lunar", "--weighting", "static", "--weights",
-                                                 weights]),
-                pool.submit(run, "tau0", ["lunar", "--tau", "0"])]
+        jobs = [pool.submit(run, "static_mean", ["lunar-thesis", "--weighting", "static",
+                                                 "--weights", weights]),
+                pool.submit(run, "tau0", ["lunar-thesis", "--tau", "0"])]
         static, tau0 = (j.result() for j in jobs)
     print(f"LunarLanderStrat, PPO, {args.total_steps:,} steps per run, seeds {args.seeds}")
     print(f"static_mean weights (mean of DyLam's weights.csv rows, then seeds): [{weights}]")

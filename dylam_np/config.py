@@ -18,7 +18,20 @@ import numpy as np
 from . import run_dir
 
 PRESETS = {
+    # The main job: the thesis's settings plus, for DyLam, the two levers of the Lunar
+    # Lander study (docs/results.md): each component's advantage standardised before
+    # weighting, and a floor of 0.02 under every weight (docs/errata.md entries 37, 38).
+    # With --weighting static or scalar it is the thesis's configuration.
     "lunar": {
+        "env": "dylam/LunarLanderStrat-v0",
+        "total_steps": 2_000_000,
+        "tau": 0.995,
+        "queue_len": 10,
+        "floor": 0.02,
+        "dylam_algo_config": {"adv_norm": "component"},
+    },
+    # Table 3 and Section 5.2.3 as printed: what the reproduction of Figs. 15-17 and 19 uses.
+    "lunar-thesis": {
         "env": "dylam/LunarLanderStrat-v0",
         "total_steps": 2_000_000,
         "tau": 0.995,
@@ -163,8 +176,11 @@ def train_parser():
     p.add_argument("--num-envs", type=positive_int, help="concurrent environments")
     p.add_argument("--tau", type=float, help="DyLam smoothing factor of Eq. 4.5, in [0, 1)")
     p.add_argument("--queue-len", type=positive_int, help="DyLam reward queue length E")
-    p.add_argument("--adv-norm", choices=("weighted", "joint", "none"),
-                   help="PPO advantage normalisation (default weighted)")
+    p.add_argument("--floor", type=float, help="DyLam: a lower bound on every weight, in "
+                   "[0, 1/N) (default 0; the lunar preset 0.02)")
+    p.add_argument("--adv-norm", choices=("weighted", "joint", "none", "component"),
+                   help="PPO advantage normalisation (default weighted; the lunar preset "
+                        "component)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="set one field of the algorithm's config (PPOConfig or DDPGConfig), "
                         "e.g. actor_lr=3e-4 or hidden=128,128; repeatable")
@@ -313,7 +329,8 @@ def resolve_config(args):
     elif args.weights is not None:
         raise UsageError(f"--weights is only used with --weighting static, not {weighting!r}")
     if weighting != "dylam":
-        for flag, value in (("--tau", args.tau), ("--queue-len", args.queue_len)):
+        for flag, value in (("--tau", args.tau), ("--queue-len", args.queue_len),
+                            ("--floor", args.floor)):
             if value is not None:
                 raise UsageError(f"{flag} is only used with --weighting dylam, not {weighting!r}")
 
@@ -328,6 +345,8 @@ def resolve_config(args):
         "weights": weights,
         "tau": preset.get("tau", DEFAULTS["tau"]) if args.tau is None else args.tau,
         "queue_len": args.queue_len or preset.get("queue_len", DEFAULTS["queue_len"]),
+        "floor": (preset.get("floor", 0.0) if args.floor is None else args.floor)
+                 if weighting == "dylam" else 0.0,
         "total_steps": args.total_steps or preset.get("total_steps", DEFAULTS["total_steps"]),
         "seed": seed,
         "checkpoint_every": args.checkpoint_every or DEFAULTS["checkpoint_every"],
@@ -337,12 +356,14 @@ def resolve_config(args):
     try:
         make_weighting(config)  # DyLam / StaticWeights validate tau, E, ranges and weights
     except ValueError as e:
-        flag = {"static": "--weights", "dylam": "--ranges/--tau/--queue-len"}[weighting]
+        flag = {"static": "--weights", "dylam": "--ranges/--tau/--queue-len/--floor"}[weighting]
         raise UsageError(f"{flag}: {e}")
     saved = preset.get("algo_config")
     if saved == "table2":
         from .ddpg import table2_preset
         saved = table2_preset().to_dict()
+    if weighting == "dylam" and "dylam_algo_config" in preset:
+        saved = dict(saved or {}, **preset["dylam_algo_config"])
     config["algo_config"] = algo_config(algo, args, saved=saved).to_dict()
     if run_dir.has_checkpoint(config["out"]):
         raise UsageError(f"{config['out']!r} already holds a run; continue it with --resume "
@@ -389,12 +410,13 @@ def make_weighting(config):
         return StaticWeights([1.0])
     if config["weighting"] == "static":
         return StaticWeights(config["weights"])
+    floor = config.get("floor", 0.0)
     if config["ranges"] == "auto":
         return AutoRangeDyLam(len(config["reward_names"]), queue_len=config["queue_len"],
-                              tau=config["tau"], keep_history=False)
+                              tau=config["tau"], keep_history=False, floor=floor)
     r_min, r_max = config["ranges"]
     return DyLam(r_min, r_max, queue_len=config["queue_len"], tau=config["tau"],
-                 keep_history=False)
+                 keep_history=False, floor=floor)
 
 
 def build_agent(config, num_envs=None):

@@ -37,7 +37,7 @@ from .nn import MLP, SQRT2, flatten_params
 from .optim import Adam, clip_grad_norm
 from .agent import Agent, AgentConfig
 
-ADV_NORMS = ("weighted", "joint", "none")
+ADV_NORMS = ("weighted", "joint", "none", "component")
 
 
 @dataclass
@@ -74,7 +74,9 @@ class PPOConfig(AgentConfig):
     """Global gradient-norm bound (Table 3: 0.5)."""
     adv_norm: str = "weighted"
     """Advantage normalisation: "weighted" (of Rhat, per minibatch; this project's default),
-    "joint" (one mean/std over the [B, N] advantages, as the author code), or "none"."""
+    "joint" (one mean/std over the [B, N] advantages, as the author code), "none", or
+    "component" (each A_i to mean 0 and std 1 first, then Rhat normalised: lambda_i is then
+    component i's share of Rhat whatever the spread of its advantage; docs/errata.md 38)."""
     hidden: tuple = field(default=(64, 64))
     """Hidden widths of actor and critic (Table 3: 64 x 64, tanh)."""
     dtype: str = "float32"
@@ -106,9 +108,14 @@ def weighted_advantage(advantages, lam, adv_norm="weighted"):
     "weighted" normalises ``Rhat`` itself, exactly as scalar PPO normalises its advantage,
     so static lambda on N components is scalar PPO on the composed reward (Theorem 4.1).
     "joint" normalises the ``[B, N]`` array with one mean and std, then weights it.
+    "component" standardises each column ``A_i`` first (so ``lambda_i`` is component i's
+    share of ``Rhat`` whatever the spread of its advantage), then normalises ``Rhat``.
     """
     if adv_norm == "joint":
         return normalise(advantages) @ lam
+    if adv_norm == "component":
+        a = (advantages - advantages.mean(axis=0)) / (advantages.std(axis=0) + 1e-8)
+        return normalise(a @ lam)
     rhat = advantages @ lam
     return normalise(rhat) if adv_norm == "weighted" else rhat
 

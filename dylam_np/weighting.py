@@ -100,9 +100,14 @@ class DyLam:
     tau : the smoothing factor of Eq. (4.5), in [0, 1) (PPO/Lunar Lander: 0.995).
     eps : the small constant of Eq. (4.7)'s denominator (1e-4).
     keep_history : record every ``update()``'s weights in ``history`` (for plots).
+    floor : a lower bound on every weight, in [0, 1/N) (not in the thesis; 0 is Eq. 4.7;
+        ``docs/errata.md`` entry 37). The weights become ``(1 - N floor) lam + floor``: each
+        component keeps at least ``floor`` (a mastered one is still defended), their order
+        is kept, and when every component is mastered they are uniform instead of all 0.
     """
 
-    def __init__(self, r_min, r_max, queue_len=10, tau=0.995, eps=1e-4, keep_history=True):
+    def __init__(self, r_min, r_max, queue_len=10, tau=0.995, eps=1e-4, keep_history=True,
+                 floor=0.0):
         r_min = _vector("r_min", r_min)
         r_max = _vector("r_max", r_max)
         if r_min.size != r_max.size:
@@ -121,6 +126,9 @@ class DyLam:
             raise ValueError(f"eps must be positive, got {eps!r}")
         self.r_min, self.r_max = r_min, r_max
         self.n = r_min.size
+        if not (np.isfinite(floor) and 0.0 <= floor * self.n < 1.0):
+            raise ValueError(f"floor must be in [0, 1/N) = [0, {1.0 / self.n:.4g}), got {floor!r}")
+        self.floor = float(floor)
         self.queue_len, self.tau, self.eps = int(queue_len), float(tau), float(eps)
         self.queue = deque(maxlen=self.queue_len)
         self.r_bar = None
@@ -141,6 +149,8 @@ class DyLam:
             if self.ranges_known():
                 zeta = inverse_score(self.r_bar, self.r_min, self.r_max)
                 self.weights = dynamic_weights(zeta, self.eps)
+                if self.floor:
+                    self.weights = (1.0 - self.n * self.floor) * self.weights + self.floor
         if self.keep_history:
             self.history.append(self.weights.copy())
         return self.weights.copy()
@@ -189,10 +199,11 @@ class AutoRangeDyLam(DyLam):
     """
 
     def __init__(self, n, queue_len=10, tau=0.995, eps=1e-4, probe=100, window=100,
-                 quantile=0.9, min_width=1e-3, keep_history=True):
+                 quantile=0.9, min_width=1e-3, keep_history=True, floor=0.0):
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a positive integer, got {n!r}")
-        super().__init__(np.zeros(int(n)), np.ones(int(n)), queue_len, tau, eps, keep_history)
+        super().__init__(np.zeros(int(n)), np.ones(int(n)), queue_len, tau, eps, keep_history,
+                         floor)
         for name, value in (("probe", probe), ("window", window)):
             if int(value) != value or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")

@@ -57,7 +57,7 @@ def finite_difference(agent, mb, lam, param):
     return numerical_grad(lambda: agent.loss_and_grads(mb, lam)["loss"], param)
 
 
-@pytest.mark.parametrize("adv_norm", ["weighted", "joint", "none"])
+@pytest.mark.parametrize("adv_norm", ["weighted", "joint", "none", "component"])
 @pytest.mark.parametrize("ratio_spread", [0.1, 0.6])  # mostly unclipped / many clipped
 def test_ppo_loss_gradients_match_finite_differences(adv_norm, ratio_spread):
     agent = make_agent(adv_norm=adv_norm, hidden=(16, 16))
@@ -160,3 +160,22 @@ def test_float32_networks_give_the_float64_loss_to_single_precision():
     la, lb = a.loss_and_grads(mb, lam), b.loss_and_grads(mb, lam)
     assert lb["loss"] == pytest.approx(la["loss"], rel=1e-5)
     np.testing.assert_allclose(b.flat_grads, a.flat_grads, rtol=1e-3, atol=1e-6)
+
+
+def test_component_normalisation_standardises_each_advantage_before_weighting():
+    """adv_norm="component": Rhat = normalise(sum_i lam_i (A_i - mean A_i) / std A_i), so a
+    component's share of Rhat does not depend on the scale of its advantage."""
+    from dylam_np.ppo import weighted_advantage
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=(256, 3))
+    lam = np.array([0.2, 0.3, 0.5])
+    scaled = a * np.array([1.0, 100.0, 0.01]) + 5.0
+    by_hand = sum(lam[i] * (scaled[:, i] - scaled[:, i].mean()) / (scaled[:, i].std() + 1e-8)
+                  for i in range(3))  # PPO's normalisation adds 1e-8 to each std
+    by_hand = (by_hand - by_hand.mean()) / (by_hand.std() + 1e-8)
+    np.testing.assert_allclose(weighted_advantage(scaled, lam, "component"), by_hand, rtol=1e-10)
+    np.testing.assert_allclose(weighted_advantage(a, lam, "component"),
+                               weighted_advantage(scaled, lam, "component"), atol=1e-5)
+    # "weighted" is not scale-free: the x100 component dominates it
+    w = weighted_advantage(scaled, lam, "weighted")
+    assert np.corrcoef(w, scaled[:, 1])[0, 1] > 0.99

@@ -185,6 +185,8 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (TOY + ["--ranges=0-1,0:1"], "each range must be lo:hi, got '0-1'"),
     (TOY + ["--ranges=1:0,-1:0"], "component 0: r_max (0.0) must be greater than r_min (1.0)"),
     (TOY + ["--ranges", "auto", "--weighting", "scalar"], "--ranges auto is only used with --weighting dylam"),
+    (TOY + ["--floor", "0.6"], "floor must be in [0, 1/N) = [0, 0.5), got 0.6"),
+    (TOY + ["--floor", "0.1", "--weighting", "scalar"], "--floor is only used with --weighting dylam"),
     (TOY + ["--ranges=0:1"], "--ranges gives 1 ranges but 'tests.toy_envs:ToyVec-v0' has a "
                              "reward vector of length 2"),
     (["lunar", "--total-steps", "0"], "expected a positive integer, got '0'"),
@@ -382,3 +384,18 @@ def test_a_missing_optional_environment_package_names_the_install_command(tmp_pa
                           text=True, timeout=60)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert "install it with: pip install -r requirements-mo.txt" in proc.stderr
+
+
+def test_lunar_is_the_study_configuration_and_lunar_thesis_the_thesis(tmp_path):
+    parse = lambda *argv: cli.resolve_config(cli.train_parser().parse_args(  # noqa: E731
+        [*argv, "--out", str(tmp_path / "x")]))
+    main, thesis = parse("lunar"), parse("lunar-thesis")
+    assert (main["floor"], main["algo_config"]["adv_norm"]) == (0.02, "component")
+    assert (thesis["floor"], thesis["algo_config"]["adv_norm"]) == (0.0, "weighted")
+    for key in ("env", "tau", "queue_len", "ranges", "total_steps"):
+        assert main[key] == thesis[key], key
+    # the levers are DyLam's: static weights and plain PPO run the thesis's configuration
+    scalar = parse("lunar", "--weighting", "scalar")
+    assert (scalar["floor"], scalar["algo_config"]["adv_norm"]) == (0.0, "weighted")
+    assert parse("lunar", "--adv-norm", "weighted")["algo_config"]["adv_norm"] == "weighted"
+    assert parse("lunar", "--floor", "0")["floor"] == 0.0

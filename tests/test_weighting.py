@@ -392,3 +392,29 @@ def test_auto_ranges_state_dict_round_trip_continues_identically(tmp_path):
 def test_auto_ranges_bad_arguments_raise(kwargs, message):
     with pytest.raises(ValueError, match=message):
         AutoRangeDyLam(**dict({"n": 2}, **kwargs))
+
+
+# ---- the weight floor (not in the thesis; docs/errata.md entry 37) -----------------------
+
+def _floored(floor, returns):
+    d = DyLam([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], queue_len=1, tau=0.0, floor=floor)
+    d.add_episode(returns)
+    return d.update()
+
+
+def test_floor_mixes_eq_4_7_with_uniform_and_keeps_the_order():
+    returns = [0.2, 0.5, 1.0]
+    base = _hand_weights(returns, [0, 0, 0], [1, 1, 1])  # Eq. 4.7 by hand; the last is 0
+    assert base[2] == 0.0
+    np.testing.assert_array_equal(_floored(0.0, returns), _floored(0.0, returns))
+    np.testing.assert_allclose(_floored(0.0, returns), base, rtol=1e-12)
+    lam = _floored(0.1, returns)
+    np.testing.assert_allclose(lam, 0.7 * base + 0.1, rtol=1e-12)
+    assert lam.min() >= 0.1 and list(np.argsort(lam)) == list(np.argsort(base))
+    np.testing.assert_allclose(_floored(0.1, [1.0, 1.0, 1.0]), [0.1, 0.1, 0.1])  # all mastered
+
+
+@pytest.mark.parametrize("floor", [0.5, -0.1, float("nan")])
+def test_floor_outside_0_to_1_over_n_raises(floor):
+    with pytest.raises(ValueError, match="floor must be in"):
+        DyLam([0.0, 0.0], [1.0, 1.0], floor=floor)
