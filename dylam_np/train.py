@@ -154,8 +154,8 @@ def train(config, resume=False, quiet=False, stop=None):
             run.log_losses(agent.global_step, losses)
             watch.check(losses, agent.global_step)
             if agent.global_step >= next_ckpt:
+                run.flush()  # first: a checkpoint on disk always has its CSV rows on disk
                 run.save_checkpoint(agent.state_dict())
-                run.flush()
                 next_ckpt += every
             now = time.perf_counter()
             if not quiet and (now - last_print > 2.0 or agent.global_step >= total):
@@ -167,9 +167,9 @@ def train(config, resume=False, quiet=False, stop=None):
         healthy = True
         raise
     finally:
+        run.flush()
         if healthy:
             run.save_checkpoint(agent.state_dict())
-        run.flush()
         run.close()
         agent.envs.close()
         if old_handler is not None:

@@ -149,6 +149,25 @@ def test_interrupt_then_resume_restores_step_weights_and_optimiser(tmp_path, mon
     assert (tmp_path / "run" / "return.png").is_file()
 
 
+def test_every_checkpoint_is_written_after_its_csv_rows(tmp_path, monkeypatch):
+    """Whoever copies a run directory while it trains (the sweep's Ray backend) finds, with
+    any checkpoint on disk, every CSV row up to that checkpoint's step."""
+    from dylam_np.run_dir import RunWriter
+    seen = []
+    original = RunWriter.save_checkpoint
+
+    def spy(self, state):
+        _, rows = read_csv(os.path.join(self.dir, "weights.csv"))
+        seen.append((state["global_step"], int(rows[-1][0]) if rows else None))
+        original(self, state)
+
+    monkeypatch.setattr(RunWriter, "save_checkpoint", spy)
+    assert train_cli.main(["lunar", "--total-steps", "3000", "--checkpoint-every", "1000",
+                           "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    assert len(seen) >= 3
+    assert all(step == last_row for step, last_row in seen), seen
+
+
 def test_ctrl_c_writes_a_checkpoint_and_says_how_to_resume(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "dylam_np.train", "lunar", "--total-steps",
