@@ -48,7 +48,8 @@ sys.path.insert(0, ROOT)
 from dylam_np.experiments import GOAL_WINDOW, SWEEPS  # noqa: E402
 from dylam_np.plots import plot_groups, plot_weights_mean  # noqa: E402
 from dylam_np.run_dir import load_csv, read_invocations, run_state  # noqa: E402
-from dylam_np.sweep import make_jobs, mean_stderr, run_jobs  # noqa: E402
+from dylam_np.experiments import mean_stderr  # noqa: E402
+from dylam_np.sweep import make_jobs, run_jobs  # noqa: E402
 
 EXPERIMENTS = {e.name: e for e in SWEEPS["soccer-grid"]}
 

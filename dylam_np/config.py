@@ -319,10 +319,7 @@ def resolve_config(args):
     except ValueError as e:
         flag = {"static": "--weights", "dylam": "--ranges/--tau/--queue-len"}[weighting]
         raise UsageError(f"{flag}: {e}")
-    saved = preset.get("algo_config")
-    if saved == "table2":
-        from .ddpg import table2_preset
-        saved = table2_preset().to_dict()
+    saved = _preset_saved(preset)
     config["algo_config"] = algo_config(algo, args, saved=saved).to_dict()
     if run_dir.has_checkpoint(config["out"]):
         raise UsageError(f"{config['out']!r} already holds a run; continue it with --resume "
@@ -340,6 +337,20 @@ def prepare_out_dir(config):
     except OSError as e:
         raise UsageError(f"cannot write the run directory {out!r}: "
                          f"{e.strerror or e}")
+
+
+def _preset_saved(preset):
+    """The hyperparameter values a preset (a dict of ``PRESETS``) sets, None for none."""
+    saved = preset.get("algo_config")
+    if saved == "table2":
+        from .ddpg import table2_preset
+        saved = table2_preset().to_dict()
+    return saved
+
+
+def preset_algo_config(name):
+    """The DDPG hyperparameters a soccer preset gives a new run, as ``to_dict()``."""
+    return algo_config("ddpg", saved=_preset_saved(PRESETS[name])).to_dict()
 
 
 def algo_config(algo, args=None, saved=None):

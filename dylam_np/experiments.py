@@ -1,15 +1,20 @@
 """The experiments of Chapter 5 as data: Table 1's grid and the smoothing ablation.
 
 An ``Experiment`` is one setting of the weighting, run for several seeds by ``sweep.py``
-through the real command line; ``SWEEPS`` names the sets of experiments a sweep runs. Why
-the values are what they are (Table 1 as printed, the smoothed tau of Table 2) is in
+through the real command line; ``SWEEPS`` names the sets of experiments a sweep runs, and
+``summarise_run`` / ``mean_stderr`` are the measures it reports (goal score, Move return).
+Why the values are what they are (Table 1 as printed, the smoothed tau of Table 2) is in
 ``docs/experiments.md``.
 """
+import json
 import math
 import os
 from dataclasses import dataclass
 
 import numpy as np
+
+from .config import preset_algo_config
+from .run_dir import METRICS, read_table
 
 COMPONENTS = ("Move", "Ball", "Energy", "Goal")
 
@@ -60,8 +65,9 @@ class Experiment:
             args += ["--tau", repr(float(self.tau))]
         return args
 
-    def conflicts_with(self, config, seed):
-        """Why a run directory's ``config.json`` is not this experiment's, or None."""
+    def conflicts_with(self, config, seed, preset=None):
+        """Why a run directory's ``config.json`` is not this experiment's (with ``preset``'s
+        hyperparameters, if given), or None."""
         if config.get("weighting") != self.weighting:
             return f"weighting {config.get('weighting')!r}, expected {self.weighting!r}"
         if self.weights is not None and not np.allclose(config.get("weights") or [],
@@ -72,6 +78,12 @@ class Experiment:
             return f"tau {config.get('tau')}, expected {self.tau}"
         if config.get("seed") != seed:
             return f"seed {config.get('seed')}, expected {seed}"
+        saved = config.get("algo_config")
+        if preset is not None and saved is not None:
+            expected = json.loads(json.dumps(preset_algo_config(preset)))  # as config.json has it
+            differ = sorted(k for k in expected if saved.get(k) != expected[k])
+            if differ:
+                return f"not the {preset} preset's {', '.join(differ[:3])}"
         return None
 
 
@@ -85,3 +97,27 @@ SWEEPS = {
 }
 DEFAULT_OUT = {"soccer-grid": os.path.join("runs", "sweep_soccer_grid"),
                "soccer-tau": os.path.join("runs", "sweep_soccer_tau")}
+
+
+# --------------------------------------------------------------------------- measures
+
+def summarise_run(run_dir, window=GOAL_WINDOW):
+    """Goal score and Move return of a run: means over its last ``window`` episodes
+    (NaN without episodes), with the episode count and the last logged step."""
+    m = read_table(run_dir, METRICS)
+    if m is None:
+        return {"goal": math.nan, "move": math.nan, "episodes": 0, "step": 0}
+    n = m["step"].size
+    last = slice(max(0, n - window), n)
+    return {"goal": float(np.mean(m["goal"][last])) if n else math.nan,
+            "move": float(np.mean(m["return_Move"][last])) if n else math.nan,
+            "episodes": int(n), "step": int(m["step"][-1]) if n else 0}
+
+
+def mean_stderr(values):
+    """Mean and standard error (std with ddof=1 over sqrt(n)) of the finite values; the
+    error is NaN for fewer than two."""
+    x = np.asarray([v for v in values if np.isfinite(v)], dtype=np.float64)
+    if x.size == 0:
+        return math.nan, math.nan
+    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else math.nan

@@ -42,6 +42,11 @@ def _fmt(x):
     return str(x)
 
 
+def config_text(config):
+    """The text of ``config.json``."""
+    return json.dumps(config, indent=2, sort_keys=True)
+
+
 class _Csv:
     def __init__(self, path, header, resume_step=None):
         self.path, self.header = path, list(header)
@@ -86,7 +91,7 @@ class RunWriter:
         self.success_key = success_key
         # written on resume too: a resumed run may have been given a new --total-steps
         with open(os.path.join(out_dir, CONFIG), "w") as f:
-            json.dump(config, f, indent=2, sort_keys=True)
+            f.write(config_text(config))
         success_cols = [success_key] if success_key else []
         self.metrics = _Csv(os.path.join(out_dir, METRICS),
                             ["step", "original_return"] + [f"return_{n}" for n in reward_names]

@@ -5,6 +5,7 @@ Examples::
     python -m dylam_np.sweep soccer-grid --seeds 3 --workers 2 --total-steps 1000000
     python -m dylam_np.sweep soccer-grid --only Balanced,DyLam --seeds 1 --total-steps 200
     python -m dylam_np.sweep soccer-tau --seeds 3 --workers 2
+    python -m dylam_np.sweep soccer-grid --preset soccer-table2 --seeds 3   # Table 2's settings
     python -m dylam_np.thesis_figures runs/sweep_soccer_grid     # the figures, from the files
 
 The sweeps themselves (Table 1's grid, the smoothing ablation) are data in
@@ -34,10 +35,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import PRESETS, ArgumentParser, UsageError, positive_int, report
-from .experiments import DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment
-from .run_dir import CONFIG, METRICS, append_invocation, read_config, read_table, run_state
+from .experiments import (DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment, mean_stderr,
+                          summarise_run)
+from .run_dir import CONFIG, append_invocation, read_config, run_state
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SOCCER_PRESETS = ("soccer", "soccer-table2")
 
 
 @dataclass
@@ -49,16 +52,21 @@ class Job:
     run_dir: str
     total_steps: int
     result: dict = field(default_factory=dict)
+    preset: str = "soccer"
+    """The preset of ``python -m dylam_np.train`` a new run starts from."""
+    checkpoint_every: int = None
+    """``--checkpoint-every`` of a new run; None keeps train's default."""
 
     @property
     def name(self):
         return os.path.basename(os.path.normpath(self.run_dir))
 
 
-def make_jobs(experiments, seeds, out_dir, total_steps):
+def make_jobs(experiments, seeds, out_dir, total_steps, preset="soccer", checkpoint_every=None):
     """Jobs ``out_dir/<experiment>__<seed>``, seed by seed: every experiment's first seed
     runs before any second seed, so a sweep stopped early can already be plotted whole."""
-    return [Job(e, s, os.path.abspath(os.path.join(out_dir, f"{e.name}__{s}")), total_steps)
+    return [Job(e, s, os.path.abspath(os.path.join(out_dir, f"{e.name}__{s}")), total_steps,
+                preset=preset, checkpoint_every=checkpoint_every)
             for s in seeds for e in experiments]
 
 
@@ -81,13 +89,10 @@ def _tail(path, lines=5):
         return ""
 
 
-def run_job(job, stop=None, log=print):
-    """Bring one run directory to ``job.total_steps`` with the real command line.
-
-    Returns (and stores in ``job.result``) a dict with ``status`` (``skipped``, ``finished``,
-    ``interrupted``, ``failed``, ``not started``), ``returncode`` and, if a child ran, its
-    ``wall_s``, ``cpu_s``, ``max_rss_kb``, ``start_step`` and ``end_step``.
-    """
+def check_job(job, log=print):
+    """What a run directory's state settles before any process runs: the result of a job
+    that needs none (``skipped``, or ``failed`` for a directory holding another run or one
+    that cannot be read), else None. ``run_job`` starts with it; so does the Ray backend."""
     def done(status, **extra):
         job.result = {"status": status, "name": job.name, **extra}
         return job.result
@@ -95,7 +100,8 @@ def run_job(job, stop=None, log=print):
     try:
         state, step, total = run_state(job.run_dir)
         if os.path.isfile(os.path.join(job.run_dir, CONFIG)):
-            why = job.experiment.conflicts_with(read_config(job.run_dir), job.seed)
+            saved = read_config(job.run_dir)
+            why = job.experiment.conflicts_with(saved, job.seed, job.preset)
             if why:
                 log(f"{job.name:<18} FAILED   {job.run_dir} holds another run ({why}); "
                     "left alone")
@@ -103,12 +109,39 @@ def run_job(job, stop=None, log=print):
     except (OSError, ValueError, KeyError) as e:
         log(f"{job.name:<18} FAILED   cannot read {job.run_dir}: {e}")
         return done("failed", returncode=None)
-
     target = job.total_steps if total is None else max(total, job.total_steps)
     if state in ("finished", "interrupted") and step >= target:
         log(f"{job.name:<18} skipped  (finished: {step:,}/{target:,} steps)")
         return done("skipped", returncode=0, start_step=step, end_step=step)
+    return None
 
+
+def remove_if_broken(job, log=print):
+    """Remove a run directory killed before its first checkpoint (it starts again)."""
+    if run_state(job.run_dir)[0] == "broken":
+        shutil.rmtree(job.run_dir)
+        log(f"{job.name:<18} removed  {job.run_dir} (config.json but no checkpoint: "
+            "killed before its first checkpoint)")
+
+
+def run_job(job, stop=None, log=print, started=None, note=None):
+    """Bring one run directory to ``job.total_steps`` with the real command line.
+
+    Returns (and stores in ``job.result``) a dict with ``status`` (``skipped``, ``finished``,
+    ``interrupted``, ``failed``, ``not started``), ``returncode`` and, if a child ran, its
+    ``wall_s``, ``cpu_s``, ``max_rss_kb``, ``start_step`` and ``end_step``. ``started(proc)``
+    is called with the child once it runs; ``note`` (a dict) is added to its record in
+    ``invocations.jsonl``.
+    """
+    def done(status, **extra):
+        job.result = {"status": status, "name": job.name, **extra}
+        return job.result
+
+    settled = check_job(job, log)
+    if settled is not None:
+        return settled
+    state, step, total = run_state(job.run_dir)
+    target = job.total_steps if total is None else max(total, job.total_steps)
     train = [sys.executable, "-m", "dylam_np.train"]
     if state in ("finished", "interrupted"):
         cmd = train + ["--resume", job.run_dir, "--quiet"]
@@ -117,18 +150,17 @@ def run_job(job, stop=None, log=print):
         action = "extended" if state == "finished" else "resumed"
         news = f"{action:<8} at step {step:,} of {target:,}"
     else:
-        cmd = train + ["soccer", *job.experiment.train_args(), "--seed", str(job.seed),
+        cmd = train + [job.preset, *job.experiment.train_args(), "--seed", str(job.seed),
                        "--total-steps", str(job.total_steps), "--quiet", "--out", job.run_dir]
+        if job.checkpoint_every is not None:
+            cmd += ["--checkpoint-every", str(job.checkpoint_every)]
         action, step = "started", 0
         news = f"started  ({job.total_steps:,} steps)"
 
     if stop is not None and stop.is_set():
         log(f"{job.name:<18} not started (interrupted)")
         return done("not started", returncode=None)
-    if state == "broken":
-        shutil.rmtree(job.run_dir)
-        log(f"{job.name:<18} removed  {job.run_dir} (config.json but no checkpoint: "
-            "killed before its first checkpoint)")
+    remove_if_broken(job, log)
     log(f"{job.name:<18} {news}")
     os.makedirs(job.run_dir, exist_ok=True)
     log_path = os.path.join(job.run_dir, "train.log")
@@ -139,6 +171,8 @@ def run_job(job, stop=None, log=print):
         started_at = time.strftime("%Y-%m-%dT%H:%M:%S")
         proc = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=log_file,
                                 stderr=subprocess.STDOUT)
+        if started is not None:
+            started(proc)
         if stop is not None and stop.is_set() and getattr(stop, "time", math.inf) < t0:
             # Ctrl-C came in the instant between the check above and this child's birth,
             # so the child missed it: pass it on
@@ -153,7 +187,8 @@ def run_job(job, stop=None, log=print):
         end_step = None
     record = {"action": action, "started_at": started_at, "cmd": cmd, "returncode": code,
               "start_step": step, "end_step": end_step, "wall_s": wall,
-              "cpu_s": usage.ru_utime + usage.ru_stime, "max_rss_kb": usage.ru_maxrss}
+              "cpu_s": usage.ru_utime + usage.ru_stime, "max_rss_kb": usage.ru_maxrss,
+              **(note or {})}
     append_invocation(job.run_dir, record)
     at = "?" if end_step is None else f"{end_step:,}"
     made = (end_step or 0) - step
@@ -178,22 +213,13 @@ def run_job(job, stop=None, log=print):
     return done(status_name, **record)
 
 
-class _Interrupt:
-    """SIGINT in the sweep: start no new run; the running children got it too."""
+class Stop(threading.Event):
+    """``run_job``'s ``stop``: set, with the time, when the sweep is interrupted."""
+    time = math.inf
 
-    def __init__(self):
-        self._event = threading.Event()
-        self.time = math.inf
-
-    def is_set(self):
-        return self._event.is_set()
-
-    def __call__(self, signum=None, frame=None):
-        if not self._event.is_set():
-            self.time = time.perf_counter()
-            self._event.set()
-            print("\ninterrupt: starting no new run; waiting for the running ones to write "
-                  "their checkpoints", file=sys.stderr, flush=True)
+    def set(self):
+        self.time = time.perf_counter()
+        super().set()
 
 
 def run_jobs(jobs, workers, log=None):
@@ -209,9 +235,16 @@ def run_jobs(jobs, workers, log=None):
             (log or print)(line)
             sys.stdout.flush()
 
-    stop = _Interrupt()
+    stop = Stop()
+
+    def on_sigint(signum, frame):  # start no new run; the running children got it too
+        if not stop.is_set():
+            stop.set()
+            print("\ninterrupt: starting no new run; waiting for the running ones to write "
+                  "their checkpoints", file=sys.stderr, flush=True)
+
     in_main = threading.current_thread() is threading.main_thread()
-    old = signal.signal(signal.SIGINT, stop) if in_main else None
+    old = signal.signal(signal.SIGINT, on_sigint) if in_main else None
     try:
         with ThreadPoolExecutor(max_workers=workers) as pool:
             futures = [pool.submit(run_job, job, stop, say) for job in jobs]
@@ -233,28 +266,6 @@ def run_jobs(jobs, workers, log=None):
 
 
 # --------------------------------------------------------------------------- summary
-
-def summarise_run(run_dir, window=GOAL_WINDOW):
-    """Goal score and Move return of a run: means over its last ``window`` episodes
-    (NaN without episodes), with the episode count and the last logged step."""
-    m = read_table(run_dir, METRICS)
-    if m is None:
-        return {"goal": math.nan, "move": math.nan, "episodes": 0, "step": 0}
-    n = m["step"].size
-    last = slice(max(0, n - window), n)
-    return {"goal": float(np.mean(m["goal"][last])) if n else math.nan,
-            "move": float(np.mean(m["return_Move"][last])) if n else math.nan,
-            "episodes": int(n), "step": int(m["step"][-1]) if n else 0}
-
-
-def mean_stderr(values):
-    """Mean and standard error (std with ddof=1 over sqrt(n)) of the finite values; the
-    error is NaN for fewer than two."""
-    x = np.asarray([v for v in values if np.isfinite(v)], dtype=np.float64)
-    if x.size == 0:
-        return math.nan, math.nan
-    return float(x.mean()), float(x.std(ddof=1) / np.sqrt(x.size)) if x.size > 1 else math.nan
-
 
 def _pm(mean, se, fmt="{:+.3f}"):
     if not np.isfinite(mean):
@@ -293,13 +304,19 @@ def build_parser():
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("sweep", choices=sorted(SWEEPS), help="which sweep")
     p.add_argument("--seeds", type=positive_int, default=3, help="seeds 1..N (default 3)")
+    p.add_argument("--preset", choices=SOCCER_PRESETS, default="soccer",
+                   help="the train preset of every run: soccer (default; this project's "
+                        "settings, 1M steps) or soccer-table2 (Table 2's, 8M steps)")
+    p.add_argument("--total-steps", type=positive_int, default=None,
+                   help="environment steps per run (default: the preset's)")
+    p.add_argument("--checkpoint-every", type=positive_int, default=None,
+                   help="steps between a new run's checkpoints (default train's, 100000)")
+    p.add_argument("--out", help="directory of the run directories (default "
+                   "runs/sweep_soccer_grid or runs/sweep_soccer_tau; with --preset "
+                   "soccer-table2, runs/sweep_soccer_grid_table2 and so on)")
+    p.add_argument("--only", help="comma-separated experiment names to run (default all)")
     p.add_argument("--workers", type=positive_int, default=2,
                    help="runs at a time (default 2, one per core of the reference machine)")
-    p.add_argument("--total-steps", type=positive_int, default=None,
-                   help="environment steps per run (default: the soccer preset's, 1M)")
-    p.add_argument("--out", help="directory of the run directories (default "
-                   "runs/sweep_soccer_grid or runs/sweep_soccer_tau)")
-    p.add_argument("--only", help="comma-separated experiment names to run (default all)")
     return p
 
 
@@ -319,11 +336,14 @@ def main(argv=None):
             experiments = [e for e in experiments if e.name in wanted]
     except UsageError as e:
         return report(parser.prog, e)
-    total = args.total_steps or PRESETS["soccer"]["total_steps"]
-    out = os.path.abspath(args.out or DEFAULT_OUT[args.sweep])
-    jobs = make_jobs(experiments, range(1, args.seeds + 1), out, total)
+    total = args.total_steps or PRESETS[args.preset]["total_steps"]
+    default_out = DEFAULT_OUT[args.sweep] + ("" if args.preset == "soccer" else "_table2")
+    out = os.path.abspath(args.out or default_out)
+    jobs = make_jobs(experiments, range(1, args.seeds + 1), out, total, args.preset,
+                     args.checkpoint_every)
     print(f"sweep {args.sweep}: {len(experiments)} experiments x {args.seeds} seeds = "
-          f"{len(jobs)} runs of {total:,} steps, {args.workers} at a time -> {out}", flush=True)
+          f"{len(jobs)} runs of {total:,} steps ({args.preset} preset), {args.workers} at a "
+          f"time -> {out}", flush=True)
     t0 = time.perf_counter()
     results, interrupted = run_jobs(jobs, args.workers)
     counts = {}

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from dylam_np import sweep
+from dylam_np.config import preset_algo_config
 from dylam_np.experiments import COMPONENTS, SWEEPS
 from dylam_np.nn import save_state
 from dylam_np.run_dir import RunWriter, read_invocations, run_state
@@ -130,6 +131,24 @@ def test_ctrl_c_checkpoints_the_running_child_and_starts_no_other(tmp_path):
     state, step, total = run_state(os.path.join(out, "Balanced__1"))
     assert state == "interrupted" and 0 < step < total == 50000
     assert not os.path.exists(os.path.join(out, "DyLam__1"))
+
+
+def test_preset_reaches_the_runs_and_a_run_of_another_preset_is_left_alone(tmp_path):
+    out = str(tmp_path / "sweep")
+    argv = ["soccer-grid", "--only", "Balanced", "--seeds", "1", "--total-steps", "200",
+            "--checkpoint-every", "100", "--out", out]
+    proc = run_sweep(*argv, "--preset", "soccer-table2")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    run_dir = os.path.join(out, "Balanced__1")
+    config = json.load(open(os.path.join(run_dir, "config.json")))
+    assert config["algo_config"] == json.loads(json.dumps(preset_algo_config("soccer-table2")))
+    assert config["tau"] == 0.99999 and config["checkpoint_every"] == 100
+    assert preset_algo_config("soccer-table2") != preset_algo_config("soccer")
+
+    again = run_sweep(*argv)  # the soccer preset: not this run's hyperparameters
+    assert again.returncode == 1
+    assert re.search(r"Balanced__1 +FAILED .*not the soccer preset's", again.stdout)
+    assert len(read_invocations(run_dir)) == 1
 
 
 @pytest.mark.parametrize("argv", [
