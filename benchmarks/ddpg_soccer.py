@@ -7,8 +7,9 @@ Runs DyLam (the soccer preset, tau 0), Balanced (Table 1's 0.25 each) and, unles
 ``--no-with-move-null``, Move_null (Table 1: no Move component; Fig. 8 says it learns
 nothing), each for the same ``--total-steps`` and seeds, ``--workers`` at a time. Each run
 is the real command line in its own process and run directory ``OUT/<experiment>__<seed>``,
-managed by ``dylam_np.sweep.run_jobs``: finished runs are skipped, interrupted ones resumed,
-so rerunning only reprints and redraws. The default budget, 1M steps (the ``soccer``
+managed by the sweep's runner (``dylam_np.sweep``; ``--backend ray [--address HOST:PORT]``
+runs them as Ray tasks, as the sweep does): finished runs are skipped, interrupted ones
+resumed, so rerunning only reprints and redraws. The default budget, 1M steps (the ``soccer``
 preset's), takes about 12 minutes per run on the 2-core reference machine with two runs at
 a time (1,300-1,500 environment steps and 320-370 gradient updates per second each), inside
 issue 5's limit of 30 minutes per run; the whole benchmark about an hour.
@@ -48,8 +49,9 @@ sys.path.insert(0, ROOT)
 from dylam_np.experiments import GOAL_WINDOW, SWEEPS  # noqa: E402
 from dylam_np.plots import plot_groups, plot_weights_mean  # noqa: E402
 from dylam_np.run_dir import load_csv, read_invocations, run_state  # noqa: E402
+from dylam_np.config import UsageError, report  # noqa: E402
 from dylam_np.experiments import mean_stderr  # noqa: E402
-from dylam_np.sweep import make_jobs, run_jobs  # noqa: E402
+from dylam_np.sweep import add_backend_options, make_jobs, open_backend  # noqa: E402
 
 EXPERIMENTS = {e.name: e for e in SWEEPS["soccer-grid"]}
 
@@ -92,19 +94,26 @@ def main():
     p.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     p.add_argument("--total-steps", type=int, default=1_000_000,
                    help="environment steps per run (default 1M: about 12 min per run)")
-    p.add_argument("--workers", type=int, default=2)
     p.add_argument("--with-move-null", action=argparse.BooleanOptionalAction, default=True,
                    help="also run Move_null (default on)")
     p.add_argument("--out", default=os.path.join(ROOT, "runs", "bench_ddpg_soccer"))
+    add_backend_options(p)  # --workers, --backend ray, --address, ... as the sweep has them
     args = p.parse_args()
-    if args.total_steps < 1 or args.workers < 1 or min(args.seeds) < 0:
-        p.error("--total-steps and --workers must be >= 1, seeds >= 0")
+    if args.total_steps < 1 or min(args.seeds) < 0:
+        p.error("--total-steps must be >= 1, seeds >= 0")
+    try:
+        backend = open_backend(args)
+    except UsageError as e:
+        sys.exit(report(p.prog, e))
     names = ["DyLam", "Balanced"] + (["Move_null"] if args.with_move_null else [])
     jobs = make_jobs([EXPERIMENTS[n] for n in names], args.seeds, args.out, args.total_steps)
-    print(f"{len(jobs)} runs of {args.total_steps:,} steps, {args.workers} at a time, "
+    print(f"{len(jobs)} runs of {args.total_steps:,} steps, {backend.where}, "
           f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} -> {args.out}",
           flush=True)
-    _, interrupted = run_jobs(jobs, args.workers)
+    try:
+        _, interrupted = backend.run(jobs)
+    finally:
+        backend.close()
 
     print(f"\nVSSStrat, DDPG, {args.total_steps:,} steps per run; goal score and Move return: "
           f"means over the last {GOAL_WINDOW} episodes; rates per second of wall time")

@@ -5,20 +5,21 @@ Examples::
     python -m dylam_np.sweep soccer-grid --seeds 3 --workers 2 --total-steps 1000000
     python -m dylam_np.sweep soccer-grid --only Balanced,DyLam --seeds 1 --total-steps 200
     python -m dylam_np.sweep soccer-tau --seeds 3 --workers 2
-    python -m dylam_np.sweep soccer-grid --preset soccer-table2 --seeds 3   # Table 2's settings
+    python -m dylam_np.sweep soccer-grid --preset soccer-table2 --backend ray --address auto
     python -m dylam_np.thesis_figures runs/sweep_soccer_grid     # the figures, from the files
 
 The sweeps themselves (Table 1's grid, the smoothing ablation) are data in
 ``experiments.py``. Every (experiment, seed) is its own process running the real command
 line, ``python -m dylam_np.train soccer --weighting ... --seed S --total-steps N --quiet
 --out DIR/<experiment>__<seed>``, at most ``--workers`` at a time, every experiment's seed 1
-before any seed 2. Rerunning the same command is safe: each run directory's state
-(``run_dir.run_state``) decides whether it is skipped, resumed, extended or started again;
-the table of states, the files the runner adds (``train.log``, ``invocations.jsonl``) and
-how Ctrl-C reaches the children are in ``docs/experiments.md``. Prints one line per run
-as it is skipped, started, resumed or ends, then a table of the goal score and Move return
-per experiment. Bad input exits with code 2 and one line on stderr, before anything is
-written.
+before any seed 2; with ``--backend ray`` each is a Ray task that runs the same command on
+some node of a cluster (``sweep_ray.py``). Rerunning the same command is safe: each run
+directory's state (``run_dir.run_state``) decides whether it is skipped, resumed, extended
+or started again; the table of states, the files the runner adds (``train.log``,
+``invocations.jsonl``) and how Ctrl-C reaches the children are in ``docs/experiments.md``.
+Prints one line per run as it is skipped, started, resumed or ends, then a table of the goal
+score and Move return per experiment. Bad input exits with code 2 and one line on stderr,
+before anything is written.
 """
 import argparse
 import math
@@ -299,6 +300,55 @@ def summary_table(jobs, window=GOAL_WINDOW):
 
 # --------------------------------------------------------------------------- command line
 
+def add_backend_options(p):
+    """Where the runs go: processes here, or Ray tasks (``sweep_ray.py``)."""
+    p.add_argument("--workers", type=positive_int, default=None,
+                   help="runs at a time (default 2); with --backend ray and no --address, the "
+                        "local Ray instance's CPUs are workers x cpus-per-run (default all)")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="local (default): processes on this machine; ray: one Ray task per "
+                        "run (pip install -r requirements-ray.txt)")
+    p.add_argument("--address", help="ray: the cluster's HOST:PORT, as `ray start --head` "
+                   "prints it, or auto (default: a local Ray instance)")
+    p.add_argument("--cpus-per-run", type=positive_int, default=None,
+                   help="ray: CPUs each run reserves on its node (default 1)")
+    p.add_argument("--sync-every", type=float, default=None, metavar="SECONDS",
+                   help="ray: seconds between checkpoints sent back while a run trains "
+                        "(default 300; 0: every checkpoint)")
+
+
+class LocalBackend:
+    """``run_jobs`` on this machine, ``workers`` at a time."""
+
+    def __init__(self, workers):
+        self.workers = workers
+        self.where = f"{workers} at a time"
+
+    def run(self, jobs, log=None):
+        return run_jobs(jobs, self.workers, log)
+
+    def close(self):
+        pass
+
+
+def open_backend(args):
+    """The backend the options name, connected; UsageError (before anything is written) for
+    options of the other backend, Ray missing or a cluster that cannot be reached."""
+    if args.backend == "local":
+        for flag in ("address", "cpus_per_run", "sync_every"):
+            if getattr(args, flag) is not None:
+                raise UsageError(f"--{flag.replace('_', '-')} is only used with --backend ray")
+        return LocalBackend(args.workers or 2)
+    if args.sync_every is not None and not args.sync_every >= 0:
+        raise UsageError(f"--sync-every: expected seconds >= 0, got {args.sync_every}")
+    if args.address is not None and args.workers is not None:
+        raise UsageError("--workers sizes a local Ray instance; with --address the cluster's "
+                         "CPUs and --cpus-per-run decide how many runs go at a time")
+    from .sweep_ray import RayBackend  # here, so that the package never needs Ray
+    return RayBackend(args.address, args.cpus_per_run or 1, args.workers,
+                      300.0 if args.sync_every is None else args.sync_every)
+
+
 def build_parser():
     p = ArgumentParser(prog="python -m dylam_np.sweep", description=__doc__.split("\n")[0],
                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -315,8 +365,7 @@ def build_parser():
                    "runs/sweep_soccer_grid or runs/sweep_soccer_tau; with --preset "
                    "soccer-table2, runs/sweep_soccer_grid_table2 and so on)")
     p.add_argument("--only", help="comma-separated experiment names to run (default all)")
-    p.add_argument("--workers", type=positive_int, default=2,
-                   help="runs at a time (default 2, one per core of the reference machine)")
+    add_backend_options(p)
     return p
 
 
@@ -334,6 +383,7 @@ def main(argv=None):
                                  f"{', '.join(unknown) or '(none given)'} of sweep "
                                  f"{args.sweep} (known: {', '.join(known)})")
             experiments = [e for e in experiments if e.name in wanted]
+        backend = open_backend(args)
     except UsageError as e:
         return report(parser.prog, e)
     total = args.total_steps or PRESETS[args.preset]["total_steps"]
@@ -341,16 +391,22 @@ def main(argv=None):
     out = os.path.abspath(args.out or default_out)
     jobs = make_jobs(experiments, range(1, args.seeds + 1), out, total, args.preset,
                      args.checkpoint_every)
-    print(f"sweep {args.sweep}: {len(experiments)} experiments x {args.seeds} seeds = "
-          f"{len(jobs)} runs of {total:,} steps ({args.preset} preset), {args.workers} at a "
-          f"time -> {out}", flush=True)
-    t0 = time.perf_counter()
-    results, interrupted = run_jobs(jobs, args.workers)
+    try:
+        print(f"sweep {args.sweep}: {len(experiments)} experiments x {args.seeds} seeds = "
+              f"{len(jobs)} runs of {total:,} steps ({args.preset} preset), {backend.where} "
+              f"-> {out}", flush=True)
+        t0 = time.perf_counter()
+        results, interrupted = backend.run(jobs)
+    finally:
+        backend.close()
     counts = {}
     for r in results:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
+    retries = sum(r.get("retries", 0) for r in results)
     print(f"\n{len(jobs)} runs in {_clock(time.perf_counter() - t0)}: "
-          + ", ".join(f"{n} {s}" for s, n in counts.items()))
+          + ", ".join(f"{n} {s}" for s, n in counts.items())
+          + (f"; {retries} {'retry' if retries == 1 else 'retries'} after a lost node"
+             if retries else ""))
     print("\n".join(summary_table(jobs)))
     if interrupted:
         print("interrupted: rerun the same command to resume", file=sys.stderr)

@@ -158,6 +158,11 @@ def test_preset_reaches_the_runs_and_a_run_of_another_preset_is_left_alone(tmp_p
     ["soccer-grid", "--only", "Balanced,Nope"],
     ["soccer-tau", "--only", "DyLam"],  # a grid experiment, not one of this sweep's
     ["soccer-grid", "--only", ","],
+    ["soccer-grid", "--backend", "spark"],
+    ["soccer-grid", "--address", "127.0.0.1:6379"],  # the Ray backend's options
+    ["soccer-grid", "--cpus-per-run", "2"],
+    ["soccer-grid", "--sync-every", "60"],
+    ["soccer-grid", "--preset", "lunar"],
 ])
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, argv):
     out = str(tmp_path / "out")
@@ -171,6 +176,19 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
 def test_bad_input_exit_code_on_the_real_command_line(tmp_path):
     proc = run_sweep("soccer-grid", "--seeds", "0", "--out", str(tmp_path / "out"))
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_backend_ray_without_ray_is_one_line_naming_the_install_command(tmp_path):
+    out = str(tmp_path / "out")
+    # Ray hidden as a missing package is: None in sys.modules makes `import ray` fail
+    code = ("import sys; sys.modules['ray'] = None; from dylam_np.sweep import main; "
+            f"sys.exit(main(['soccer-grid', '--backend', 'ray', '--out', {out!r}]))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr == ("python -m dylam_np.sweep: error: --backend ray needs Ray, which is "
+                           "not installed: pip install -r requirements-ray.txt\n")
+    assert not os.path.exists(out)
 
 
 def test_summary_table_by_hand(tmp_path):
