@@ -258,9 +258,11 @@ class RayBackend:
                        PACKAGE), "envs")], "excludes": ["__pycache__", "*.pyc"],
                        "env_vars": {"MPLBACKEND": "Agg"}}}
         try:
-            if address is None:
+            if address is None:  # its runs get the niceness the local backend's get, not
+                # the 15 Ray gives its workers (a cluster's nodes keep their own setting)
                 ray.init(address="local", include_dashboard=False,
-                         num_cpus=None if workers is None else workers * cpus_per_run, **options)
+                         num_cpus=None if workers is None else workers * cpus_per_run,
+                         _system_config={"worker_niceness": 0}, **options)
             else:
                 if address != "auto":
                     _probe(address)
