@@ -358,12 +358,7 @@ def resolve_config(args):
     except ValueError as e:
         flag = {"static": "--weights", "dylam": "--ranges/--tau/--queue-len/--floor"}[weighting]
         raise UsageError(f"{flag}: {e}")
-    saved = preset.get("algo_config")
-    if saved == "table2":
-        from .ddpg import table2_preset
-        saved = table2_preset().to_dict()
-    if weighting == "dylam" and "dylam_algo_config" in preset:
-        saved = dict(saved or {}, **preset["dylam_algo_config"])
+    saved = _preset_saved(preset, weighting)
     config["algo_config"] = algo_config(algo, args, saved=saved).to_dict()
     if run_dir.has_checkpoint(config["out"]):
         raise UsageError(f"{config['out']!r} already holds a run; continue it with --resume "
@@ -381,6 +376,23 @@ def prepare_out_dir(config):
     except OSError as e:
         raise UsageError(f"cannot write the run directory {out!r}: "
                          f"{e.strerror or e}")
+
+
+def _preset_saved(preset, weighting="dylam"):
+    """The hyperparameter values a preset (a dict of ``PRESETS``) sets for ``weighting``,
+    None for none (``dylam_algo_config`` applies to DyLam runs only)."""
+    saved = preset.get("algo_config")
+    if saved == "table2":
+        from .ddpg import table2_preset
+        saved = table2_preset().to_dict()
+    if weighting == "dylam" and "dylam_algo_config" in preset:
+        saved = dict(saved or {}, **preset["dylam_algo_config"])
+    return saved
+
+
+def preset_algo_config(name):
+    """The DDPG hyperparameters a soccer preset gives a new run, as ``to_dict()``."""
+    return algo_config("ddpg", saved=_preset_saved(PRESETS[name])).to_dict()
 
 
 def algo_config(algo, args=None, saved=None):
