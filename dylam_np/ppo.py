@@ -79,6 +79,10 @@ class PPOConfig(AgentConfig):
     component i's share of Rhat whatever the spread of its advantage; docs/errata.md 38)."""
     hidden: tuple = field(default=(64, 64))
     """Hidden widths of actor and critic (Table 3: 64 x 64, tanh)."""
+    log_heads: bool = False
+    """Log each rollout's per-head critic diagnostics to ``losses.csv``: explained variance
+    ``ev_i``, value error ``vmse_i = 0.5 mean (V_i - G_i)^2`` (before the update) and the
+    spread ``astd_i`` (std) of each component's advantage (docs/lunar_study.md)."""
     dtype: str = "float32"
     """Floating type of the networks: "float32" (about twice as fast in the minibatch
     updates) or "float64" (what the gradient checks use). Rollouts, GAE and the losses'
@@ -118,6 +122,20 @@ def weighted_advantage(advantages, lam, adv_norm="weighted"):
         return normalise(a @ lam)
     rhat = advantages @ lam
     return normalise(rhat) if adv_norm == "weighted" else rhat
+
+
+def head_diagnostics(data):
+    """Per-head critic diagnostics of one rollout (``PPOConfig.log_heads``): explained
+    variance ``1 - var(G - V) / var(G)``, value error ``0.5 mean (V - G)^2`` of the values
+    the rollout was collected with, and the std of each component's advantage."""
+    v, g, a = data["values"], data["returns"], data["advantages"]
+    var_g = g.var(axis=0)
+    ev = np.where(var_g > 1e-12, 1.0 - (g - v).var(axis=0) / np.maximum(var_g, 1e-12), np.nan)
+    vmse, astd = 0.5 * ((v - g) ** 2).mean(axis=0), a.std(axis=0)
+    out = {}
+    for i in range(v.shape[1]):
+        out[f"ev_{i}"], out[f"vmse_{i}"], out[f"astd_{i}"] = ev[i], vmse[i], astd[i]
+    return out
 
 
 def clipped_surrogate(new_log_prob, old_log_prob, rhat, clip_coef):
@@ -181,6 +199,9 @@ class PPO(Agent):
             raise ValueError("PPO anneals its learning rate over total_steps; give total_steps "
                              "or set anneal_lr=False")
         super().__init__(envs, weighting, config, seed, total_steps, success_key)
+        if config.log_heads:
+            self.loss_names = type(self).loss_names + tuple(
+                f"{k}_{i}" for k in ("ev", "vmse", "astd") for i in range(self.n_components))
         obs_dim = int(np.prod(envs.single_observation_space.shape))
         n_actions = int(envs.single_action_space.n)
         init_rng = np.random.default_rng([self.seed, 0])
@@ -307,7 +328,10 @@ class PPO(Agent):
         buf = self.buffer
         advantages, returns = gae(buf.rewards, buf.values, buf.terminated, buf.truncated,
                                   buf.valid, cfg.gamma, cfg.gae_lambda)
-        losses = self.learn(buf.flat_valid(advantages, returns), lam)
+        data = buf.flat_valid(advantages, returns)
+        losses = self.learn(data, lam)
+        if cfg.log_heads:
+            losses.update(head_diagnostics(data))
         losses["learning_rate"] = self.optimizer.lr
         self.iteration += 1
         return losses

@@ -179,3 +179,21 @@ def test_component_normalisation_standardises_each_advantage_before_weighting():
     # "weighted" is not scale-free: the x100 component dominates it
     w = weighted_advantage(scaled, lam, "weighted")
     assert np.corrcoef(w, scaled[:, 1])[0, 1] > 0.99
+
+
+def test_log_heads_adds_each_heads_diagnostics_computed_from_the_rollout():
+    from dylam_np.ppo import head_diagnostics
+    rng = np.random.default_rng(3)
+    data = {"values": rng.normal(size=(200, 3)), "returns": rng.normal(size=(200, 3)),
+            "advantages": rng.normal(size=(200, 3)) * [1.0, 2.0, 3.0]}
+    d = head_diagnostics(data)
+    for i in range(3):
+        v, g = data["values"][:, i], data["returns"][:, i]
+        assert d[f"ev_{i}"] == pytest.approx(1 - np.var(g - v) / np.var(g), rel=1e-12)
+        assert d[f"vmse_{i}"] == pytest.approx(0.5 * np.mean((v - g) ** 2), rel=1e-12)
+        assert d[f"astd_{i}"] == pytest.approx(np.std(data["advantages"][:, i]), rel=1e-12)
+    agent = make_agent(log_heads=True)  # two components
+    losses = agent.iterate()
+    assert agent.loss_names[-6:] == ("ev_0", "ev_1", "vmse_0", "vmse_1", "astd_0", "astd_1")
+    assert set(agent.loss_names) <= set(losses)
+    assert make_agent().loss_names == PPO.loss_names  # off by default: losses.csv unchanged
