@@ -1,0 +1,122 @@
+"""Small summaries of run directories, to ship with the repository: ``python -m dylam_np.run_summary``.
+
+    python -m dylam_np.run_summary --out docs/data/ppo_lunar runs/bench_ppo_lunar/dylam__1 ...
+
+A run directory holds one row per episode and per iteration (megabytes per run, and not
+committed); a figure needs a few hundred points per curve. For each run this writes a
+directory of the same name under ``--out`` holding
+
+    metrics.csv   at ``points`` steps: the running mean over ``window`` episodes of every
+                  column of the run's metrics.csv (the original return, each component's
+                  return, the length, the success flag), as the thesis's figures smooth it
+    weights.csv   each lambda_i at ``points`` steps (the value in force at that step)
+    losses.csv    each loss at ``points`` steps (the mean of the iterations since the
+                  previous point), and ``<loss>_rolling_std``: the standard deviation of
+                  the policy loss over the last ``loss_window`` iterations (Figs. 18b, 19b)
+    config.json   the run's configuration (without its path on the machine that ran it)
+
+in the format of a run directory, so ``run_dir.load_csv`` reads it and the plotting code of
+``plots.py`` draws it (already smoothed: with ``window=1``).
+"""
+import json
+import os
+import sys
+
+import numpy as np
+
+from .config import ArgumentParser, UsageError, positive_int, report
+from .plots import curve_on_grid, rolling_std
+from .run_dir import CONFIG, LOSSES, METRICS, WEIGHTS, read_config, read_table
+
+POLICY_LOSSES = ("actor_loss", "policy_loss")
+
+
+def _write(path, columns):
+    names = list(columns)
+    rows = np.column_stack([columns[n] for n in names])
+    with open(path, "w") as f:
+        f.write(",".join(names) + "\n")
+        for row in rows:
+            f.write(",".join("" if np.isnan(x) else f"{x:.7g}" for x in row) + "\n")
+
+
+def _grid(steps, points):
+    return np.unique(np.linspace(steps[0], steps[-1], points).round())
+
+
+def summarise_metrics(m, points, window):
+    steps = m["step"]
+    grid = _grid(steps, points)
+    return {"step": grid, **{k: curve_on_grid(steps, v, grid, window)
+                             for k, v in m.items() if k != "step"}}
+
+
+def summarise_weights(w, points):
+    grid = _grid(w["step"], points)
+    idx = np.searchsorted(w["step"], grid, side="right") - 1  # the update in force
+    return {"step": grid, **{k: v[idx] for k, v in w.items() if k != "step"}}
+
+
+def summarise_losses(lo, points, loss_window):
+    steps = lo["step"]
+    grid = _grid(steps, points)
+    # bin b holds the iterations after grid[b-1] up to grid[b]
+    bins = np.searchsorted(grid, steps, side="left")
+    out = {"step": grid}
+    for name, col in lo.items():
+        if name == "step":
+            continue
+        ok = np.isfinite(col)
+        sums = np.bincount(bins[ok], col[ok], minlength=len(grid))
+        counts = np.bincount(bins[ok], minlength=len(grid))
+        with np.errstate(invalid="ignore"):
+            out[name] = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+        if name in POLICY_LOSSES and ok.sum() >= loss_window:
+            s, y = steps[ok], col[ok]
+            std = rolling_std(y, loss_window)  # the window ending at iteration k + window - 1
+            out[f"{name}_rolling_std"] = np.where(grid < s[loss_window - 1], np.nan,
+                                                  np.interp(grid, s[loss_window - 1:], std))
+    return out
+
+
+def summarise_run(run_dir, out_dir, points=200, window=100, loss_window=50):
+    """Write the summary of ``run_dir`` into ``out_dir`` (see the module docstring)."""
+    os.makedirs(out_dir, exist_ok=True)
+    config = {k: v for k, v in read_config(run_dir).items() if k != "out"}
+    with open(os.path.join(out_dir, CONFIG), "w") as f:
+        json.dump(config, f, indent=2, sort_keys=True)
+    for name, summarise in ((METRICS, lambda t: summarise_metrics(t, points, window)),
+                            (WEIGHTS, lambda t: summarise_weights(t, points)),
+                            (LOSSES, lambda t: summarise_losses(t, points, loss_window))):
+        table = read_table(run_dir, name)
+        if table is not None and table["step"].size:
+            _write(os.path.join(out_dir, name), summarise(table))
+    return out_dir
+
+
+def main(argv=None):
+    p = ArgumentParser(prog="python -m dylam_np.run_summary", description=__doc__.split("\n")[0])
+    p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    p.add_argument("--out", required=True, help="directory of the summaries, one per run")
+    p.add_argument("--points", type=positive_int, default=200, help="points per curve")
+    p.add_argument("--window", type=positive_int, default=100,
+                   help="episodes of the running mean (default 100, the thesis's)")
+    p.add_argument("--loss-window", type=positive_int, default=50,
+                   help="iterations of the policy loss's rolling standard deviation")
+    try:
+        args = p.parse_args(argv)
+        for d in args.run_dirs:
+            if not os.path.isfile(os.path.join(d, CONFIG)):
+                raise UsageError(f"{d!r} has no {CONFIG} (is it a run directory?)")
+    except UsageError as e:
+        return report(p.prog, e)
+    for d in args.run_dirs:
+        out = summarise_run(d, os.path.join(args.out, os.path.basename(os.path.normpath(d))),
+                            args.points, args.window, args.loss_window)
+        size = sum(os.path.getsize(os.path.join(out, f)) for f in os.listdir(out))
+        print(f"{d} -> {out} ({size / 1024:.0f} kB)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,74 @@
+"""Summaries of run directories (dylam_np/run_summary.py), checked against direct
+computations on a fabricated run."""
+import json
+import os
+
+import numpy as np
+
+from dylam_np import run_summary
+from dylam_np.run_dir import RunWriter, load_csv
+
+
+def _run(path, n_episodes=400, n_iters=300):
+    rng = np.random.default_rng(7)
+    run = RunWriter(str(path), {"seed": 3, "out": str(path)}, ["a", "b"],
+                    ["policy_loss", "value_loss"], success_key="landed")
+    for k in range(n_episodes):
+        run.log_episode({"step": 10 * (k + 1), "original_return": float(k + rng.normal()),
+                         "returns": rng.normal(size=2), "length": int(rng.integers(5, 50)),
+                         "success": float(rng.random() < k / n_episodes)})
+    for k in range(n_iters):
+        run.log_weights(13 * (k + 1), rng.dirichlet([1.0, 1.0]))
+        run.log_losses(13 * (k + 1), {"policy_loss": float(rng.normal()), "value_loss": np.nan
+                                      if k < 5 else float(rng.random())})
+    run.close()
+    return str(path)
+
+
+def test_summary_equals_direct_computations(tmp_path):
+    d = _run(tmp_path / "run__1")
+    out = run_summary.summarise_run(d, str(tmp_path / "data" / "run__1"), points=50, window=20,
+                                    loss_window=10)
+    raw_m, raw_w, raw_l = (load_csv(os.path.join(d, f)) for f in
+                           ("metrics.csv", "weights.csv", "losses.csv"))
+    m, w, lo = (load_csv(os.path.join(out, f)) for f in
+                ("metrics.csv", "weights.csv", "losses.csv"))
+    with open(os.path.join(out, "config.json")) as f:
+        assert json.load(f) == {"seed": 3}  # no machine path
+    # metrics: the mean of the last 20 episodes at each step, linear between episodes
+    steps, ret = raw_m["step"], raw_m["original_return"]
+    direct = np.array([ret[max(0, k - 19):k + 1].mean() for k in range(len(ret))])
+    np.testing.assert_allclose(m["original_return"], np.interp(m["step"], steps, direct),
+                               rtol=1e-6)
+    assert len(m["step"]) <= 50 and m["step"][0] == steps[0] and m["step"][-1] == steps[-1]
+    # weights: the update in force at each step
+    for s, lam in zip(w["step"], w["lambda_a"]):
+        assert lam == np.float64(f"{raw_w['lambda_a'][raw_w['step'] <= s][-1]:.7g}")
+    # losses: the mean of the iterations since the previous point; NaN rows left out
+    prev = -np.inf
+    for k, s in enumerate(lo["step"]):
+        sel = (raw_l["step"] > prev) & (raw_l["step"] <= s)
+        vals = raw_l["value_loss"][sel]
+        vals = vals[np.isfinite(vals)]
+        if vals.size:
+            np.testing.assert_allclose(lo["value_loss"][k], vals.mean(), rtol=1e-6)
+        else:
+            assert np.isnan(lo["value_loss"][k])
+        prev = s
+    # the rolling std of the policy loss: the window of 10 iterations ending at each step
+    pl, ps = raw_l["policy_loss"], raw_l["step"]
+    for s, got in zip(lo["step"], lo["policy_loss_rolling_std"]):
+        if s < ps[9]:
+            assert np.isnan(got)
+        elif s in ps:
+            k = int(np.flatnonzero(ps == s)[0])
+            np.testing.assert_allclose(got, np.std(pl[k - 9:k + 1], ddof=1), rtol=1e-6)
+    assert sum(os.path.getsize(os.path.join(out, f)) for f in os.listdir(out)) < 20_000
+
+
+def test_command_line(tmp_path, capsys):
+    d = _run(tmp_path / "dylam__2", n_episodes=50, n_iters=20)
+    assert run_summary.main(["--out", str(tmp_path / "data"), d]) == 0
+    assert os.path.isfile(tmp_path / "data" / "dylam__2" / "metrics.csv")
+    assert "dylam__2" in capsys.readouterr().out
+    assert run_summary.main(["--out", str(tmp_path / "data"), str(tmp_path)]) == 2
