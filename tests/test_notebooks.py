@@ -163,32 +163,33 @@ def test_notebook_outputs_name_no_path_of_this_machine(path):
     assert not leaked, f"{path.name}: outputs mention {leaked}; print relative paths"
 
 
-def _known_exceptions(reasons):
-    """``NOTEBOOKS`` as parameters, with a strict xfail on those named in ``reasons`` (stem ->
-    why): the test documents the exception, and fails as soon as it is no longer needed."""
-    return [pytest.param(p, marks=pytest.mark.xfail(strict=True, reason=reasons[p.stem]))
-            if p.stem in reasons else p for p in NOTEBOOKS]
-
-
-#: Chapter 5's notebook belongs to a later issue: what it lacks here is left to its owner.
-CH5_LATER = "chapter 5's notebook belongs to a later issue; its owner "
-TOO_LARGE_YET = {"ch5_experiments": CH5_LATER + "links the figures of docs/figures instead of "
-                                                "embedding all of them (executed, it is 2.2 MB)"}
-NO_RUN_TIME_YET = {"ch5_experiments": CH5_LATER + "adds the run time to its first cell"}
-
-
-@pytest.mark.parametrize("path", _known_exceptions(TOO_LARGE_YET), ids=IDS)
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
 def test_notebook_file_is_small(path):
     size = path.stat().st_size
     assert size < MAX_BYTES, (f"{path.name} is {size / 1e6:.2f} MB; lower the figures' dpi or "
                               "their number")
 
 
-@pytest.mark.parametrize("path", _known_exceptions(NO_RUN_TIME_YET), ids=IDS)
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
 def test_first_cell_says_how_long_the_notebook_takes(path):
     first = nbformat.read(path, as_version=4).cells[0]
     assert first.cell_type == "markdown" and re.search(r"\b(seconds?|minutes?)\b", first.source), (
         f"{path.name}: the first cell should say how long the notebook takes to run")
+
+
+def test_chapter_5_draws_its_results_from_the_shipped_data():
+    """Chapter 5's results come from the summaries committed in ``docs/data`` (so the notebook
+    runs on a fresh clone), never from run directories under ``runs/`` (which are not
+    committed) and never from the images of ``docs/figures``."""
+    nb = nbformat.read(NOTEBOOK_DIR / "ch5_experiments.ipynb", as_version=4)
+    code = "\n".join(cell.source for cell in nb.cells if cell.cell_type == "code")
+    assert 'Path("docs/data")' in code and (ROOT / "docs" / "data" / "ppo_lunar").is_dir()
+    assert "runs/" not in code, "ch5's code reads a run directory under runs/"
+    assert "docs/figures" not in code, "ch5's code reads images from docs/figures"
+    arms = re.findall(r'arm\("(\w+)", "([\w-]+)"', code)  # arm(group, name): docs/data/group/name__*
+    assert len(arms) >= 6, arms
+    for group, name in arms:                                 # every arm it draws is shipped
+        assert list((ROOT / "docs" / "data" / group).glob(f"{name}__*")), (group, name)
 
 
 _NUMBER = re.compile(r"0x[0-9a-fA-F]+|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|\bnan\b|\binf\b")
