@@ -188,3 +188,30 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     fig.tight_layout()
     fig.savefig(out_path, dpi=110)
     return out_path
+
+
+def plot_components(dirs, out_path, window=100, title=None, grid_points=200):
+    """Every component's episode return (the ``return_<name>`` columns of metrics.csv),
+    one panel each, mean over the runs with the standard error shaded (the thesis's Fig. 7)."""
+    data = [load_csv(os.path.join(d, METRICS)) for d in dirs]
+    data = [d for d in data if d["step"].size]
+    if not data:
+        return None
+    names = [k for k in data[0] if k.startswith("return_")]
+    grid = np.linspace(0, min(d["step"][-1] for d in data), grid_points)
+    fig, axes = _figure((3.2 * len(names), 3.4), len(names))
+    for ax, name in zip(axes[0], names):
+        mean, se = mean_and_stderr([curve_on_grid(d["step"], d[name], grid, window)
+                                    for d in data])
+        ax.plot(grid, mean, label=f"n={len(data)}")
+        ax.fill_between(grid, mean - se, mean + se, alpha=0.25)
+        ax.set_title(name[len("return_"):], fontsize=9)
+        ax.set_xlabel("environment steps")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_ylabel(f"episode return (mean of last {window})")
+    axes[0, 0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out_path, dpi=110)
+    return out_path

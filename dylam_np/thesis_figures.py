@@ -20,8 +20,8 @@ from matplotlib.figure import Figure
 
 from .config import ArgumentParser, UsageError, report
 from .experiments import COMPONENTS, GOAL_WINDOW
-from .plots import mean_and_stderr, plot_groups, plot_weights_mean, rolling_std
-from .run_dir import CONFIG, LOSSES, read_table
+from .plots import mean_and_stderr, plot_components, plot_groups, plot_weights_mean, rolling_std
+from .run_dir import CONFIG, LOSSES, METRICS, read_table
 
 RUN_DIR = re.compile(r"^(?P<experiment>.+)__(?P<seed>\d+)$")
 GOAL_LABEL = f"goal score (mean of last {GOAL_WINDOW} episodes)"
@@ -161,6 +161,15 @@ def draw_all(runs, out_dir, loss_window=50):
     """Every figure the runs allow; returns the paths written."""
     os.makedirs(out_dir, exist_ok=True)
     written = []
+    balanced = with_rows(runs.get("Balanced", []), METRICS)
+    if balanced:
+        path = plot_components(balanced, os.path.join(out_dir, "fig07_balanced_components.png"),
+                               GOAL_WINDOW, "Fig. 7: every component of the Balanced "
+                               "experiment (mean +- s.e. over seeds)")
+        _report(path, [])
+        written.append(path)
+    else:
+        _skip("fig07_balanced_components.png", ["Balanced"], METRICS)
     for figure in _goal_figures():
         path = _draw_goal_figure(runs, out_dir, *figure)
         written += [path] if path else []

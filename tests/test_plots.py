@@ -54,3 +54,11 @@ def test_rolling_std_is_the_std_of_each_window():
     expected = [np.std(x[k:k + 7], ddof=1) for k in range(40 - 7 + 1)]
     np.testing.assert_allclose(rolling_std(x, 7), expected, rtol=1e-9)
     assert rolling_std(x[:5], 7).size == 0
+
+
+def test_plot_components_draws_one_panel_per_component(tmp_path):
+    from dylam_np.plots import plot_components
+    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(3)]
+    path = plot_components(dirs, str(tmp_path / "c.png"), window=10, title="Fig. 7")
+    assert os.path.getsize(path) > 1000
+    assert plot_components([], str(tmp_path / "none.png")) is None

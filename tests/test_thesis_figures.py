@@ -25,7 +25,8 @@ def test_plot_on_a_tiny_real_sweep_draws_figs_13_and_14_and_skips_the_rest(tmp_p
     shown = subprocess.run([sys.executable, "-m", "dylam_np.thesis_figures", out, "--out", figures],
                            cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert shown.returncode == 0, shown.stderr
-    assert sorted(os.listdir(figures)) == ["fig13_dylam_vs_balanced.png",
+    assert sorted(os.listdir(figures)) == ["fig07_balanced_components.png",
+                                           "fig13_dylam_vs_balanced.png",
                                            "fig14_dylam_weights.png"]
     for name in os.listdir(figures):
         assert f"wrote {os.path.join(figures, name)}" in shown.stdout
@@ -70,7 +71,8 @@ def test_plot_draws_what_the_runs_allow_and_prints_the_policy_loss_variance(tmp_
     stdout = capsys.readouterr().out
     figures = os.path.join(sweep_dir, "figures")
     assert sorted(os.listdir(figures)) == [
-        "fig08_move.png", "fig13_dylam_vs_balanced.png", "fig14_dylam_weights.png",
+        "fig07_balanced_components.png", "fig08_move.png", "fig13_dylam_vs_balanced.png",
+        "fig14_dylam_weights.png",
         "fig18a_smoothing_goal.png", "fig18b_smoothing_policy_loss.png"]
     assert "without Move_double" in stdout  # drawn, and says what is missing
     for name in ("fig09_ball.png", "fig10_energy.png", "fig11_energy_length.png",
