@@ -190,7 +190,7 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     return out_path
 
 
-def plot_components(dirs, out_path, window=100, title=None, grid_points=200):
+def plot_components(dirs, out_path, window=100, title=None, grid_points=200, ylabel=None):
     """Every component's episode return (the ``return_<name>`` columns of metrics.csv),
     one panel each, mean over the runs with the standard error shaded (the thesis's Fig. 7)."""
     data = [load_csv(os.path.join(d, METRICS)) for d in dirs]
@@ -208,7 +208,7 @@ def plot_components(dirs, out_path, window=100, title=None, grid_points=200):
         ax.set_title(name[len("return_"):], fontsize=9)
         ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
-    axes[0, 0].set_ylabel(f"episode return (mean of last {window})")
+    axes[0, 0].set_ylabel(ylabel or f"episode return (mean of last {window})")
     axes[0, 0].legend(fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
