@@ -291,6 +291,12 @@ def weighted_policy_gradient(mdp: FiniteMDP, theta, lam, form="integral") -> np.
 # ---------------------------------------------------------------------------------------------
 
 
+def _inverse_cdf(rng, cum):
+    """One draw per row of cumulative probabilities ``cum[m, K]`` (rows may sum to < 1 by round-off)."""
+    u = rng.random(len(cum)) * cum[:, -1]
+    return np.minimum((u[:, None] >= cum).sum(axis=1), cum.shape[1] - 1)
+
+
 def sample_episode_returns(mdp: FiniteMDP, pi, rng, n_episodes, discount=1.0, max_steps=10_000):
     """Sampled per-component returns sum_t discount^t r_i of Eq. (2.1); discount=1 needs a terminal state.
 
@@ -307,11 +313,7 @@ def sample_episode_returns(mdp: FiniteMDP, pi, rng, n_episodes, discount=1.0, ma
     cum_pi = np.cumsum(pi, axis=1)
     cum_P = np.cumsum(mdp.P, axis=2)
 
-    def draw(cum):  # inverse-CDF sampling, one row of cumulative probabilities per episode
-        u = rng.random(len(cum)) * cum[:, -1]
-        return np.minimum((u[:, None] >= cum).sum(axis=1), cum.shape[1] - 1)
-
-    s = draw(np.broadcast_to(np.cumsum(mdp.mu0), (n_episodes, mdp.n_states)))
+    s = _inverse_cdf(rng, np.broadcast_to(np.cumsum(mdp.mu0), (n_episodes, mdp.n_states)))
     returns = np.zeros((n_episodes, mdp.n_components))
     weight = np.ones(n_episodes)
     alive = ~terminal[s]
@@ -319,8 +321,8 @@ def sample_episode_returns(mdp: FiniteMDP, pi, rng, n_episodes, discount=1.0, ma
         idx = np.flatnonzero(alive)
         if idx.size == 0:
             break
-        a = draw(cum_pi[s[idx]])
-        s_next = draw(cum_P[s[idx], a])
+        a = _inverse_cdf(rng, cum_pi[s[idx]])
+        s_next = _inverse_cdf(rng, cum_P[s[idx], a])
         returns[idx] += weight[idx, None] * mdp.R[:, s[idx], a, s_next].T
         weight[idx] *= discount
         s[idx] = s_next
@@ -619,12 +621,6 @@ def dylam_gap_study(mdp=None, theta=None, r_min=(0.0, 0.0), r_max=(1.0, 1.0),
 # Sampled counterparts of the exact tools, for Chapter 2's notebook: tabular Q-learning
 # (Section 2.3), the score-function estimate of Eq. (2.8) and the KL of Eq. (2.13)
 # ---------------------------------------------------------------------------------------------
-
-
-def _inverse_cdf(rng, cum):
-    """One draw per row of cumulative probabilities ``cum[m, K]`` (rows may sum to < 1 by round-off)."""
-    u = rng.random(len(cum)) * cum[:, -1]
-    return np.minimum((u[:, None] >= cum).sum(axis=1), cum.shape[1] - 1)
 
 
 def q_learning(mdp: FiniteMDP, rng, n_steps, epsilon=0.2, step_exponent=0.8, lam=None,
