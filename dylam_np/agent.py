@@ -75,15 +75,20 @@ class NonFiniteError(ArithmeticError):
 
 
 class EpisodeTracker:
-    """Sums each sub-environment's rewards into episode returns.
+    """Sums each sub-environment's rewards into episode returns, a block of steps at a time.
 
-    Feed it every vector-env step; it returns the episodes that ended at that step, each
-    with two return vectors: ``train_returns``, the sum of the reward the agent trains on
-    (what goes into DyLam's reward queue), and ``returns``, the logged components, taken
-    from ``info["vector_reward"]`` when a wrapper replaced the training reward (scalar PPO
-    on the original reward) and otherwise the same as ``train_returns``. The original
-    (Gymnasium) return comes from ``info["original_reward"]`` where the env provides it;
-    the success flag from ``info[success_key]`` on the final step.
+    ``add`` books ``T`` vector steps in one call (PPO: a whole rollout; DDPG: one step) and
+    returns the episodes that ended in them, each with two return vectors:
+    ``train_returns``, the sum of the reward the agent trains on (what goes into DyLam's
+    reward queue), and ``returns``, the logged components, taken from
+    ``info["vector_reward"]`` when a wrapper replaced the training reward (scalar PPO on the
+    original reward) and otherwise the same as ``train_returns``. The original (Gymnasium)
+    return comes from ``info["original_reward"]`` where the env provides it; the success
+    flag from ``info[success_key]`` on the final step.
+
+    Each return is the sum of its rewards taken in step order, as if added one step at a
+    time (``np.cumsum`` along the steps, never a difference of two running sums), so a
+    block of ``T`` steps gives the same bits as ``T`` blocks of one.
     """
 
     def __init__(self, n_envs, success_key=None):
@@ -93,60 +98,66 @@ class EpisodeTracker:
 
     def reset(self):
         """Forget every partial episode (after the environments are reset)."""
-        self.train = self.comps = None
-        self.original = np.zeros(self.n_envs)
+        self.sums = None  # [K, C]: the unfinished episodes' train | comps | original sums
         self.lengths = np.zeros(self.n_envs, dtype=np.int64)
-        self.has_original = None
+        self.n_train = self.has_comps = self.has_original = None
 
-    def _info_array(self, infos, key):
-        if key in infos:
-            return np.asarray(infos[key], dtype=np.float64).reshape(self.n_envs, -1)
-        return None
+    def add(self, rewards, valid, ended, steps, infos_at, comps=None, original=None):
+        """Book ``T`` vector steps; returns the episodes that ended, in step order (env
+        order within a step), each with ``info``, its env's entries of the final step's
+        info dict.
 
-    def step(self, rewards, terminated, truncated, infos, valid, global_step, ended=None):
-        """Add one vector step (``valid`` False: a reset step, not added); returns the
-        episodes that ended (``ended``: their env indices, if the caller has them)."""
-        rewards = np.asarray(rewards, dtype=np.float64).reshape(self.n_envs, -1)
-        comps = self._info_array(infos, "vector_reward")
-        original = self._info_array(infos, "original_reward")
-        if self.train is None:
-            self.train = np.zeros_like(rewards)
-            # without a separate component vector the logged returns are the trained ones
-            self.comps = self.train if comps is None else np.zeros_like(comps)
+        ``rewards[T, K, N]``: what the agent trains on; ``valid[T, K]``: False on a reset
+        step, which is no transition and adds nothing; ``ended[T, K]``: an episode ended
+        there; ``steps[T]``: the global step after each step (the episodes' ``step``);
+        ``infos_at[t]``: the info dict of step ``t`` (a list, or a dict holding at least
+        the steps where an episode ended);
+        ``comps[T, K, N']`` and ``original[T, K]``: the info's ``vector_reward`` and
+        ``original_reward`` at each step, when the env gives them.
+        """
+        parts = [rewards]
+        if comps is not None:
+            parts.append(comps)
+        if original is not None:
+            parts.append(original[..., None])
+        x = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=2)
+        if self.sums is None:
+            self.sums = np.zeros(x.shape[1:])
+            self.n_train, self.has_comps = rewards.shape[2], comps is not None
             self.has_original = original is not None
-        if valid.all():  # the common step: nothing to mask (x * 1.0 is x exactly)
-            self.train += rewards
-            if comps is not None:
-                self.comps += comps
-            if original is not None:
-                self.original += original[:, 0]
-        else:
-            v = valid.astype(np.float64)[:, None]
-            self.train += rewards * v
-            if comps is not None:
-                self.comps += comps * v
-            if original is not None:
-                self.original += original[:, 0] * v[:, 0]
-        self.lengths += valid
+        x = x * valid[..., None]  # a reset step adds 0 (and x * 1.0 is x exactly)
+        # sums[t + 1]: each env's running sums after step t
+        sums = np.cumsum(np.concatenate([self.sums[None], x]), axis=0)
+        counts = np.cumsum(valid, axis=0)
+        lengths = self.lengths + counts[-1]
+        zero = np.zeros((1, x.shape[2]))
+        found = []
+        for k in np.flatnonzero(ended.any(axis=0)):
+            length_before, count_before = self.lengths[k], 0
+            for t in np.flatnonzero(ended[:, k]):
+                found.append((t, k, sums[t + 1, k].copy(),
+                              int(length_before + counts[t, k] - count_before)))
+                # the next episode sums from zero, step by step, from step t + 1 on
+                sums[t + 1:, k] = np.cumsum(np.concatenate([zero, x[t + 1:, k]]), axis=0)
+                length_before, count_before = 0, counts[t, k]
+            lengths[k] = counts[-1, k] - count_before
+        self.sums, self.lengths = sums[-1], lengths
+        n, c = self.n_train, self.n_train + (x.shape[2] - self.n_train - self.has_original)
         finished = []
-        if ended is None:
-            ended = np.flatnonzero((terminated | truncated) & valid)
-        for i in ended:
+        for t, k, total, length in sorted(found, key=lambda e: (e[0], e[1])):
+            infos = infos_at[t]
             success = np.nan
             if self.success_key is not None and self.success_key in infos:
-                success = float(infos[self.success_key][i])
+                success = float(infos[self.success_key][k])
             finished.append({
-                "step": int(global_step),
-                "original_return": float(self.original[i]) if self.has_original else np.nan,
-                "train_returns": self.train[i].copy(),
-                "returns": self.comps[i].copy(),
-                "length": int(self.lengths[i]),
+                "step": int(steps[t]),
+                "original_return": float(total[-1]) if self.has_original else np.nan,
+                "train_returns": total[:n],
+                "returns": total[n:c] if self.has_comps else total[:n].copy(),
+                "length": length,
                 "success": success,
+                "info": single_info(infos, k),
             })
-            self.train[i] = 0.0
-            self.comps[i] = 0.0
-            self.original[i] = 0.0
-            self.lengths[i] = 0
         return finished
 
 
@@ -184,25 +195,42 @@ class Agent:
         self._episodes, self._weight_updates = [], []
 
     def record_step(self, rewards, terminated, truncated, infos, valid):
-        """Book one vector step: count its transitions, sum the episode returns, and push
-        every finished episode's per-component return into the reward queue (RQ).
+        """Book one vector step (``rewards[K, N]``, ``infos`` its info dict); see
+        ``record_steps``."""
+        K = self.num_envs
+        comps, original = infos.get("vector_reward"), infos.get("original_reward")
+        self.record_steps(
+            np.reshape(rewards, (1, K, -1)), terminated[None], truncated[None], valid[None],
+            {0: infos}, None if comps is None else np.reshape(comps, (1, K, -1)),
+            None if original is None else np.reshape(original, (1, K, -1))[..., 0])
 
-        ``rewards[K, N]`` is what the agent trains on; the reset steps (``valid`` False) are
-        not transitions. A NaN or infinite reward component raises ``NonFiniteError``
-        before anything of the step is booked.
+    def record_steps(self, rewards, terminated, truncated, valid, infos_at, comps=None,
+                     original=None):
+        """Book ``T`` vector steps: count their transitions, sum the episode returns, and
+        push every finished episode's per-component return into the reward queue (RQ), in
+        the order they finished.
+
+        ``rewards[T, K, N]`` is what the agent trains on; the reset steps (``valid[T, K]``
+        False) are not transitions. ``infos_at``, ``comps`` and ``original`` are as in
+        ``EpisodeTracker.add``. A NaN or infinite reward component raises
+        ``NonFiniteError`` after the steps before it are booked and before anything of its
+        own step is.
         """
         if not np.isfinite(rewards).all():
-            bad = ~np.isfinite(rewards) & valid[:, None]
+            bad = ~np.isfinite(rewards) & valid[..., None]
             if bad.any():
-                env, comp = (int(x[0]) for x in np.nonzero(bad))
-                raise NonFiniteError(f"reward component {comp} is {rewards[env, comp]} in "
+                t, env, comp = (int(x[0]) for x in np.nonzero(bad))
+                self.record_steps(rewards[:t], terminated[:t], truncated[:t], valid[:t],
+                                  infos_at, None if comps is None else comps[:t],
+                                  None if original is None else original[:t])
+                raise NonFiniteError(f"reward component {comp} is {rewards[t, env, comp]} in "
                                      f"sub-environment {env}", comp, self.global_step)
-        self.global_step += int(valid.sum())
-        ended = np.flatnonzero((terminated | truncated) & valid)
-        finished = self.tracker.step(rewards, terminated, truncated, infos, valid,
-                                     self.global_step, ended)
-        for i, episode in zip(ended, finished):  # the tracker reports them in env order
-            episode["info"] = single_info(infos, i)
+        if not len(rewards):
+            return
+        steps = self.global_step + np.cumsum(np.count_nonzero(valid, axis=1))
+        self.global_step = int(steps[-1])
+        ended = (terminated | truncated) & valid
+        for episode in self.tracker.add(rewards, valid, ended, steps, infos_at, comps, original):
             self.weighting.add_episode(episode["train_returns"])
             self._episodes.append(episode)
 

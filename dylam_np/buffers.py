@@ -29,15 +29,19 @@ def gae(rewards, values, terminated, truncated, valid, gamma, gae_lambda):
     ``returns = advantages + values[:T]``; both are 0 on invalid steps.
     """
     T = rewards.shape[0]
-    advantages = np.zeros_like(rewards)
-    last = np.zeros_like(rewards[0])
     not_terminated = (1.0 - terminated.astype(rewards.dtype))[..., None]
     goes_on = (1.0 - (terminated | truncated).astype(rewards.dtype))[..., None]
     mask = valid.astype(rewards.dtype)[..., None]
+    # everything but the recursion is computed for all steps at once (the same arithmetic,
+    # in the same order, as step by step), so the loop is three operations per step
+    advantages = rewards + gamma * values[1:] * not_terminated - values[:T]  # delta_t
+    decay = gamma * gae_lambda * goes_on
+    last = np.zeros_like(rewards[0])
     for t in reversed(range(T)):
-        delta = rewards[t] + gamma * values[t + 1] * not_terminated[t] - values[t]
-        last = (delta + gamma * gae_lambda * goes_on[t] * last) * mask[t]
-        advantages[t] = last
+        a = advantages[t]  # a view: delta_t becomes A_t in place
+        a += decay[t] * last
+        a *= mask[t]
+        last = a
     returns = (advantages + values[:T]) * mask
     return advantages, returns
 

@@ -51,16 +51,20 @@ class Linear:
         self.db = np.zeros_like(self.b)
         self._x = None
 
+    # np.dot rather than @: for these 2-D arrays both are the same BLAS call, giving the
+    # same bits, and np.dot's dispatch costs less, which counts at a batch of 4 rows
     def forward(self, x):
         self._x = x
-        return x @ self.W + self.b
+        y = np.dot(x, self.W)
+        y += self.b  # in place: the same sum as x W + b, one array fewer
+        return y
 
     def backward(self, grad_out, param_grads=True, input_grad=True):
         # dL/dW = x^T dL/dy ; dL/db = sum over the batch of dL/dy ; dL/dx = dL/dy W^T
         if param_grads:
-            self.dW += self._x.T @ grad_out
+            self.dW += np.dot(self._x.T, grad_out)
             self.db += grad_out.sum(axis=0)
-        return grad_out @ self.W.T if input_grad else None
+        return np.dot(grad_out, self.W.T) if input_grad else None
 
     def params(self):
         return [self.W, self.b]

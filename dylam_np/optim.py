@@ -30,18 +30,24 @@ class Adam:
         self.t = 0
         self.m = [np.zeros_like(p) for p in self.params]
         self.v = [np.zeros_like(p) for p in self.params]
+        # scratch arrays: the step writes its intermediates into them instead of new ones
+        self._scratch = [(np.empty_like(p), np.empty_like(p)) for p in self.params]
 
     def step(self):
         self.t += 1
         beta1, beta2 = self.betas
         c1 = 1.0 - beta1 ** self.t
         c2 = 1.0 - beta2 ** self.t
-        for p, g, m, v in zip(self.params, self.grads, self.m, self.v):
+        for p, g, m, v, (s1, s2) in zip(self.params, self.grads, self.m, self.v, self._scratch):
             m *= beta1
-            m += (1.0 - beta1) * g
+            m += np.multiply(g, 1.0 - beta1, out=s1)
             v *= beta2
-            v += (1.0 - beta2) * (g * g)
-            p -= self.lr * (m / c1) / (np.sqrt(v / c2) + self.eps)
+            v += np.multiply(np.multiply(g, g, out=s1), 1.0 - beta2, out=s1)
+            # p -= lr * (m / c1) / (sqrt(v / c2) + eps), one operation at a time
+            step = np.multiply(np.divide(m, c1, out=s1), self.lr, out=s1)
+            denom = np.sqrt(np.divide(v, c2, out=s2), out=s2)
+            denom += self.eps
+            p -= np.divide(step, denom, out=s1)
 
     def state_dict(self):
         return {"t": self.t, "lr": self.lr,

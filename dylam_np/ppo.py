@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .buffers import RolloutBuffer, gae
-from .distributions import Categorical
+from .distributions import Categorical, NonFiniteLogits, sample_actions
 from .nn import MLP, SQRT2, flatten_params
 from .optim import Adam, clip_grad_norm
 from .agent import Agent, AgentConfig
@@ -138,6 +138,15 @@ def head_diagnostics(data):
     return out
 
 
+def _stack_info(values, shape):
+    """One info entry of every step of a rollout as an array of ``shape`` (0 where a step
+    lacked it), or None if no step had it."""
+    if all(v is None for v in values):
+        return None
+    like = next(v for v in values if v is not None)
+    return np.reshape([np.zeros_like(like) if v is None else v for v in values], shape)
+
+
 def clipped_surrogate(new_log_prob, old_log_prob, rhat, clip_coef):
     """The clipped surrogate loss ``-L^CLIP`` (Eq. 4.13) and its gradient w.r.t. log pi.
 
@@ -147,12 +156,13 @@ def clipped_surrogate(new_log_prob, old_log_prob, rhat, clip_coef):
     the same times ``1[1 - eps < r < 1 + eps]`` through the clipped one (0 where it binds).
     """
     ratio = np.exp(new_log_prob - old_log_prob)
-    clipped = np.clip(ratio, 1.0 - clip_coef, 1.0 + clip_coef)
-    loss1 = -rhat * ratio
-    loss2 = -rhat * clipped
+    clipped = np.minimum(np.maximum(ratio, 1.0 - clip_coef), 1.0 + clip_coef)
+    neg = -rhat
+    loss1 = neg * ratio
+    loss2 = neg * clipped
     loss = np.maximum(loss1, loss2)
     inside = (ratio > 1.0 - clip_coef) & (ratio < 1.0 + clip_coef)
-    grad = np.where(loss1 >= loss2, -rhat * ratio, -rhat * ratio * inside) / len(rhat)
+    grad = np.where(loss1 >= loss2, loss1, loss1 * inside) / len(rhat)
     return loss.mean(), grad, ratio
 
 
@@ -171,7 +181,7 @@ def clipped_value_loss(new_values, old_values, returns, clip_coef, clip=True):
     if not clip:
         return 0.5 * sq.mean(), err / count
     delta = new_values - old_values
-    v_clip = old_values + np.clip(delta, -clip_coef, clip_coef)
+    v_clip = old_values + np.minimum(np.maximum(delta, -clip_coef), clip_coef)
     err_clip = v_clip - returns
     sq_clip = err_clip * err_clip
     loss = 0.5 * np.maximum(sq, sq_clip).mean()
@@ -237,27 +247,59 @@ class PPO(Agent):
         return dist.mode() if greedy else dist.sample(self.act_rng)
 
     def collect(self):
-        """One rollout into the buffer (Algorithm 4, "Run policy ... for T steps")."""
-        buf, K = self.buffer, self.config.num_envs
-        for t in range(self.config.num_steps):
-            obs = self.next_obs
-            buf.obs[t] = obs
-            buf.valid[t] = ~self.next_done  # the step after a done is Gymnasium's reset step
-            dist = Categorical(self.actor.forward(obs.astype(self.dtype)))
-            action = dist.sample(self.act_rng)
-            buf.actions[t] = action
-            buf.log_probs[t] = dist.log_prob(action)
+        """One rollout into the buffer (Algorithm 4, "Run policy ... for T steps").
+
+        The loop does only what each step needs (act, step the envs, keep the results);
+        the buffer is filled and the episodes are booked once, after the rollout, which
+        costs a fraction of doing it step by step and gives the same numbers.
+        """
+        K, T = self.config.num_envs, self.config.num_steps
+        obs_rows, actions, log_probs, rewards, terms, truncs, infos_at = [], [], [], [], [], [], []
+        obs = self.next_obs
+        valid0 = ~self.next_done  # the step after a done is Gymnasium's reset step: no transition
+        for t in range(T):
+            obs_rows.append(obs)
+            # the first observation of a run is float64, the env's own are float32: either
+            # way the actor reads the same numbers in its dtype
+            action, log_prob = sample_actions(
+                self.actor.forward(np.asarray(obs, dtype=self.dtype)), self.act_rng)
+            actions.append(action)
+            log_probs.append(log_prob)
             obs, reward, term, trunc, infos = self.envs.step(action)
-            buf.rewards[t] = reward if np.ndim(reward) == 2 else np.reshape(reward, (K, -1))
-            buf.terminated[t], buf.truncated[t] = term, trunc
-            self.record_step(buf.rewards[t], term, trunc, infos, buf.valid[t])
-            # kept in the env's dtype: buf.obs stores it as float64 and the actor reads it
-            # as self.dtype, both exact conversions of the same numbers
-            self.next_obs = obs if obs.ndim == 2 else np.reshape(obs, (K, -1))
-            self.next_done = term | trunc
+            rewards.append(reward)
+            terms.append(term)
+            truncs.append(trunc)
+            infos_at.append(infos)
+        # a NaN reward or logit is found here, after the rollout, and the steps before it
+        # are booked before the error: the same outcome as stopping at that step
+        buf = self.buffer
+        terms, truncs = np.reshape(terms, (T, K)), np.reshape(truncs, (T, K))
+        done = terms | truncs
+        valid = buf.valid
+        valid[0] = valid0
+        valid[1:] = ~done[:-1]
+        comps = _stack_info([i.get("vector_reward") for i in infos_at], (T, K, -1))
+        originals = _stack_info([i.get("original_reward") for i in infos_at], (T, K))
+        rewards = np.reshape(rewards, (T, K, -1))
+        log_probs = np.reshape(log_probs, (T, K, -1))
+        finite = np.isfinite(log_probs).all(axis=(1, 2))
+        if not finite.all():  # the actor diverged at step t: book the steps before it
+            t = int(np.argmin(finite))
+            self.record_steps(rewards[:t], terms[:t], truncs[:t], valid[:t], infos_at,
+                              None if comps is None else comps[:t],
+                              None if originals is None else originals[:t])
+            raise NonFiniteLogits(f"logits contain NaN or inf at rollout step {t}")
+        self.record_steps(rewards, terms, truncs, valid, infos_at, comps, originals)
+        # kept in the env's dtype: buf.obs stores it as float64 and the actor reads it as
+        # self.dtype, both exact conversions of the same numbers
+        buf.obs[:] = np.reshape(np.concatenate(obs_rows), buf.obs.shape)
+        buf.actions[:], buf.rewards[:] = actions, rewards
+        buf.log_probs[:] = np.take_along_axis(log_probs, buf.actions[..., None], axis=2)[..., 0]
+        buf.terminated[:], buf.truncated[:] = terms, truncs
+        self.next_obs = obs if obs.ndim == 2 else np.reshape(obs, (K, -1))
+        self.next_done = done[-1]
         # V(s_t) is only needed for GAE, after the rollout: one batched pass over the T + 1
         # observations costs much less than T + 1 small ones
-        T = self.config.num_steps
         all_obs = np.concatenate([buf.obs, self.next_obs[None].astype(np.float64)]).reshape(
             (T + 1) * K, -1)
         buf.values[:] = self.critic.forward(all_obs.astype(self.dtype)).reshape(T + 1, K, -1)
@@ -271,9 +313,8 @@ class PPO(Agent):
         """
         cfg = self.config
         rhat = weighted_advantage(mb["advantages"], lam, cfg.adv_norm)
-        self.actor.zero_grad()
-        self.critic.zero_grad()
-        obs = mb["obs"].astype(self.dtype)
+        self.flat_grads.fill(0.0)  # every gradient of actor and critic is a view of it
+        obs = np.asarray(mb["obs"], dtype=self.dtype)
         dist = Categorical(self.actor.forward(obs))
         new_log_prob = dist.log_prob(mb["actions"])
         pg_loss, d_logp, ratio = clipped_surrogate(new_log_prob, mb["log_probs"], rhat,
@@ -300,15 +341,21 @@ class PPO(Agent):
         """``update_epochs`` passes of minibatch updates over the rollout's valid samples."""
         cfg = self.config
         m = len(data["actions"])
+        data = dict(data, obs=data["obs"].astype(self.dtype))  # once, not once per minibatch
         grads = [self.flat_grads]
         sums = {}
         count = 0
+        # minibatch i is rows edges[i]:edges[i + 1] of each epoch's shuffled copy, the
+        # same rows np.array_split(permutation, num_minibatches) would pick
+        sizes = [len(part) for part in np.array_split(np.arange(m), cfg.num_minibatches)]
+        edges = np.cumsum([0] + sizes)
         for _ in range(cfg.update_epochs):
             order = self.batch_rng.permutation(m)
-            for idx in np.array_split(order, cfg.num_minibatches):
-                if len(idx) < 2:
+            shuffled = {k: v[order] for k, v in data.items()}
+            for lo, hi in zip(edges[:-1], edges[1:]):
+                if hi - lo < 2:
                     continue
-                mb = {k: v[idx] for k, v in data.items()}
+                mb = {k: v[lo:hi] for k, v in shuffled.items()}
                 terms = self.loss_and_grads(mb, lam)
                 terms["grad_norm"] = clip_grad_norm(grads, cfg.max_grad_norm)
                 self.optimizer.step()

@@ -7,7 +7,7 @@ import re
 import numpy as np
 import pytest
 
-from dylam_np.distributions import Categorical, log_softmax
+from dylam_np.distributions import Categorical, log_softmax, sample_actions
 from dylam_np.gradcheck import check_grads, numerical_grad
 
 TORCH_TOL = 1e-10
@@ -89,6 +89,23 @@ def test_sample_frequencies_match_probs():
         chi2 = float(np.sum((counts - expected) ** 2 / expected))
         print(f"\ncategorical sampling, distribution {j}: chi-square {chi2:.2f} (df 4)")
         assert chi2 < 18.47
+
+
+def test_sample_actions_draws_as_categorical_and_returns_its_log_probs():
+    # the rollout's one-call sampler: the same actions from the same generator state, and
+    # the same log-probabilities, bit for bit, over many draws of float32 logits
+    logits = np.random.default_rng(4).normal(scale=2.0, size=(500, 4, 5)).astype(np.float32)
+    rng_a, rng_b = np.random.default_rng(9), np.random.default_rng(9)
+    for z in logits:
+        dist = Categorical(z)
+        actions, log_probs = sample_actions(z, rng_b)
+        np.testing.assert_array_equal(actions, dist.sample(rng_a))
+        np.testing.assert_array_equal(log_probs, dist.log_probs)
+    bad = logits[0].copy()
+    bad[2, 1] = np.nan  # unchecked by design: the row's log-probabilities say so
+    with np.errstate(invalid="ignore"):
+        _, log_probs = sample_actions(bad, rng_b)
+    assert np.isfinite(log_probs[[0, 1, 3]]).all() and not np.isfinite(log_probs[2]).any()
 
 
 def test_sample_of_a_near_deterministic_distribution():

@@ -6,6 +6,7 @@ import pytest
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
 from dylam_np.ppo import (PPO, PPOConfig, clipped_surrogate, clipped_value_loss,
                           weighted_advantage)
+from dylam_np.distributions import NonFiniteLogits
 from dylam_np.weighting import StaticWeights
 from envs.vector import make_vector_env
 from dylam_np.gradcheck import numerical_grad, rel_error
@@ -132,6 +133,16 @@ def test_rollout_masks_reset_steps_and_counts_only_real_steps():
     assert np.array_equal(buf.valid[1:], ~done[:-1])
     assert np.all(buf.rewards[~buf.valid] == 0)
     assert agent.global_step == int(buf.valid.sum())
+
+
+def test_a_diverged_actor_stops_the_rollout_with_nothing_of_it_booked():
+    agent = make_agent()
+    agent.iterate()
+    step, n_episodes = agent.global_step, len(agent.pop_episodes())
+    agent.actor.linears[-1].b[0] = np.nan  # every logit row is NaN from the next step on
+    with pytest.raises(NonFiniteLogits, match="rollout step 0"), np.errstate(invalid="ignore"):
+        agent.iterate()
+    assert agent.global_step == step and not agent.pop_episodes() and n_episodes >= 0
 
 
 def test_same_seed_same_parameters():
