@@ -126,6 +126,10 @@ class EpisodeTracker:
             self.n_train, self.has_comps = rewards.shape[2], comps is not None
             self.has_original = original is not None
         x = x * valid[..., None]  # a reset step adds 0 (and x * 1.0 is x exactly)
+        if len(x) == 1 and not ended[0].any():  # DDPG's usual step: one plain addition
+            self.sums = self.sums + x[0]
+            self.lengths = self.lengths + valid[0]
+            return []
         # sums[t + 1]: each env's running sums after step t
         sums = np.cumsum(np.concatenate([self.sums[None], x]), axis=0)
         counts = np.cumsum(valid, axis=0)
