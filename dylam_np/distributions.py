@@ -3,9 +3,13 @@ import numpy as np
 
 
 def log_softmax(logits):
-    """``log p = z - logsumexp(z)`` along the last axis, stable for large logits."""
-    z = logits - logits.max(axis=-1, keepdims=True)
-    return z - np.log(np.exp(z).sum(axis=-1, keepdims=True))
+    """``log p = z - logsumexp(z)`` along the last axis, stable for large logits.
+
+    (``np.maximum.reduce`` and ``np.add.reduce`` are what ``.max()`` and ``.sum()`` call,
+    without their Python wrappers: the rollout calls this once per environment step.)
+    """
+    z = logits - np.maximum.reduce(logits, axis=-1, keepdims=True)
+    return z - np.log(np.add.reduce(np.exp(z), axis=-1, keepdims=True))
 
 
 class NonFiniteLogits(ValueError):
@@ -20,7 +24,7 @@ def _inverse_cdf(probs, rng):
     """
     u = rng.random(probs.shape[0])
     cdf = np.cumsum(probs, axis=1)
-    return (cdf[:, :-1] < u[:, None]).sum(axis=1)
+    return np.add.reduce(cdf[:, :-1] < u[:, None], axis=1)
 
 
 def sample_actions(logits, rng):

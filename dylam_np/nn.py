@@ -63,7 +63,7 @@ class Linear:
         # dL/dW = x^T dL/dy ; dL/db = sum over the batch of dL/dy ; dL/dx = dL/dy W^T
         if param_grads:
             self.dW += np.dot(self._x.T, grad_out)
-            self.db += grad_out.sum(axis=0)
+            self.db += np.add.reduce(grad_out, axis=0)  # grad_out.sum(axis=0), unwrapped
         return np.dot(grad_out, self.W.T) if input_grad else None
 
     def params(self):

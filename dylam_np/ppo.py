@@ -101,9 +101,24 @@ class PPOConfig(AgentConfig):
                              f"{batch // 2}")
 
 
+def _mean(x):
+    """``x.mean()`` over all entries, the same bits. NumPy's ``mean`` and ``std`` pass through
+    Python wrappers that cost more than the arithmetic on a minibatch of 128, and the
+    updates call them about a hundred times per rollout (``tests/test_ppo.py`` checks both
+    against NumPy's)."""
+    return np.add.reduce(x, axis=None, dtype=np.float64 if x.dtype == bool else None) / x.size
+
+
+def _std(x):
+    """``x.std()`` over all entries, the same bits (NumPy's own two passes, unwrapped)."""
+    d = x - np.add.reduce(x, axis=None, keepdims=True) / x.size
+    d *= d
+    return np.sqrt(np.add.reduce(d, axis=None) / x.size)
+
+
 def normalise(x):
     """``(x - mean) / (std + 1e-8)`` over all entries (PPO's advantage normalisation)."""
-    return (x - x.mean()) / (x.std() + 1e-8)
+    return (x - _mean(x)) / (_std(x) + 1e-8)
 
 
 def weighted_advantage(advantages, lam, adv_norm="weighted"):
@@ -163,7 +178,7 @@ def clipped_surrogate(new_log_prob, old_log_prob, rhat, clip_coef):
     loss = np.maximum(loss1, loss2)
     inside = (ratio > 1.0 - clip_coef) & (ratio < 1.0 + clip_coef)
     grad = np.where(loss1 >= loss2, loss1, loss1 * inside) / len(rhat)
-    return loss.mean(), grad, ratio
+    return _mean(loss), grad, ratio
 
 
 def clipped_value_loss(new_values, old_values, returns, clip_coef, clip=True):
@@ -179,12 +194,12 @@ def clipped_value_loss(new_values, old_values, returns, clip_coef, clip=True):
     sq = err * err
     count = new_values.size
     if not clip:
-        return 0.5 * sq.mean(), err / count
+        return 0.5 * _mean(sq), err / count
     delta = new_values - old_values
     v_clip = old_values + np.minimum(np.maximum(delta, -clip_coef), clip_coef)
     err_clip = v_clip - returns
     sq_clip = err_clip * err_clip
-    loss = 0.5 * np.maximum(sq, sq_clip).mean()
+    loss = 0.5 * _mean(np.maximum(sq, sq_clip))
     inside = np.abs(delta) < clip_coef
     grad = np.where(sq >= sq_clip, err, err_clip * inside) / count
     return loss, grad
@@ -328,13 +343,14 @@ class PPO(Agent):
                                               cfg.clip_coef, cfg.clip_vloss)
         self.critic.backward((cfg.vf_coef * d_values).astype(self.dtype), input_grad=False)
         log_ratio = new_log_prob - mb["log_probs"]
+        mean_entropy = _mean(entropy)
         return {
-            "loss": pg_loss - cfg.ent_coef * entropy.mean() + cfg.vf_coef * v_loss,
+            "loss": pg_loss - cfg.ent_coef * mean_entropy + cfg.vf_coef * v_loss,
             "policy_loss": pg_loss,
             "value_loss": v_loss,
-            "entropy": float(entropy.mean()),
-            "approx_kl": float(((ratio - 1.0) - log_ratio).mean()),
-            "clipfrac": float((np.abs(ratio - 1.0) > cfg.clip_coef).mean()),
+            "entropy": float(mean_entropy),
+            "approx_kl": float(_mean((ratio - 1.0) - log_ratio)),
+            "clipfrac": float(_mean(np.abs(ratio - 1.0) > cfg.clip_coef)),
         }
 
     def learn(self, data, lam):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
-from dylam_np.ppo import (PPO, PPOConfig, clipped_surrogate, clipped_value_loss,
+from dylam_np.ppo import (PPO, PPOConfig, _mean, _std, clipped_surrogate, clipped_value_loss,
                           weighted_advantage)
 from dylam_np.distributions import NonFiniteLogits
 from dylam_np.weighting import StaticWeights
@@ -79,6 +79,16 @@ def test_ppo_loss_gradients_match_finite_differences(adv_norm, ratio_spread):
     # scales, and its smallest gradient entries (~1e-7 of the loss) sit at the stencil's
     # rounding floor. A wrong derivative shows up as an error of order 1, not 1e-6.
     assert worst < 1e-6
+
+
+@pytest.mark.parametrize("shape", [(2,), (7,), (128,), (129,), (512, 10), (128, 4)])
+def test_the_unwrapped_mean_and_std_give_numpys_bits(shape):
+    rng = np.random.default_rng(shape[0])
+    for _ in range(50):
+        x = rng.normal(size=shape) * 10.0 ** rng.integers(-3, 4) + rng.normal() * 100
+        assert _mean(x) == x.mean() and _std(x) == x.std()
+        flags = rng.random(shape) < 0.3
+        assert _mean(flags) == flags.mean()
 
 
 def test_clipped_surrogate_gradient_is_zero_where_the_clip_binds():
