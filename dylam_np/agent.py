@@ -115,6 +115,17 @@ class EpisodeTracker:
         ``comps[T, K, N']`` and ``original[T, K]``: the info's ``vector_reward`` and
         ``original_reward`` at each step, when the env gives them.
         """
+        if self.sums is not None:  # keep the first block's columns: an info entry that a
+            # block lacks (a step where every env was resetting has no step info) adds 0
+            width = self.sums.shape[1] - self.n_train - self.has_original
+            if not self.has_comps:
+                comps = None
+            elif comps is None:
+                comps = np.zeros(rewards.shape[:2] + (width,))
+            if not self.has_original:
+                original = None
+            elif original is None:
+                original = np.zeros(rewards.shape[:2])
         parts = [rewards]
         if comps is not None:
             parts.append(comps)

@@ -61,6 +61,20 @@ def test_tracker_sums_like_one_step_at_a_time_whatever_the_block(block):
         assert ep["original_return"] == orig
 
 
+def test_a_block_without_the_info_entries_of_the_first_adds_nothing_to_them():
+    # a step where every env resets carries no step info (no original or vector reward)
+    tracker = EpisodeTracker(2)
+    ones = np.ones((1, 2, 3))
+    tracker.add(ones, np.ones((1, 2), bool), np.array([[True, True]]), [2], [{}, {}],
+                comps=ones[..., :2] * 2, original=np.full((1, 2), 5.0))
+    tracker.add(np.zeros((1, 2, 3)), np.zeros((1, 2), bool), np.zeros((1, 2), bool), [2], [{}])
+    (ep, _) = tracker.add(ones, np.ones((1, 2), bool), np.array([[True, True]]), [4], [{}],
+                          comps=ones[..., :2] * 3, original=np.full((1, 2), 7.0))
+    assert ep["length"] == 1 and ep["original_return"] == 7.0
+    np.testing.assert_array_equal(ep["returns"], [3.0, 3.0])
+    np.testing.assert_array_equal(ep["train_returns"], [1.0, 1.0, 1.0])
+
+
 class _Weights:
     n = 2
 
