@@ -18,14 +18,15 @@ import numpy as np
 from . import run_dir
 
 PRESETS = {
-    # The main job: the thesis's settings plus, for DyLam, the two levers of the Lunar
+    # The main job: the thesis's settings plus, for DyLam, the three levers of the Lunar
     # Lander study (docs/results.md): each component's advantage standardised before
-    # weighting, and a floor of 0.02 under every weight (docs/errata.md entries 37, 38).
-    # With --weighting static or scalar it is the thesis's configuration.
+    # weighting, a floor of 0.02 under every weight, and no smoothing of the returns
+    # (tau = 0; docs/errata.md entries 37-39). With --weighting static or scalar it is the
+    # thesis's configuration.
     "lunar": {
         "env": "dylam/LunarLanderStrat-v0",
         "total_steps": 2_000_000,
-        "tau": 0.995,
+        "tau": 0.0,
         "queue_len": 10,
         "floor": 0.02,
         "dylam_algo_config": {"adv_norm": "component"},
