@@ -409,12 +409,13 @@ def test_lunar_is_the_study_configuration_and_lunar_thesis_the_thesis(tmp_path):
     parse = lambda *argv: cli.resolve_config(cli.train_parser().parse_args(  # noqa: E731
         [*argv, "--out", str(tmp_path / "x")]))
     main, thesis = parse("lunar"), parse("lunar-thesis")
-    assert (main["floor"], main["algo_config"]["adv_norm"]) == (0.02, "component")
-    assert (thesis["floor"], thesis["algo_config"]["adv_norm"]) == (0.0, "weighted")
-    for key in ("env", "tau", "queue_len", "ranges", "total_steps"):
+    assert (main["floor"], main["algo_config"]["adv_norm"], main["tau"]) == (0.02, "component", 0.0)
+    assert (thesis["floor"], thesis["algo_config"]["adv_norm"], thesis["tau"]) == (0.0, "weighted", 0.995)
+    for key in ("env", "queue_len", "ranges", "total_steps"):
         assert main[key] == thesis[key], key
     # the levers are DyLam's: static weights and plain PPO run the thesis's configuration
     scalar = parse("lunar", "--weighting", "scalar")
     assert (scalar["floor"], scalar["algo_config"]["adv_norm"]) == (0.0, "weighted")
     assert parse("lunar", "--adv-norm", "weighted")["algo_config"]["adv_norm"] == "weighted"
     assert parse("lunar", "--floor", "0")["floor"] == 0.0
+    assert parse("lunar", "--tau", "0.995")["tau"] == 0.995
