@@ -281,6 +281,8 @@ class PPO(Agent):
             actions.append(action)
             log_probs.append(log_prob)
             obs, reward, term, trunc, infos = self.envs.step(action)
+            if obs.ndim != 2:  # the networks read flat observations, one row per env
+                obs = np.reshape(obs, (K, -1))
             rewards.append(reward)
             terms.append(term)
             truncs.append(trunc)
@@ -311,7 +313,7 @@ class PPO(Agent):
         buf.actions[:], buf.rewards[:] = actions, rewards
         buf.log_probs[:] = np.take_along_axis(log_probs, buf.actions[..., None], axis=2)[..., 0]
         buf.terminated[:], buf.truncated[:] = terms, truncs
-        self.next_obs = obs if obs.ndim == 2 else np.reshape(obs, (K, -1))
+        self.next_obs = obs
         self.next_done = done[-1]
         # V(s_t) is only needed for GAE, after the rollout: one batched pass over the T + 1
         # observations costs much less than T + 1 small ones

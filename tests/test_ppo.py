@@ -12,6 +12,11 @@ from envs.vector import make_vector_env
 from dylam_np.gradcheck import numerical_grad, rel_error
 
 
+def flat_config(**cfg):
+    cfg.setdefault("dtype", "float64")
+    return PPOConfig(num_envs=2, num_steps=16, **cfg)
+
+
 def make_agent(n_components=2, adv_norm="weighted", seed=0, **cfg):
     env_id = "ToyVec-v0" if n_components == 2 else "ToyOne-v0"
     cfg.setdefault("dtype", "float64")  # finite differences need float64 networks
@@ -153,6 +158,17 @@ def test_a_diverged_actor_stops_the_rollout_with_nothing_of_it_booked():
     with pytest.raises(NonFiniteLogits, match="rollout step 0"), np.errstate(invalid="ignore"):
         agent.iterate()
     assert agent.global_step == step and not agent.pop_episodes() and n_episodes >= 0
+
+
+def test_observations_of_any_shape_are_flattened_per_env():
+    # a (3,) observation reshaped to (1, 3): the agent reads [K, 3] rows all the same
+    make = lambda: gym.wrappers.ReshapeObservation(gym.make("ToyVec-v0"), (1, 3))  # noqa: E731
+    flat, shaped = make_agent(), PPO(make_vector_env(make, 2, 2), StaticWeights([0.5, 0.5]),
+                                     flat_config(), seed=0, total_steps=10_000)
+    flat.iterate()
+    shaped.iterate()
+    np.testing.assert_array_equal(flat.buffer.obs, shaped.buffer.obs)
+    np.testing.assert_array_equal(flat.actor.params()[0], shaped.actor.params()[0])
 
 
 def test_same_seed_same_parameters():
