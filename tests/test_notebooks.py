@@ -192,6 +192,25 @@ def test_chapter_5_draws_its_results_from_the_shipped_data():
         assert list((ROOT / "docs" / "data" / group).glob(f"{name}__*")), (group, name)
 
 
+def test_chapter_5_has_a_section_for_every_result_of_the_thesis():
+    """Figs. 7-19 and Tables 1-3 each have a heading of their own in ch5 (several may share
+    one, as "Tables 2 and 3"), followed by a code cell that draws or prints it."""
+    nb = nbformat.read(NOTEBOOK_DIR / "ch5_experiments.ipynb", as_version=4)
+    found = set()
+    for i, cell in enumerate(nb.cells):
+        if cell.cell_type != "markdown" or not cell.source.startswith("## "):
+            continue
+        title = cell.source.splitlines()[0]
+        numbers = {("Fig.", int(n)) for n in re.findall(r"Figs?\. (\d+)", title)}
+        numbers |= {("Table", int(n)) for n in re.findall(r"Tables? (\d+)(?: and \d+)?", title)}
+        numbers |= {("Table", int(n)) for n in re.findall(r"Tables \d+ and (\d+)", title)}
+        following = next((c for c in nb.cells[i + 1:] if c.cell_type == "code"), None)
+        if numbers and following is not None and following.outputs:
+            found |= numbers
+    wanted = {("Fig.", n) for n in range(7, 20)} | {("Table", n) for n in (1, 2, 3)}
+    assert not wanted - found, f"ch5 has no section for {sorted(wanted - found)}"
+
+
 _NUMBER = re.compile(r"0x[0-9a-fA-F]+|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|\bnan\b|\binf\b")
 
 
