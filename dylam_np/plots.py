@@ -119,6 +119,14 @@ def curve_on_grid(steps, values, grid, window=100):
     return out
 
 
+def rolling_std_on_grid(steps, values, grid, window):
+    """``rolling_std(values, window)`` sampled at ``grid``, each window's deviation placed at
+    the step of its last value (NaN before the first full window); ``values`` needs at
+    least ``window`` entries."""
+    return np.where(grid < steps[window - 1], np.nan,
+                    np.interp(grid, steps[window - 1:], rolling_std(values, window)))
+
+
 def mean_and_stderr(curves):
     """Mean over runs and standard error (std / sqrt(n), ddof=1), ignoring NaN."""
     curves = np.asarray(curves, dtype=np.float64)

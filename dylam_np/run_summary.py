@@ -18,15 +18,14 @@ directory of the same name under ``--out`` holding
 in the format of a run directory, so ``run_dir.load_csv`` reads it and the plotting code of
 ``plots.py`` draws it (already smoothed: with ``window=1``).
 """
-import json
 import os
 import sys
 
 import numpy as np
 
 from .config import ArgumentParser, UsageError, positive_int, report
-from .plots import curve_on_grid, rolling_std
-from .run_dir import CONFIG, LOSSES, METRICS, WEIGHTS, read_config, read_table
+from .plots import curve_on_grid, rolling_std_on_grid
+from .run_dir import CONFIG, LOSSES, METRICS, WEIGHTS, config_text, read_config, read_table
 
 POLICY_LOSSES = ("actor_loss", "policy_loss")
 
@@ -72,10 +71,8 @@ def summarise_losses(lo, points, loss_window):
         with np.errstate(invalid="ignore"):
             out[name] = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
         if name in POLICY_LOSSES and ok.sum() >= loss_window:
-            s, y = steps[ok], col[ok]
-            std = rolling_std(y, loss_window)  # the window ending at iteration k + window - 1
-            out[f"{name}_rolling_std"] = np.where(grid < s[loss_window - 1], np.nan,
-                                                  np.interp(grid, s[loss_window - 1:], std))
+            out[f"{name}_rolling_std"] = rolling_std_on_grid(steps[ok], col[ok], grid,
+                                                             loss_window)
     return out
 
 
@@ -84,7 +81,7 @@ def summarise_run(run_dir, out_dir, points=200, window=100, loss_window=50):
     os.makedirs(out_dir, exist_ok=True)
     config = {k: v for k, v in read_config(run_dir).items() if k != "out"}
     with open(os.path.join(out_dir, CONFIG), "w") as f:
-        json.dump(config, f, indent=2, sort_keys=True)
+        f.write(config_text(config))
     for name, summarise in ((METRICS, lambda t: summarise_metrics(t, points, window)),
                             (WEIGHTS, lambda t: summarise_weights(t, points)),
                             (LOSSES, lambda t: summarise_losses(t, points, loss_window))):

@@ -20,7 +20,8 @@ from matplotlib.figure import Figure
 
 from .config import ArgumentParser, UsageError, report
 from .experiments import COMPONENTS, GOAL_WINDOW
-from .plots import mean_and_stderr, plot_components, plot_groups, plot_weights_mean, rolling_std
+from .plots import (mean_and_stderr, plot_components, plot_groups, plot_weights_mean,
+                    rolling_std, rolling_std_on_grid)
 from .run_dir import CONFIG, LOSSES, METRICS, read_table
 
 RUN_DIR = re.compile(r"^(?P<experiment>.+)__(?P<seed>\d+)$")
@@ -91,9 +92,7 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
         for ax, curves in (
                 (axes[0], [np.interp(grid, s, y) for s, y in series]),
                 # the window's deviation is drawn at the window's last step
-                (axes[1], [np.where(grid < s[window - 1], np.nan,
-                                    np.interp(grid, s[window - 1:], rolling_std(y, window)))
-                           for s, y in series])):
+                (axes[1], [rolling_std_on_grid(s, y, grid, window) for s, y in series])):
             mean, se = mean_and_stderr(curves)
             ax.plot(grid, mean, label=f"{label} (n={len(series)})")
             ax.fill_between(grid, mean - se, mean + se, alpha=0.25)
