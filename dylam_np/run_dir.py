@@ -21,6 +21,7 @@ resumed run's files read as if it had never stopped. Every other module reads an
 these files through the functions here.
 """
 import csv
+import io
 import json
 import os
 
@@ -50,22 +51,88 @@ def config_text(config):
     return json.dumps(config, indent=2, sort_keys=True)
 
 
+class DamagedRunFile(ValueError):
+    """A run directory's file that cannot be what this module wrote: one line naming it."""
+
+
+def _atomic_write(path, data):
+    """Write ``data`` (bytes) to ``path`` through a temporary file renamed into place: a
+    crash or a full disk leaves the old file or the new one, never half of one."""
+    tmp = os.path.join(os.path.dirname(path) or ".", f".{os.path.basename(path)}.writing")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _resume_rows(path, header, resume_step):
+    """The rows of ``path`` a run resumed at ``resume_step`` keeps, and whether its last
+    line was torn (written without its newline: a kill during a write).
+
+    ``DamagedRunFile`` if the file is missing, has other columns, or holds a row that is not
+    ``len(header)`` numbers (empty cells allowed: NaN), anywhere but a torn last line.
+    """
+    name = os.path.basename(path)
+    if not os.path.isfile(path):
+        raise DamagedRunFile(f"{path} is missing: a resumed run needs every file it wrote "
+                             "(restore it, or start the run again in a new directory)")
+    with open(path, "rb") as f:
+        data = f.read()
+    torn = bool(data) and not data.endswith(b"\n")
+    if torn:
+        data = data[:data.rfind(b"\n") + 1]
+    try:
+        rows = list(csv.reader(data.decode().splitlines()))
+    except (UnicodeDecodeError, csv.Error) as e:
+        raise DamagedRunFile(f"{path} is not a CSV this project wrote: {e}") from None
+    if not rows or rows[0] != list(header):
+        got = rows[0] if rows else "nothing"
+        raise DamagedRunFile(f"{path} has columns {got}, expected {list(header)}")
+    keep = []
+    for line, row in enumerate(rows[1:], start=2):
+        try:
+            if len(row) != len(header):
+                raise ValueError(f"{len(row)} cells, expected {len(header)}")
+            for cell in row:
+                if cell != "":
+                    float(cell)
+            step = int(float(row[0]))
+        except ValueError as e:
+            raise DamagedRunFile(f"{path} line {line} is not a row of {name}: {e}") from None
+        if step <= resume_step:
+            keep.append(row)
+    return keep, torn
+
+
+def _trim_torn(path):
+    """Cut ``path`` back to its last complete line (after a write that failed halfway)."""
+    try:
+        with open(path, "rb+") as f:
+            size = f.seek(0, os.SEEK_END)
+            if size == 0:
+                return
+            f.seek(max(0, size - 65536))
+            tail = f.read()
+            if not tail.endswith(b"\n"):
+                f.truncate(size - len(tail) + tail.rfind(b"\n") + 1)
+    except OSError:
+        pass
+
+
 class _Csv:
-    def __init__(self, path, header, resume_step=None):
+    def __init__(self, path, header, rows=None):
+        """A new CSV with ``header``; ``rows`` (a resumed run's kept rows) written first."""
         self.path, self.header = path, list(header)
-        if resume_step is not None and os.path.exists(path):
-            with open(path, newline="") as f:
-                rows = list(csv.reader(f))
-            if rows and rows[0] != self.header:
-                raise ValueError(f"{path} has columns {rows[0]}, expected {self.header}")
-            keep = [r for r in rows[1:] if r and int(float(r[0])) <= resume_step]
-            with open(path, "w", newline="") as f:
-                w = csv.writer(f)
-                w.writerow(self.header)
-                w.writerows(keep)
-        else:
-            with open(path, "w", newline="") as f:
-                csv.writer(f).writerow(self.header)
+        text = io.StringIO()
+        w = csv.writer(text)
+        w.writerow(self.header)
+        w.writerows(rows or [])
+        _atomic_write(path, text.getvalue().encode())
         self.file = open(path, "a", newline="")
         self.writer = csv.writer(self.file)
 
@@ -76,7 +143,12 @@ class _Csv:
         self.file.flush()
 
     def close(self):
-        self.file.close()
+        """Close, whatever happens; a row left half-written by a failed write is cut off."""
+        try:
+            self.file.close()
+        except OSError:
+            pass
+        _trim_torn(self.path)
 
 
 class RunWriter:
@@ -86,6 +158,12 @@ class RunWriter:
     ``weight_names`` the weights (``lambda_<name>``; default the same), ``loss_names`` the
     columns of ``losses.csv``; ``success_key`` adds the success column; ``log_ranges``
     adds ``ranges.csv`` (``rmin_<name>``, ``rmax_<name>``).
+
+    ``resume_step=S`` continues a run from its checkpoint at step ``S``: every CSV is read
+    and checked before any file is written (``DamagedRunFile`` for a missing CSV, another
+    header or a malformed row; nothing is then changed), rows after ``S`` are dropped, a
+    torn last line is dropped with a notice (``notices``), and ``config.json`` is rewritten
+    last, once the files are in order.
     """
 
     def __init__(self, out_dir, config, reward_names, loss_names, success_key=None,
@@ -93,23 +171,40 @@ class RunWriter:
         self.dir = out_dir
         os.makedirs(out_dir, exist_ok=True)
         self.success_key = success_key
-        # written on resume too: a resumed run may have been given a new --total-steps
-        with open(os.path.join(out_dir, CONFIG), "w") as f:
-            f.write(config_text(config))
-        success_cols = [success_key] if success_key else []
-        self.metrics = _Csv(os.path.join(out_dir, METRICS),
-                            ["step", "original_return"] + [f"return_{n}" for n in reward_names]
-                            + ["length"] + success_cols, resume_step)
-        self.weights = _Csv(os.path.join(out_dir, WEIGHTS),
-                            ["step"] + [f"lambda_{n}" for n in (weight_names or reward_names)],
-                            resume_step)
-        self.losses = _Csv(os.path.join(out_dir, LOSSES), ["step"] + list(loss_names),
-                           resume_step)
         self.loss_names = list(loss_names)
         names = weight_names or reward_names
-        self.ranges = (_Csv(os.path.join(out_dir, RANGES), ["step"] + [f"rmin_{n}" for n in names]
-                            + [f"rmax_{n}" for n in names], resume_step) if log_ranges else None)
-        self._files = [f for f in (self.metrics, self.weights, self.losses, self.ranges) if f]
+        success_cols = [success_key] if success_key else []
+        headers = {
+            METRICS: ["step", "original_return"] + [f"return_{n}" for n in reward_names]
+            + ["length"] + success_cols,
+            WEIGHTS: ["step"] + [f"lambda_{n}" for n in names],
+            LOSSES: ["step"] + self.loss_names,
+        }
+        if log_ranges:
+            headers[RANGES] = (["step"] + [f"rmin_{n}" for n in names]
+                               + [f"rmax_{n}" for n in names])
+        kept, self.notices = {}, []
+        if resume_step is not None:  # read and check everything before writing anything
+            for name, header in headers.items():
+                kept[name], torn = _resume_rows(os.path.join(out_dir, name), header,
+                                                resume_step)
+                if torn:
+                    self.notices.append(f"{name}'s last line was cut off (the run was killed "
+                                        "while writing it); dropped")
+        files = {name: _Csv(os.path.join(out_dir, name), header, kept.get(name))
+                 for name, header in headers.items()}
+        # written on resume too (a resumed run may have a new --total-steps), once the CSVs
+        # are in order
+        _atomic_write(os.path.join(out_dir, CONFIG), config_text(config).encode())
+        self.metrics, self.weights, self.losses = files[METRICS], files[WEIGHTS], files[LOSSES]
+        self.ranges = files.get(RANGES)
+        self._files = list(files.values())
+
+    def kept_rows(self, name):
+        """The rows of CSV ``name`` as they stand (a resumed run's history), as a column
+        dict (``load_csv``)."""
+        self.flush()
+        return load_csv(os.path.join(self.dir, name))
 
     def log_episode(self, ep):
         row = [ep["step"], ep["original_return"], *ep["returns"], ep["length"]]
@@ -210,6 +305,43 @@ def best_so_far(run_dir):
 def checkpoint_step(run_dir):
     """The ``global_step`` of a run's checkpoint, read without loading the rest."""
     return int(read_state_entry(checkpoint_path(run_dir), "global_step"))
+
+
+RUN_FILES = (CONFIG, METRICS, WEIGHTS, LOSSES, RANGES, CHECKPOINT, BEST)
+
+
+def run_files(path):
+    """The files of a run (config, CSVs, checkpoints) that ``path`` holds: a new run may
+    only be written where this is empty."""
+    return [n for n in RUN_FILES if os.path.isfile(os.path.join(path, n))]
+
+
+def history(run_dir, resume_step=None):
+    """What a run's progress line and ``best.npz`` depend on, rebuilt from its files: the
+    last 100 episodes (as ``RunWriter.log_episode`` received them) and the best 100-episode
+    mean with its step, as the training loop tracked them (after every iteration, one row
+    of ``losses.csv`` each), up to ``resume_step``."""
+    metrics, losses = read_table(run_dir, METRICS), read_table(run_dir, LOSSES)
+    steps = metrics["step"]
+    comps = np.stack([metrics[c] for c in metrics if c.startswith("return_")], axis=1)
+    key = next((c for c in list(metrics)[-1:] if c in ("landed", "goal")), None)
+    episodes = [{"step": int(steps[j]), "original_return": float(metrics["original_return"][j]),
+                 "returns": comps[j], "length": int(metrics["length"][j]),
+                 **({"success": float(metrics[key][j])} if key else {})}
+                for j in range(len(steps))]
+    if len(steps) and np.isnan(metrics["original_return"][0]):
+        per_episode = np.array([comps[j].sum() for j in range(len(steps))])
+    else:
+        per_episode = metrics["original_return"]
+    best = None
+    ends = losses["step"] if resume_step is None else losses["step"][losses["step"] <= resume_step]
+    for end in ends:
+        n = int(np.searchsorted(steps, end, side="right"))
+        if n >= 100:
+            mean = float(np.mean(list(per_episode[n - 100:n])))
+            if best is None or mean > best[0]:
+                best = (mean, int(end))
+    return episodes[-100:], best
 
 
 def run_state(run_dir):

@@ -38,7 +38,9 @@ import numpy as np
 from .config import PRESETS, ArgumentParser, UsageError, positive_int, report
 from .experiments import (DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment, mean_stderr,
                           summarise_run)
+from .locking import DirLock, refuse_shipped
 from .run_dir import CONFIG, append_invocation, read_config, run_state
+from .train import EXIT_SIGINT, EXIT_SIGTERM, PARENT_ENV
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SOCCER_PRESETS = ("soccer", "soccer-table2")
@@ -138,6 +140,25 @@ def run_job(job, stop=None, log=print, started=None, note=None):
         job.result = {"status": status, "name": job.name, **extra}
         return job.result
 
+    if stop is not None and stop.is_set():
+        log(f"{job.name:<18} not started (interrupted)")
+        return done("not started", returncode=None)
+    existed = os.path.isdir(job.run_dir)
+    try:  # the run directory's lock, held from here on and handed to the child
+        lock = DirLock(job.run_dir).acquire()
+    except UsageError as e:
+        log(f"{job.name:<18} FAILED   {e}")
+        return done("failed", returncode=None)
+    try:
+        return _run_locked(job, lock, stop, log, started, note, done)
+    finally:
+        lock.release()
+        if not existed and not os.listdir(job.run_dir):  # nothing was run in it
+            os.rmdir(job.run_dir)
+
+
+def _run_locked(job, lock, stop, log, started, note, done):
+    """``run_job``'s work, once it holds the run directory's lock."""
     settled = check_job(job, log)
     if settled is not None:
         return settled
@@ -170,8 +191,13 @@ def run_job(job, stop=None, log=print, started=None, note=None):
         log_file.flush()
         t0 = time.perf_counter()
         started_at = time.strftime("%Y-%m-%dT%H:%M:%S")
+        # its own session: a terminal's Ctrl-C reaches the sweep alone, which passes it on
+        # once (run_jobs); the child holds the directory's lock through the inherited file,
+        # and stops by itself should the sweep die (train.PARENT_ENV)
+        env = dict(os.environ, **lock.inherit_env(), **{PARENT_ENV: str(os.getpid())})
         proc = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=log_file,
-                                stderr=subprocess.STDOUT)
+                                stderr=subprocess.STDOUT, pass_fds=(lock.fd,), env=env,
+                                start_new_session=True)
         if started is not None:
             started(proc)
         if stop is not None and stop.is_set() and getattr(stop, "time", math.inf) < t0:
@@ -198,7 +224,7 @@ def run_job(job, stop=None, log=print, started=None, note=None):
     if code == 0:
         log(f"{job.name:<18} finished {at} steps in {_clock(wall)} ({measured})")
         status_name = "finished"
-    elif code == 130:
+    elif code in (EXIT_SIGINT, EXIT_SIGTERM):
         log(f"{job.name:<18} interrupted at step {at} after {_clock(wall)} "
             "(checkpoint written; rerun to resume)")
         status_name = "interrupted"
@@ -237,24 +263,34 @@ def run_jobs(jobs, workers, log=None):
             sys.stdout.flush()
 
     stop = Stop()
+    children, children_lock = [], threading.Lock()
 
-    def on_sigint(signum, frame):  # start no new run; the running children got it too
+    def on_signal(signum, frame):  # start no new run; pass the signal to the running ones
         if not stop.is_set():
             stop.set()
-            print("\ninterrupt: starting no new run; waiting for the running ones to write "
-                  "their checkpoints", file=sys.stderr, flush=True)
+            print(f"\n{signal.Signals(signum).name}: starting no new run; waiting for the "
+                  "running ones to write their checkpoints", file=sys.stderr, flush=True)
+        with children_lock:
+            for proc in children:
+                if proc.returncode is None:  # not reaped yet, so the pid is still its own
+                    proc.send_signal(signum)
+
+    def started(proc):
+        with children_lock:
+            children.append(proc)
 
     in_main = threading.current_thread() is threading.main_thread()
-    old = signal.signal(signal.SIGINT, on_sigint) if in_main else None
+    old = ({sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+           if in_main else {})
     try:
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = [pool.submit(run_job, job, stop, say) for job in jobs]
+            futures = [pool.submit(run_job, job, stop, say, started) for job in jobs]
             pending = set(futures)
             while pending:  # a timeout, so the signal handler runs promptly
                 _, pending = wait(pending, timeout=0.5)
     finally:
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
     results = []
     for job, fut in zip(jobs, futures):
         try:
@@ -383,12 +419,18 @@ def main(argv=None):
                                  f"{', '.join(unknown) or '(none given)'} of sweep "
                                  f"{args.sweep} (known: {', '.join(known)})")
             experiments = [e for e in experiments if e.name in wanted]
+        default_out = DEFAULT_OUT[args.sweep] + ("" if args.preset == "soccer" else "_table2")
+        out = os.path.abspath(args.out or default_out)
+        refuse_shipped(out)
         backend = open_backend(args)
+        try:  # one sweep per directory (each run's own lock is taken as it starts)
+            sweep_lock = DirLock(out).acquire()
+        except UsageError:
+            backend.close()
+            raise
     except UsageError as e:
         return report(parser.prog, e)
     total = args.total_steps or PRESETS[args.preset]["total_steps"]
-    default_out = DEFAULT_OUT[args.sweep] + ("" if args.preset == "soccer" else "_table2")
-    out = os.path.abspath(args.out or default_out)
     jobs = make_jobs(experiments, range(1, args.seeds + 1), out, total, args.preset,
                      args.checkpoint_every)
     try:
@@ -399,6 +441,7 @@ def main(argv=None):
         results, interrupted = backend.run(jobs)
     finally:
         backend.close()
+        sweep_lock.release()
     counts = {}
     for r in results:
         counts[r["status"]] = counts.get(r["status"], 0) + 1

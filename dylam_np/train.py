@@ -14,10 +14,14 @@ Examples::
 first) whose reward is a vector (the MO-Gymnasium convention). The algorithm follows the
 action space: discrete -> PPO, continuous -> DDPG. The options are parsed and checked in
 ``config.py``; bad input exits with code 2 and one line on stderr, before anything is
-written. This module is the loop: Ctrl-C stops at the end of the current iteration, writes a
-checkpoint and flushes the CSVs (``--resume DIR`` continues from it); a NaN or infinite
-reward component or loss stops the run with one line naming it and exit code 1, keeping the
-last good checkpoint.
+written. This module is the loop. Ctrl-C (SIGINT) or SIGTERM (what ``timeout``, Slurm and
+``docker stop`` send) stops it at the end of the current iteration: it writes a checkpoint,
+flushes the CSVs, prints one line and exits with 130 or 143 (``--resume DIR`` continues from
+it). A NaN or infinite reward component or loss, or a write that fails (a full disk), stops
+the run with one line and exit code 1, keeping the last good checkpoint. A second process
+that would write the same directory is refused (``locking.py``); a resumed run rebuilds its
+100-episode window and best mean from its files (``run_dir.history``). The guarantees, and
+what ``kill -9`` can lose: docs/experiments.md.
 """
 import math
 import os
@@ -32,7 +36,9 @@ import numpy as np
 from . import config as cli
 from .agent import NonFiniteError
 from .distributions import NonFiniteLogits
-from .run_dir import BEST, RunWriter, best_so_far, checkpoint_step, load_checkpoint
+from .locking import lock_dir, refuse_shipped
+from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, RunWriter, best_so_far, checkpoint_step,
+                      history, load_checkpoint, run_files)
 
 #: A monitored loss this many times its early level (the median of its first 10 values),
 #: or above ``EXPLODED`` in size, gets a warning line: finite, but exploding (a learning
@@ -41,18 +47,47 @@ EXPLODING, EXPLODED = 1e6, 1e10
 SUCCESS_LABELS = {"landed": "landed", "goal": "goal"}
 
 
+#: Exit codes of a run stopped by a signal before its end (checkpoint written): the shell's
+#: 128 + the signal's number. A run whose parent sweep died stops as if sent SIGTERM.
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
+#: Set by the sweep runner to its own PID: a run whose parent is no longer that process
+#: (the sweep was killed, ``kill -9`` included) stops as on SIGTERM instead of writing on.
+PARENT_ENV = "DYLAM_PARENT_PID"
+
+
 class _Stop:
-    """Ctrl-C asks the loop to stop after the current iteration; a second one aborts."""
+    """SIGINT (Ctrl-C) or SIGTERM asks the loop to stop after the current iteration and
+    write a checkpoint; a second signal aborts at once (the state between two updates is
+    sound, so a checkpoint is still written)."""
 
     def __init__(self):
         self.requested = False
+        self.signum, self.why = None, "stopped"
 
     def __call__(self, signum, frame):
         if self.requested:
             raise KeyboardInterrupt
-        self.requested = True
-        print("\ninterrupt: finishing this iteration, then writing a checkpoint "
-              "(Ctrl-C again to abort)", file=sys.stderr, flush=True)
+        self.request(signum, signal.Signals(signum).name)
+
+    def request(self, signum, why):
+        """Stop after this iteration; ``why`` is said in the run's one last line."""
+        self.requested, self.signum, self.why = True, signum, why
+
+    @property
+    def exit_code(self):
+        return EXIT_SIGINT if self.signum in (None, signal.SIGINT) else EXIT_SIGTERM
+
+
+def _watch_parent(stop, parent_pid, poll=0.5):
+    """A daemon thread that stops the run once ``parent_pid`` is no longer its parent."""
+    def watch():
+        while not stop.requested:
+            if os.getppid() != parent_pid:
+                stop.request(signal.SIGTERM, f"the sweep that started this run (PID "
+                             f"{parent_pid}) has gone")
+                return
+            time.sleep(poll)
+    threading.Thread(target=watch, daemon=True, name="watch-parent").start()
 
 
 class Progress:
@@ -148,23 +183,39 @@ def train(config, resume=False, quiet=False, stop=None):
     agent = cli.build_agent(config)
     resume_step = None
     if resume:
-        agent.load_state_dict(load_checkpoint(config["out"]))
+        try:
+            agent.load_state_dict(load_checkpoint(config["out"]))
+        except (ValueError, KeyError, OSError) as e:  # damaged, foreign or another run's
+            agent.envs.close()
+            raise cli.UsageError(f"--resume {config['out']!r}: cannot load its "
+                                 f"{CHECKPOINT}: {e}") from None
         resume_step = agent.global_step
-    best = best_so_far(config["out"]) if resume else None
-    if best is not None and best[1] > resume_step:  # after the checkpoint: rows dropped too
-        os.remove(os.path.join(config["out"], BEST))
-        best = None
-    run = RunWriter(config["out"], config, config["reward_names"], agent.loss_names,
-                    config.get("success_key"), resume_step, config["train_reward_names"],
-                    log_ranges=config.get("ranges") == "auto")
-    progress, watch = Progress(config.get("success_key"), best), LossWatch(agent)
+    try:
+        run = RunWriter(config["out"], config, config["reward_names"], agent.loss_names,
+                        config.get("success_key"), resume_step, config["train_reward_names"],
+                        log_ranges=config.get("ranges") == "auto")
+    except DamagedRunFile as e:
+        agent.envs.close()
+        raise cli.UsageError(f"--resume {config['out']!r}: {e}") from None
+    progress, watch = Progress(config.get("success_key")), LossWatch(agent)
+    if resume:  # the window and the best mean as an uninterrupted run would have them
+        for notice in run.notices:
+            print(f"notice: {notice}", file=sys.stderr, flush=True)
+        recent, progress.best = history(config["out"], resume_step)
+        progress.recent.extend(recent)
+        best = best_so_far(config["out"])
+        if best is not None and best[1] > resume_step:  # its rows were dropped too
+            os.remove(os.path.join(config["out"], BEST))
     total = int(config["total_steps"])
     every = int(config["checkpoint_every"])
     next_ckpt = (agent.global_step // every + 1) * every
     stop = stop or _Stop()
     in_main = threading.current_thread() is threading.main_thread()
-    old_handler = signal.signal(signal.SIGINT, stop) if callable(stop) and in_main else None
-    last_print, healthy = 0.0, False
+    old_handlers = ({sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+                    if callable(stop) and in_main else {})
+    if isinstance(stop, _Stop) and os.environ.get(PARENT_ENV, "").isdigit():
+        _watch_parent(stop, int(os.environ[PARENT_ENV]))
+    last_print, healthy, io_error = 0.0, False, False
     try:
         while agent.global_step < total and not stop.requested:
             try:
@@ -198,17 +249,24 @@ def train(config, resume=False, quiet=False, stop=None):
     except KeyboardInterrupt:  # a second Ctrl-C: the state between two updates is sound
         healthy = True
         raise
+    except OSError:  # a full disk or an I/O error: keep the last good checkpoint
+        io_error = True
+        raise
     finally:
-        run.flush()
-        if healthy:
-            run.save_checkpoint(agent.state_dict())
-        run.close()
-        agent.envs.close()
-        if old_handler is not None:
-            signal.signal(signal.SIGINT, old_handler)
+        try:
+            if not io_error:
+                run.flush()
+                if healthy:
+                    run.save_checkpoint(agent.state_dict())
+        finally:
+            run.close()  # cuts off a row a failed write left half-written
+            agent.envs.close()
+            for sig, handler in old_handlers.items():
+                signal.signal(sig, handler)
     if stop.requested:
-        print(f"stopped at step {agent.global_step:,}; checkpoint written. Continue with:\n"
-              f"  python -m dylam_np.train --resume {config['out']}", file=sys.stderr)
+        print(f"{getattr(stop, 'why', 'stopped')}: stopped at step {agent.global_step:,}, "
+              f"checkpoint written, CSVs flushed; continue with: python -m dylam_np.train "
+              f"--resume {config['out']}", file=sys.stderr)
         return False
     for path in plot_run(config["out"]):
         if not quiet:
@@ -223,7 +281,7 @@ def summary(config, progress):
     out, final = config["out"], progress.mean_return()
     lines = [f"final: 100-episode mean return "
              f"{'n/a' if final is None else f'{final:.1f}'} -> {os.path.join(out, 'checkpoint.npz')}"]
-    if progress.best:
+    if progress.best and os.path.isfile(os.path.join(out, BEST)):
         mean, step = progress.best
         lines.append(f"best:  100-episode mean return {mean:.1f} at step {step:,} -> "
                      f"{os.path.join(out, BEST)}  (python -m dylam_np.evaluate {out} "
@@ -249,24 +307,65 @@ def _nonfinite_message(config, error):
     return f"{what} at step {error.step:,}; stopped, CSVs flushed, {kept}"
 
 
+def _refuse_others_run(out):
+    """``UsageError`` if ``out`` holds any file of a run: a new run never writes over one."""
+    found = run_files(out)
+    if found:
+        raise cli.UsageError(f"{out!r} already holds a run ({', '.join(found)}); continue it "
+                             f"with --resume {out} or choose another --out")
+
+
+def _io_message(config, error):
+    """One line for a write that failed (a full disk, an I/O error)."""
+    out = config["out"]
+    try:
+        kept = f"the checkpoint at step {checkpoint_step(out):,} is kept (--resume {out})"
+    except (OSError, KeyError, ValueError):
+        kept = "no checkpoint was written yet"
+    where = f" ({error.filename})" if getattr(error, "filename", None) else ""
+    return (f"writing the run directory {out!r} failed: {error.strerror or error}{where}; "
+            f"stopped, {kept}")
+
+
 def main(argv=None):
+    """The command line; exit codes: 0 done, 1 diverged or a write failed, 2 bad input
+    (nothing written), 130 stopped by SIGINT, 143 by SIGTERM (checkpoint written)."""
     parser = cli.train_parser()
+    lock = None
     try:
         args = parser.parse_args(argv)
         config = cli.resolve_config(args)
+        refuse_shipped(config["out"], "--resume" if args.resume else "--out")
+        if not args.resume:
+            _refuse_others_run(config["out"])
         cli.prepare_out_dir(config)
+        lock = lock_dir(config["out"])  # one writer: held until this process ends
+        if not args.resume:
+            _refuse_others_run(config["out"])  # again, now that no one else can write it
     except cli.UsageError as e:
         return cli.report(parser.prog, e)
-    if not args.quiet:
-        what = "resuming" if args.resume else "training"
-        print(f"{what} {config['algo']} + {config['weighting']} on {config['env']} for "
-              f"{config['total_steps']:,} steps -> {config['out']}", flush=True)
     try:
-        finished = train(config, resume=bool(args.resume), quiet=args.quiet)
+        if not args.quiet:
+            what = "resuming" if args.resume else "training"
+            print(f"{what} {config['algo']} + {config['weighting']} on {config['env']} for "
+                  f"{config['total_steps']:,} steps -> {config['out']}", flush=True)
+        stop = _Stop()
+        finished = train(config, resume=bool(args.resume), quiet=args.quiet, stop=stop)
+    except cli.UsageError as e:
+        return cli.report(parser.prog, e)
     except NonFiniteError as e:
         print(f"{parser.prog}: error: {_nonfinite_message(config, e)}", file=sys.stderr)
         return 1
-    return 0 if finished else 130
+    except OSError as e:
+        print(f"{parser.prog}: error: {_io_message(config, e)}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:  # a second signal: aborted mid-iteration, checkpoint written
+        print(f"aborted; the checkpoint is written: python -m dylam_np.train --resume "
+              f"{config['out']}", file=sys.stderr)
+        return stop.exit_code
+    finally:
+        lock.release()
+    return 0 if finished else stop.exit_code
 
 
 if __name__ == "__main__":
