@@ -42,11 +42,14 @@ class DirLock:
     """An exclusive lock on ``directory`` (created if missing), taken at once or refused.
 
     Use as a context manager, or ``acquire()`` / ``release()``. ``DirLocked`` if another
-    process holds it; ``UsageError`` if the directory cannot be written.
+    process holds it; ``UsageError`` if the directory cannot be written. ``tidy``: a
+    directory that ``acquire`` made and that is still empty is removed on release (a sweep's
+    run that never started leaves nothing behind).
     """
 
-    def __init__(self, directory):
+    def __init__(self, directory, tidy=False):
         self.dir = os.path.abspath(directory)
+        self.made = tidy and not os.path.isdir(self.dir)
         self.path = os.path.join(self.dir, LOCK)
         self.fd = None
         self.owner = False
@@ -93,6 +96,8 @@ class DirLock:
                 os.remove(self.path)
             os.close(self.fd)  # closing the last descriptor of the open file unlocks it
             self.fd = None
+            if self.made and not os.listdir(self.dir):
+                os.rmdir(self.dir)
 
     def __enter__(self):
         return self.acquire()

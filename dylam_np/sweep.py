@@ -38,7 +38,7 @@ import numpy as np
 from .config import PRESETS, ArgumentParser, UsageError, positive_int, report
 from .experiments import (DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment, mean_stderr,
                           summarise_run)
-from .locking import DirLock, refuse_shipped
+from .locking import LOCK, DirLock, refuse_shipped
 from .run_dir import CONFIG, append_invocation, read_config, run_state
 from .train import EXIT_SIGINT, EXIT_SIGTERM, PARENT_ENV
 
@@ -120,9 +120,17 @@ def check_job(job, log=print):
 
 
 def remove_if_broken(job, log=print):
-    """Remove a run directory killed before its first checkpoint (it starts again)."""
+    """Empty a run directory killed before its first checkpoint (it starts again); its
+    lock file, which the caller holds, stays."""
     if run_state(job.run_dir)[0] == "broken":
-        shutil.rmtree(job.run_dir)
+        for name in os.listdir(job.run_dir):
+            path = os.path.join(job.run_dir, name)
+            if name == LOCK:
+                continue
+            if os.path.isdir(path) and not os.path.islink(path):
+                shutil.rmtree(path)
+            else:
+                os.remove(path)
         log(f"{job.name:<18} removed  {job.run_dir} (config.json but no checkpoint: "
             "killed before its first checkpoint)")
 
@@ -143,9 +151,8 @@ def run_job(job, stop=None, log=print, started=None, note=None):
     if stop is not None and stop.is_set():
         log(f"{job.name:<18} not started (interrupted)")
         return done("not started", returncode=None)
-    existed = os.path.isdir(job.run_dir)
     try:  # the run directory's lock, held from here on and handed to the child
-        lock = DirLock(job.run_dir).acquire()
+        lock = DirLock(job.run_dir, tidy=True).acquire()
     except UsageError as e:
         log(f"{job.name:<18} FAILED   {e}")
         return done("failed", returncode=None)
@@ -153,8 +160,6 @@ def run_job(job, stop=None, log=print, started=None, note=None):
         return _run_locked(job, lock, stop, log, started, note, done)
     finally:
         lock.release()
-        if not existed and not os.listdir(job.run_dir):  # nothing was run in it
-            os.rmdir(job.run_dir)
 
 
 def _run_locked(job, lock, stop, log, started, note, done):

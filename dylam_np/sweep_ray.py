@@ -33,6 +33,7 @@ import time
 
 from . import sweep
 from .config import UsageError
+from .locking import DirLock
 from .run_dir import (CHECKPOINT, CONFIG, append_invocation, checkpoint_step, config_text,
                       has_checkpoint)
 
@@ -284,13 +285,28 @@ class RayBackend:
             (log or print)(line)
             sys.stdout.flush()
 
-        results, todo = {}, []
-        for i, job in enumerate(jobs):  # what the driver's copies settle needs no task
-            settled = sweep.check_job(job, say)
-            if settled is None:
-                sweep.remove_if_broken(job, say)
-                todo.append(i)
-            results[i] = settled
+        results, todo, locks = {}, [], []
+        try:
+            for i, job in enumerate(jobs):  # what the driver's copies settle needs no task
+                try:  # the driver holds each copy's lock while the sweep runs
+                    locks.append(DirLock(job.run_dir, tidy=True).acquire())
+                except UsageError as e:
+                    say(f"{job.name:<18} FAILED   {e}")
+                    results[i] = {"status": "failed", "name": job.name, "returncode": None}
+                    continue
+                settled = sweep.check_job(job, say)
+                if settled is None:
+                    sweep.remove_if_broken(job, say)
+                    todo.append(i)
+                results[i] = settled
+            return self._run(jobs, results, todo, say)
+        finally:
+            for lock in locks:
+                lock.release()
+
+    def _run(self, jobs, results, todo, say):
+        ray = self.ray
+        from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
         here = NodeAffinitySchedulingStrategy(ray.get_runtime_context().get_node_id(), soft=False)
         disk = ray.remote(num_cpus=0)(DriverDisk).options(scheduling_strategy=here).remote(
             {jobs[i].name: jobs[i].run_dir for i in todo})
@@ -299,7 +315,8 @@ class RayBackend:
         refs = {task.remote(jobs[i], disk, self.sync_every): i for i in todo}
         ctrl_c, pending, retries, cancelled = _CtrlC(), set(refs), {}, False
         in_main = threading.current_thread() is threading.main_thread()
-        old = signal.signal(signal.SIGINT, ctrl_c) if in_main else None
+        old = ({sig: signal.signal(sig, ctrl_c) for sig in (signal.SIGINT, signal.SIGTERM)}
+               if in_main else {})
         try:
             while pending:
                 ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=0.5)
@@ -327,8 +344,8 @@ class RayBackend:
             for line in lines:
                 say(line)
         finally:
-            if old is not None:
-                signal.signal(signal.SIGINT, old)
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
         out = [results[i] for i in range(len(jobs))]
         for i, job in enumerate(jobs):
             out[i]["retries"] = retries.get(job.name, 0)
