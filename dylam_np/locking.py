@@ -64,11 +64,9 @@ class DirLock:
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
-                holder = _read_pid(fd)
+                error = _locked(self.dir, fd)
                 os.close(fd)
-                who = f"process {holder}" if holder else "another process"
-                raise DirLocked(f"{self.dir!r} is being written by {who}; wait for it to end "
-                                "(one writer per directory)") from None
+                raise error from None
             if self._is_ours(fd):
                 break
             os.close(fd)  # its holder removed the file as we opened it: take the new one
@@ -138,12 +136,39 @@ class DirLock:
         return lock
 
 
+def _locked(directory, fd):
+    """The ``DirLocked`` for ``directory``, whose lock file ``fd`` another process holds."""
+    holder = _read_pid(fd)
+    who = f"process {holder}" if holder else "another process"
+    return DirLocked(f"{directory!r} is being written by {who}; wait for it to end (one "
+                     "writer per directory)")
+
+
 def _read_pid(fd):
     try:
         text = os.pread(fd, 32, 0).decode(errors="replace").strip()
     except OSError:
         return None
     return int(text) if text.isdigit() else None
+
+
+def refuse_if_locked(directory):
+    """``DirLocked`` if a process holds ``directory``'s lock now; creates nothing. (A
+    refusal that names the writer says more than one about the files it is writing.) A
+    directory whose lock this process was handed (``ENV``) is left to ``lock_dir``."""
+    if os.path.abspath(os.environ.get(ENV, ":").partition(":")[2] or ".") == \
+            os.path.abspath(directory) and os.environ.get(ENV):
+        return
+    try:
+        fd = os.open(os.path.join(directory, LOCK), os.O_RDWR)
+    except OSError:
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise _locked(os.path.abspath(directory), fd) from None
+    finally:
+        os.close(fd)
 
 
 def refuse_shipped(path, what="--out"):

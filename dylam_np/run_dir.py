@@ -322,6 +322,8 @@ def history(run_dir, resume_step=None):
     mean with its step, as the training loop tracked them (after every iteration, one row
     of ``losses.csv`` each), up to ``resume_step``."""
     metrics, losses = read_table(run_dir, METRICS), read_table(run_dir, LOSSES)
+    if resume_step is not None:
+        metrics = {k: v[metrics["step"] <= resume_step] for k, v in metrics.items()}
     steps = metrics["step"]
     comps = np.stack([metrics[c] for c in metrics if c.startswith("return_")], axis=1)
     key = next((c for c in list(metrics)[-1:] if c in ("landed", "goal")), None)

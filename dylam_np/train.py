@@ -36,7 +36,7 @@ import numpy as np
 from . import config as cli
 from .agent import NonFiniteError
 from .distributions import NonFiniteLogits
-from .locking import lock_dir, refuse_shipped
+from .locking import lock_dir, refuse_if_locked, refuse_shipped
 from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, RunWriter, best_so_far, checkpoint_step,
                       history, load_checkpoint, run_files)
 
@@ -334,6 +334,8 @@ def main(argv=None):
     lock = None
     try:
         args = parser.parse_args(argv)
+        if args.resume or args.out:
+            refuse_if_locked(args.resume or args.out)
         config = cli.resolve_config(args)
         refuse_shipped(config["out"], "--resume" if args.resume else "--out")
         if not args.resume:
