@@ -323,6 +323,30 @@ def test_a_failed_checkpoint_write_is_one_line_exit_1_and_keeps_the_last_good_on
     assert train_cli.main(["--resume", out, "--quiet"]) == 0
 
 
+def test_a_csv_write_that_fails_halfway_leaves_no_half_row(tmp_path, capsys, monkeypatch):
+    """ENOSPC injected into a flush of metrics.csv after part of a row reached the disk."""
+    from dylam_np.run_dir import _Csv
+    out, flushes, real = str(tmp_path / "run"), [], _Csv.flush
+
+    def flush(self):
+        real(self)
+        if not self.path.endswith("metrics.csv"):
+            return
+        if len(flushes) == 1:  # the second checkpoint's flush
+            with open(self.path, "ab") as f:
+                f.write(b"4096,-101.5,0.25,")  # the part of a row that fitted
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), self.path)
+        flushes.append(self.path)
+
+    monkeypatch.setattr(_Csv, "flush", flush)
+    assert train_cli.main(SMALL + ["--out", out]) == 1
+    line = one_error_line(capsys.readouterr().err)
+    assert "No space left on device" in line and "metrics.csv" in line, line
+    with open(os.path.join(out, "metrics.csv"), "rb") as f:
+        data = f.read()
+    assert data.endswith(b"\n") and b"-101.5,0.25," not in data
+
+
 def _tmpfs(path, size):
     os.makedirs(path)
     try:
