@@ -13,11 +13,14 @@ A run directory holds::
                         with that mean and its step
     invocations.jsonl   one line per process the sweep runner started on it (``sweep.py``)
     train.log           that process's output (``sweep.py``)
+    .lock               while a process writes the directory: its lock (``locking.py``)
     *.png               figures drawn from the CSVs at the end (``plots.plot_run``)
 
 Rows are appended and flushed as the run goes; ``RunWriter(..., resume_step=S)`` drops any
-row written after the checkpoint at step ``S`` (a run killed between two checkpoints), so a
-resumed run's files read as if it had never stopped. Every other module reads and writes
+row written after the checkpoint at step ``S`` (a run killed between two checkpoints) and a
+torn last line, so a resumed run's files read as if it had never stopped; ``history``
+rebuilds the 100-episode window and best mean it continues with. Checkpoints and
+``config.json`` are written atomically (a temporary file renamed into place). Every other module reads and writes
 these files through the functions here.
 """
 import csv

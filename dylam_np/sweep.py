@@ -16,7 +16,9 @@ before any seed 2; with ``--backend ray`` each is a Ray task that runs the same 
 some node of a cluster (``sweep_ray.py``). Rerunning the same command is safe: each run
 directory's state (``run_dir.run_state``) decides whether it is skipped, resumed, extended
 or started again; the table of states, the files the runner adds (``train.log``,
-``invocations.jsonl``) and how Ctrl-C reaches the children are in ``docs/experiments.md``.
+``invocations.jsonl``) and how Ctrl-C and SIGTERM reach the children are in
+``docs/experiments.md``. Each run directory is locked (``locking.py``) from before the
+runner looks at it until its child ends, and the child holds the same lock.
 Prints one line per run as it is skipped, started, resumed or ends, then a table of the goal
 score and Move return per experiment. Bad input exits with code 2 and one line on stderr,
 before anything is written.
@@ -203,11 +205,14 @@ def _run_locked(job, lock, stop, log, started, note, done):
         proc = subprocess.Popen(cmd, cwd=ROOT, stdin=subprocess.DEVNULL, stdout=log_file,
                                 stderr=subprocess.STDOUT, pass_fds=(lock.fd,), env=env,
                                 start_new_session=True)
+        proc.signalled = False  # set by whoever passes a signal on to it
         if started is not None:
             started(proc)
-        if stop is not None and stop.is_set() and getattr(stop, "time", math.inf) < t0:
+        if (stop is not None and stop.is_set() and getattr(stop, "time", math.inf) < t0
+                and not proc.signalled):
             # Ctrl-C came in the instant between the check above and this child's birth,
             # so the child missed it: pass it on
+            proc.signalled = True
             proc.send_signal(signal.SIGINT)
         # os.wait4 reaps this one child and returns its own resource usage
         _, status, usage = os.wait4(proc.pid, 0)
@@ -278,11 +283,15 @@ def run_jobs(jobs, workers, log=None):
         with children_lock:
             for proc in children:
                 if proc.returncode is None:  # not reaped yet, so the pid is still its own
+                    proc.signalled = True
                     proc.send_signal(signum)
 
-    def started(proc):
+    def started(proc):  # a child born after the signal was passed on gets it now, once
         with children_lock:
             children.append(proc)
+            if stop.is_set() and not proc.signalled:
+                proc.signalled = True
+                proc.send_signal(signal.SIGINT)
 
     in_main = threading.current_thread() is threading.main_thread()
     old = ({sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
