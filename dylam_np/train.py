@@ -310,9 +310,13 @@ def _nonfinite_message(config, error):
 def _refuse_others_run(out):
     """``UsageError`` if ``out`` holds any file of a run: a new run never writes over one."""
     found = run_files(out)
-    if found:
+    if found and CHECKPOINT in found:
         raise cli.UsageError(f"{out!r} already holds a run ({', '.join(found)}); continue it "
                              f"with --resume {out} or choose another --out")
+    if found:
+        raise cli.UsageError(f"{out!r} holds files of a run ({', '.join(found)}) but no "
+                             f"{CHECKPOINT} to resume from (stopped before its first one?); "
+                             "move them away or choose another --out")
 
 
 def _io_message(config, error):
@@ -345,13 +349,18 @@ def main(argv=None):
         if not args.resume:
             _refuse_others_run(config["out"])  # again, now that no one else can write it
     except cli.UsageError as e:
+        if lock is not None:
+            lock.release()
         return cli.report(parser.prog, e)
+    handlers = {}
     try:
         if not args.quiet:
             what = "resuming" if args.resume else "training"
             print(f"{what} {config['algo']} + {config['weighting']} on {config['env']} for "
                   f"{config['total_steps']:,} steps -> {config['out']}", flush=True)
-        stop = _Stop()
+        stop = _Stop()  # heard from here on, so a signal while the agent is built counts
+        if threading.current_thread() is threading.main_thread():
+            handlers = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
         finished = train(config, resume=bool(args.resume), quiet=args.quiet, stop=stop)
     except cli.UsageError as e:
         return cli.report(parser.prog, e)
@@ -367,6 +376,8 @@ def main(argv=None):
         return stop.exit_code
     finally:
         lock.release()
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
     return 0 if finished else stop.exit_code
 
 

@@ -405,7 +405,7 @@ def test_a_new_run_never_writes_over_another_runs_files(finished_run, tmp_path, 
     before = digest(out)
     assert train_cli.main(SMALL + ["--out", out]) == 2
     line = one_error_line(capsys.readouterr().err)
-    assert "already holds a run" in line and kept[0] in line
+    assert "holds files of a run" in line and kept[0] in line and "no checkpoint.npz" in line
     assert digest(out) == before
 
 
