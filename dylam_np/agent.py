@@ -45,24 +45,23 @@ from dataclasses import asdict
 
 import numpy as np
 
+from .validation import validate
+
 
 class AgentConfig:
-    """What ``PPOConfig`` and ``DDPGConfig`` share: ``to_dict`` and the checks of ``dtype``
-    and of the fields that count things."""
+    """What ``PPOConfig`` and ``DDPGConfig`` share: ``to_dict``, and the check of every field
+    against its declared range (``validation.validate``) when the dataclass is made."""
+
+    relations = ()
+    """Checks between fields: functions of the config returning a message, or a false value
+    when the fields go together (``validation.validate``)."""
+
+    def __post_init__(self):
+        validate(self)
 
     def to_dict(self):
         """The fields as JSON-able values (tuples as lists), for ``config.json``."""
         return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
-
-    def check(self, counts):
-        """``ValueError`` unless ``dtype`` is float32/float64 and every field named in
-        ``counts`` is a positive integer."""
-        if self.dtype not in ("float32", "float64"):
-            raise ValueError(f"dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        for name in counts:
-            value = getattr(self, name)
-            if int(value) != value or value < 1:
-                raise ValueError(f"{name} must be a positive integer, got {value!r}")
 
 
 class NonFiniteError(ArithmeticError):

@@ -59,80 +59,81 @@ from .nn import MLP, SQRT2, soft_update
 from .noise import OrnsteinUhlenbeckNoise, SigmaSchedule
 from .optim import Adam, clip_grad_norm
 from .agent import Agent, AgentConfig
+from .validation import DTYPES, param
 
 
 @dataclass
 class DDPGConfig(AgentConfig):
-    """Hyperparameters of DDPG with reward weighting (defaults: a small CPU-sized task)."""
+    """Hyperparameters of DDPG with reward weighting (defaults: a small CPU-sized task). Each
+    field's valid values are declared with it (``validation.param``), checked on construction."""
 
-    actor_hidden: tuple = (256, 256)
+    actor_hidden: tuple = param((256, 256))
     """Hidden widths of the actor (ReLU); the output layer is tanh (Table 2: 5 x ReLU, 1 x tanh)."""
-    critic_hidden: tuple = (256, 256)
+    critic_hidden: tuple = param((256, 256))
     """Hidden widths of the critic (ReLU) on concat(obs, action); the output has N heads."""
-    actor_lr: float = 1e-4
+    actor_lr: float = param(1e-4, "> 0")
     """Adam learning rate of the actor (Table 2: alpha = 0.0001)."""
-    critic_lr: float = 1e-4
+    critic_lr: float = param(1e-4, "> 0")
     """Adam learning rate of the critic (Table 2: alpha = 0.0001)."""
-    adam_eps: float = 1e-8
+    adam_eps: float = param(1e-8, "> 0")
     """Adam's epsilon (PyTorch's default, as in the author code)."""
-    gamma: float = 0.95
+    gamma: float = param(0.95, "[0, 1]")
     """Discount factor (Table 2)."""
-    soft_update_rate: float = 0.005
+    soft_update_rate: float = param(0.005, "(0, 1]")
     """rho, the fraction of the online network taken by each soft target update, theta' <-
     rho theta + (1 - rho) theta' (the thesis's tau of Section 2.5). Table 2's "soft update
     0.995" is what the target keeps, 1 - rho."""
-    batch_size: int = 256
-    """Minibatch size of each gradient step (Table 2)."""
-    buffer_size: int = 500_000
+    batch_size: int = param(256, ">= 1")
+    """Minibatch size of each gradient step (Table 2), at most ``buffer_size``."""
+    buffer_size: int = param(500_000, ">= 1")
     """Replay capacity in transitions (Table 2: 5M; here 1/10 of it for the reduced task)."""
-    learning_starts: int = 10_000
+    learning_starts: int = param(10_000, ">= 0")
     """Transitions stored before the first gradient step (Table 2: 100k, i.e. 1/50 of the
-    replay; the same ratio here)."""
-    env_steps_per_update: int = 4
+    replay; the same ratio here), at least ``batch_size``."""
+    env_steps_per_update: int = param(4, ">= 1")
     """Stored transitions (summed over envs) per gradient step (Table 2: 20)."""
-    vector_steps_per_iteration: int = 50
+    vector_steps_per_iteration: int = param(50, ">= 1")
     """Vector-env steps per call of ``iterate`` (only sets how often losses are reported)."""
-    num_envs: int = 4
+    num_envs: int = param(4, ">= 1")
     """Concurrent environments the command line creates (Table 2: 4)."""
-    noise_theta: float = 0.15
-    """Ornstein-Uhlenbeck mean-reversion rate (Table 2)."""
-    noise_mu: float = 0.0
+    noise_theta: float = param(0.15, "(0, 1]")
+    """Ornstein-Uhlenbeck mean-reversion rate (Table 2); ``OrnsteinUhlenbeckNoise``'s range."""
+    noise_mu: float = param(0.0)
     """Ornstein-Uhlenbeck mean (Table 2)."""
-    sigma_init: float = 0.8
+    sigma_init: float = param(0.8, ">= 0")
     """Initial Ornstein-Uhlenbeck sigma (Table 2)."""
-    sigma_decay: float = 0.99
+    sigma_decay: float = param(0.99, "(0, 1]")
     """Factor applied to sigma every ``sigma_decay_every`` gradient updates (Table 2)."""
-    sigma_decay_every: int = 3000
+    sigma_decay_every: int = param(3000, ">= 1")
     """Gradient updates between sigma decays (Table 2)."""
-    sigma_min: float = 0.15
-    """Floor of sigma (Table 2)."""
-    max_grad_norm: float = None
+    sigma_min: float = param(0.15, ">= 0")
+    """Floor of sigma (Table 2), at most ``sigma_init``."""
+    max_grad_norm: float = param(None, "> 0", none=True)
     """Clip each network's gradient to this global norm before Adam; None disables (Table 2
     has no clipping)."""
-    actor_output_gain: float = 0.01
+    actor_output_gain: float = param(0.01, ">= 0")
     """Orthogonal-init gain of the actor's last layer: small, so the first policy is near 0
     and its tanh unsaturated (DDPG's own init draws that layer from +-3e-3)."""
-    critic_output_gain: float = 1.0
+    critic_output_gain: float = param(1.0, ">= 0")
     """Orthogonal-init gain of the critic's last layer (all N heads)."""
-    hidden_gain: float = SQRT2
-    """Orthogonal-init gain of hidden layers (sqrt 2 suits ReLU)."""
-    dtype: str = "float32"
+    hidden_gain: float = param(SQRT2, "> 0")
+    """Orthogonal-init gain of hidden layers (sqrt 2 suits ReLU; 0 would leave every ReLU
+    dead)."""
+    dtype: str = param("float32", choices=DTYPES)
     """Floating type of networks and minibatches: "float32" (about twice as fast) or
     "float64" (what the gradient checks use); the replay always stores float32."""
-    checkpoint_replay: bool = True
+    checkpoint_replay: bool = param(True)
     """Put the replay buffer in ``state_dict`` (needed for a bit-for-bit resume; large)."""
 
-    def __post_init__(self):
-        self.actor_hidden = tuple(int(h) for h in self.actor_hidden)
-        self.critic_hidden = tuple(int(h) for h in self.critic_hidden)
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
-        if not 0.0 < self.soft_update_rate <= 1.0:
-            raise ValueError(f"soft_update_rate must be in (0, 1], got {self.soft_update_rate}")
-        self.check(("batch_size", "buffer_size", "env_steps_per_update",
-                    "vector_steps_per_iteration", "num_envs", "sigma_decay_every"))
-        if self.learning_starts < 0:
-            raise ValueError(f"learning_starts must be >= 0, got {self.learning_starts}")
+    relations = (  # each: a message when the values do not go together, else False
+        lambda c: c.batch_size > c.buffer_size and (
+            f"batch_size ({c.batch_size}) must be at most buffer_size ({c.buffer_size}): a "
+            "gradient step samples batch_size transitions from the replay buffer"),
+        lambda c: c.learning_starts < c.batch_size and (
+            f"learning_starts ({c.learning_starts}) must be at least batch_size ({c.batch_size}):"
+            " the first gradient step samples batch_size transitions from those stored by then"),
+        lambda c: c.sigma_min > c.sigma_init and (
+            f"sigma_min ({c.sigma_min}) must be at most sigma_init ({c.sigma_init})"))
 
 
 def table2_preset(**overrides):

@@ -453,7 +453,7 @@ def test_table2_preset_sizes():
     assert 1 - cfg.soft_update_rate == pytest.approx(0.995) and cfg.actor_lr == cfg.critic_lr == 1e-4
     assert (cfg.sigma_init, cfg.sigma_decay, cfg.sigma_decay_every, cfg.sigma_min,
             cfg.noise_theta) == (0.8, 0.99, 3000, 0.15, 0.15)
-    agent = DDPG(make_envs(4), StaticWeights([0.5, 0.5]), table2_preset(buffer_size=100), seed=0)
+    agent = DDPG(make_envs(4), StaticWeights([0.5, 0.5]), table2_preset(buffer_size=256), seed=0)
     assert agent.actor.sizes == [1, 256, 256, 512, 512, 256, 1]
     assert agent.critic.sizes == [2, 512, 512, 1024, 512, 512, 2]
     assert len(agent.actor.linears) == len(agent.critic.linears) == 6
