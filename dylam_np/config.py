@@ -4,18 +4,22 @@ build what a configuration names (environments, weighting, agent).
 ``train``, ``evaluate`` and ``sweep`` read their options through the public functions here.
 Bad input raises ``UsageError``, which each command prints as one line with exit code 2.
 The library validates its own arguments (``DyLam``, ``StaticWeights``, ``PPOConfig``,
-``DDPGConfig`` raise ``ValueError``); this module builds them once while resolving a
-configuration and turns their ``ValueError`` into ``UsageError``, so no check is typed twice.
+``DDPGConfig`` raise ``ValueError``; the dataclasses' ranges are declared per field and
+checked by ``validation.validate``); this module builds them once while resolving a
+configuration, with what only the command line knows (``validation``'s checks of the
+environment's spaces, of memory and of ``--weights``, and which options go together), and
+turns their ``ValueError`` into ``UsageError``, so no check is typed twice.
 """
 import argparse
-import dataclasses
-import math
 import os
 import re
+import sys
 
 import numpy as np
 
 from . import run_dir
+from .validation import (algo_for_spaces, check_memory, check_static_weights, parse_floats,
+                         parse_ranges, parse_set)
 
 PRESETS = {
     # The main job: the thesis's settings plus, for DyLam, the three levers of the Lunar
@@ -79,85 +83,41 @@ class ArgumentParser(argparse.ArgumentParser):
 
 def report(prog, error):
     """Print a ``UsageError`` as the one line every command prints; returns exit code 2."""
-    import sys
     print(f"{prog}: error: {error}", file=sys.stderr)
     return 2
 
 
-def positive_int(text):
-    """argparse type: ``"1_000"`` -> 1000; anything below 1 is an error."""
+def _integer(text, low, expected, high=None):
     try:
         value = int(text.replace("_", ""))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+        value = None
+    if value is None or value < low or (high is not None and value > high):
+        raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
     return value
 
 
-def parse_floats(text, what):
-    """``"0.1,0.2"`` -> ``[0.1, 0.2]``."""
-    try:
-        return [float(x) for x in text.split(",")]
-    except ValueError:
-        raise UsageError(f"{what} must be comma-separated numbers, got {text!r}")
+def positive_int(text):
+    """argparse type: ``"1_000"`` -> 1000; anything below 1 is an error."""
+    return _integer(text, 1, "a positive integer")
 
 
-def parse_ranges(text):
-    """``"-1:0,0:1"`` -> ``([-1, 0], [0, 1])``, the (r_min, r_max) lists (``DyLam``
-    checks that they are finite and not inverted)."""
-    r_min, r_max = [], []
-    for item in text.split(","):
-        try:
-            lo, hi = (float(x) for x in item.split(":"))
-        except ValueError:
-            raise UsageError(f"--ranges: each range must be lo:hi, got {item!r} in {text!r}")
-        r_min.append(lo)
-        r_max.append(hi)
-    return r_min, r_max
+def queue_len(text):
+    """argparse type of ``--queue-len``: a positive integer a ``deque`` can hold."""
+    return _integer(text, 1, f"a positive integer up to {sys.maxsize}", sys.maxsize)
 
 
-def parse_set(items, config_class):
-    """``["actor_lr=3e-4", "critic_hidden=128,128"]`` -> typed values for ``config_class``.
+def seed_int(text):
+    """argparse type of ``--seed``: an integer >= 0, which numpy's ``SeedSequence`` and
+    Gymnasium's ``reset`` take however large (a negative one they refuse)."""
+    return _integer(text, 0, "an integer >= 0")
 
-    Each value is read by the type of the field's annotation: tuples as comma-separated
-    integers, bools as true/false, ``none`` for a field whose default is None.
-    """
-    fields = {f.name: f for f in dataclasses.fields(config_class)}
-    values = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        key = key.strip()
-        if not sep:
-            raise UsageError(f"--set expects KEY=VALUE, got {item!r}")
-        if key not in fields:
-            raise UsageError(f"--set: {config_class.__name__} has no field {key!r}; valid: "
-                             + ", ".join(sorted(fields)))
-        f = fields[key]
-        kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
-        try:
-            if text.strip().lower() == "none" and f.default is None:
-                value = None
-            elif kind == "tuple":
-                value = [positive_int(x) for x in text.split(",")]
-            elif kind == "bool":
-                if text.strip().lower() not in ("true", "false", "1", "0"):
-                    raise ValueError
-                value = text.strip().lower() in ("true", "1")
-            elif kind == "int":
-                value = int(text.replace("_", ""))
-            elif kind == "float":
-                value = float(text)
-                if not math.isfinite(value):
-                    raise ValueError
-            else:
-                value = text
-        except (ValueError, argparse.ArgumentTypeError):
-            expect = {"tuple": "comma-separated positive integers", "bool": "true or false",
-                      "int": "an integer", "float": "a finite number"}.get(kind, kind)
-            raise UsageError(f"--set {key}: expected {expect}, got {text!r}")
-        values[key] = value
-    return values
+
+def nonblank(text):
+    """argparse type of a name or path (``--env``, ``--out``, ``--resume``): not blank."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a name, got {text!r}")
+    return text
 
 
 def train_parser():
@@ -166,17 +126,19 @@ def train_parser():
                        description="Train an agent with static or dynamic reward weights.")
     p.add_argument("preset", nargs="?", choices=sorted(PRESETS),
                    help="a ready-made experiment (may be left out with --env or --resume)")
-    p.add_argument("--env", help="any gymnasium id with a vector reward (module:Name-v0 ok)")
+    p.add_argument("--env", type=nonblank,
+                   help="any gymnasium id with a vector reward (module:Name-v0 ok)")
     p.add_argument("--ranges", help="DyLam ranges R_min:R_max per component, comma-separated, "
                    "or 'auto' to estimate them from the run's own episodes")
     p.add_argument("--weighting", choices=("dylam", "static", "scalar"), default=None,
                    help="dylam (default), static (--weights) or scalar (original reward)")
     p.add_argument("--weights", help="static weights w1,...,wN")
     p.add_argument("--total-steps", type=positive_int, help="environment steps to train for")
-    p.add_argument("--seed", type=int, help="seed of every random source (default 1)")
+    p.add_argument("--seed", type=seed_int, help="seed of every random source, an integer >= 0 "
+                   "(default 1)")
     p.add_argument("--num-envs", type=positive_int, help="concurrent environments")
     p.add_argument("--tau", type=float, help="DyLam smoothing factor of Eq. 4.5, in [0, 1)")
-    p.add_argument("--queue-len", type=positive_int, help="DyLam reward queue length E")
+    p.add_argument("--queue-len", type=queue_len, help="DyLam reward queue length E")
     p.add_argument("--floor", type=float, help="DyLam: a lower bound on every weight, in "
                    "[0, 1/N) (default 0; the lunar preset 0.02)")
     p.add_argument("--adv-norm", choices=("weighted", "joint", "none", "component"),
@@ -187,8 +149,10 @@ def train_parser():
                         "e.g. actor_lr=3e-4 or hidden=128,128; repeatable")
     p.add_argument("--checkpoint-every", type=positive_int, default=None,
                    help="steps between checkpoints (default 100000)")
-    p.add_argument("--out", help="run directory (default runs/<env>__<algo>__<weighting>__<seed>)")
-    p.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR")
+    p.add_argument("--out", type=nonblank,
+                   help="run directory (default runs/<env>__<algo>__<weighting>__<seed>)")
+    p.add_argument("--resume", type=nonblank, metavar="DIR", help="continue the run saved in DIR "
+                   "(with --total-steps, --checkpoint-every and --quiet only)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     return p
 
@@ -226,7 +190,8 @@ def _install_hint(env_id):
 
 
 def probe_env(env_id):
-    """Make one env to learn its reward layout and action space; UsageError if it can't."""
+    """Make one env to learn its reward layout, its spaces and so the algorithm
+    (``validation.algo_for_spaces``); UsageError if it can't."""
     import gymnasium as gym
     import envs  # noqa: F401
     from envs.vector import reward_dim
@@ -238,17 +203,23 @@ def probe_env(env_id):
         raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: {e}")
     u = env.unwrapped
     dim = reward_dim(env)
-    # one step tells which info key flags success: "landed" (Lunar Lander), "goal" (soccer)
-    env.reset(seed=0)
-    step_info = env.step(env.action_space.sample())[4]
+    try:
+        spaces = algo_for_spaces(env.observation_space, env.action_space)
+    except ValueError as e:
+        raise UsageError(f"environment {env_id!r} has {e}")
+    try:  # one step tells which info key flags success: "landed" (Lunar Lander), "goal" (soccer)
+        env.reset(seed=0)
+        step_info = env.step(env.action_space.sample())[4]
+    except Exception as e:
+        raise UsageError(f"environment {env_id!r} failed its first reset and step: "
+                         f"{type(e).__name__}: {e}")
     info = {
         "reward_dim": dim,
         "reward_names": list(getattr(u, "reward_names", []) or
                              ([f"r{i}" for i in range(dim)] if dim else [])),
         "reward_ranges": (np.asarray(u.reward_ranges, dtype=float).tolist()
                           if getattr(u, "reward_ranges", None) is not None else None),
-        "discrete": isinstance(env.action_space, gym.spaces.Discrete),
-        "continuous": isinstance(env.action_space, gym.spaces.Box),
+        **spaces,  # algo, obs_dim, n_out
         "success_key": next((k for k in SUCCESS_KEYS if k in step_info), None),
     }
     env.close()
@@ -265,19 +236,33 @@ def load_run_config(path):
         raise UsageError(str(e))
 
 
+#: What ``--resume`` may be given with: every other option would be ignored.
+RESUME_OPTIONS = ("resume", "total_steps", "checkpoint_every", "quiet")
+
+
+def check_resume_options(args):
+    """UsageError naming the first option given with ``--resume`` that the resumed run would
+    ignore: it continues as its ``config.json`` says (``RESUME_OPTIONS`` apply)."""
+    defaults = vars(train_parser().parse_args([]))
+    for key, value in vars(args).items():
+        if key not in RESUME_OPTIONS and value != defaults.get(key):
+            what = f"the preset {value!r}" if key == "preset" else "--" + key.replace("_", "-")
+            raise UsageError(f"{what} cannot change a saved run; --resume continues it as it "
+                             "was configured")
+
+
 def resolve_config(args):
     """Turn ``train_parser``'s arguments into a full, validated run configuration
     (writes nothing)."""
     if args.resume:
-        if args.set:
-            raise UsageError("--set cannot change a saved run's hyperparameters; --resume "
-                             "continues it as it was configured")
+        check_resume_options(args)
         if not run_dir.has_checkpoint(args.resume):
             raise UsageError(f"--resume {args.resume!r}: no {run_dir.CHECKPOINT} in that "
                              "directory")
         config = load_run_config(args.resume)
-        if args.total_steps:
-            config["total_steps"] = args.total_steps
+        for key in ("total_steps", "checkpoint_every"):
+            if getattr(args, key):
+                config[key] = getattr(args, key)
         config["out"] = args.resume
         return config
 
@@ -287,14 +272,19 @@ def resolve_config(args):
     preset = PRESETS.get(args.preset, {})
     env_id = args.env or preset["env"]
     weighting = args.weighting or "dylam"
+    if weighting != "dylam":
+        for flag, value in (("--ranges", args.ranges), ("--tau", args.tau),
+                            ("--queue-len", args.queue_len), ("--floor", args.floor)):
+            if value is not None:
+                flag += f" {args.ranges}" if flag == "--ranges" else ""
+                raise UsageError(f"{flag} is only used with --weighting dylam, not {weighting!r}")
+    if args.weights is not None and weighting != "static":
+        raise UsageError(f"--weights is only used with --weighting static, not {weighting!r}")
     probe = probe_env(env_id)
-    if probe["discrete"]:
-        algo = "ppo"
-    elif probe["continuous"]:
-        algo = "ddpg"
-    else:
-        raise UsageError(f"environment {env_id!r} has an action space this project does not "
-                         "train (need Discrete for PPO or Box for DDPG)")
+    algo = probe["algo"]
+    if args.adv_norm is not None and algo != "ppo":
+        raise UsageError(f"--adv-norm is PPO's; {env_id!r} has a continuous action space, "
+                         "so it trains with DDPG")
     n = probe["reward_dim"]
     if n is None and weighting != "scalar":
         raise UsageError(f"environment {env_id!r} returns a scalar reward; DyLam and static "
@@ -303,11 +293,12 @@ def resolve_config(args):
 
     ranges = None
     if args.ranges == "auto":
-        if weighting != "dylam":
-            raise UsageError(f"--ranges auto is only used with --weighting dylam, not {weighting!r}")
         ranges = "auto"
     elif args.ranges is not None:
-        r_min, r_max = parse_ranges(args.ranges)
+        try:
+            r_min, r_max = parse_ranges(args.ranges)
+        except ValueError as e:
+            raise UsageError(str(e))
         if len(r_min) != n:
             raise UsageError(f"--ranges gives {len(r_min)} ranges but {env_id!r} has a reward "
                              f"vector of length {n}")
@@ -323,17 +314,13 @@ def resolve_config(args):
     if weighting == "static":
         if args.weights is None:
             raise UsageError("--weighting static needs --weights w1,...,wN")
-        weights = parse_floats(args.weights, "--weights")
+        try:
+            weights = parse_floats(args.weights, "--weights")
+        except ValueError as e:
+            raise UsageError(str(e))
         if len(weights) != n:
             raise UsageError(f"--weights gives {len(weights)} weights but {env_id!r} has "
                              f"{n} reward components")
-    elif args.weights is not None:
-        raise UsageError(f"--weights is only used with --weighting static, not {weighting!r}")
-    if weighting != "dylam":
-        for flag, value in (("--tau", args.tau), ("--queue-len", args.queue_len),
-                            ("--floor", args.floor)):
-            if value is not None:
-                raise UsageError(f"{flag} is only used with --weighting dylam, not {weighting!r}")
 
     seed = DEFAULTS["seed"] if args.seed is None else args.seed
     config = {
@@ -355,12 +342,17 @@ def resolve_config(args):
     }
     config["out"] = args.out or os.path.join("runs", run_name(env_id, algo, weighting, seed))
     try:
+        check_static_weights(weights or [1.0])  # their signs; StaticWeights: finite
         make_weighting(config)  # DyLam / StaticWeights validate tau, E, ranges and weights
     except ValueError as e:
         flag = {"static": "--weights", "dylam": "--ranges/--tau/--queue-len/--floor"}[weighting]
         raise UsageError(f"{flag}: {e}")
-    saved = _preset_saved(preset, weighting)
-    config["algo_config"] = algo_config(algo, args, saved=saved).to_dict()
+    cfg = algo_config(algo, args, saved=_preset_saved(preset, weighting))
+    try:
+        check_memory(cfg, probe["obs_dim"], probe["n_out"], len(config["train_reward_names"]))
+    except ValueError as e:
+        raise UsageError(str(e))
+    config["algo_config"] = cfg.to_dict()
     if run_dir.has_checkpoint(config["out"]):
         raise UsageError(f"{config['out']!r} already holds a run; continue it with --resume "
                          f"{config['out']} or choose another --out")
@@ -397,18 +389,26 @@ def preset_algo_config(name):
 
 
 def algo_config(algo, args=None, saved=None):
-    """The algorithm's hyperparameter dataclass, from saved values and the command line."""
+    """The algorithm's hyperparameter dataclass, from saved values and the command line
+    (UsageError for a value set twice, by a flag and by ``--set``)."""
     if algo == "ppo":
         from .ppo import PPOConfig as Config
     else:
         from .ddpg import DDPGConfig as Config
     values = dict(saved or {})
     if args is not None:
-        if args.num_envs:
-            values["num_envs"] = args.num_envs
-        if getattr(args, "adv_norm", None) and algo == "ppo":
-            values["adv_norm"] = args.adv_norm
-        values.update(parse_set(getattr(args, "set", None) or [], Config))
+        try:
+            given = parse_set(getattr(args, "set", None) or [], Config)
+        except ValueError as e:
+            raise UsageError(str(e))
+        for key in ("num_envs", "adv_norm"):
+            flag = getattr(args, key, None)
+            if flag and key in given:
+                raise UsageError(f"--{key.replace('_', '-')} {flag} and --set {key}="
+                                 f"{given[key]} both set {key}; give one")
+            if flag:
+                values[key] = flag
+        values.update(given)
     try:
         return Config(**values)
     except (TypeError, ValueError) as e:
