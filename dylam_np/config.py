@@ -342,7 +342,8 @@ def resolve_config(args):
     }
     config["out"] = args.out or os.path.join("runs", run_name(env_id, algo, weighting, seed))
     try:
-        check_static_weights(weights or [1.0])  # their signs; StaticWeights: finite
+        if weights is not None:
+            check_static_weights(weights)  # their signs; StaticWeights: that they are finite
         make_weighting(config)  # DyLam / StaticWeights validate tau, E, ranges and weights
     except ValueError as e:
         flag = {"static": "--weights", "dylam": "--ranges/--tau/--queue-len/--floor"}[weighting]

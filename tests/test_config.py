@@ -171,7 +171,8 @@ def test_a_replay_buffer_larger_than_memory_is_refused(tmp_path, capsys, monkeyp
 
 @pytest.mark.parametrize("argv, part", [
     (CONT + ["--set", "buffer_size=1_000_000_000_000"], "the replay buffer (buffer_size)"),
-    (CONT + ["--set", "actor_hidden=1000000,1000000"], "the networks (actor_hidden, critic_hidden)"),
+    (CONT + ["--set", "actor_hidden=1000000,1000000"],
+     "the networks (actor_hidden, critic_hidden)"),
     (TOY + ["--set", "hidden=200000,200000"], "the networks (hidden)"),
     (TOY + ["--set", "num_steps=10_000_000_000"], "the rollout (num_envs x num_steps)"),
     (TOY + ["--num-envs", "1_000_000_000"], "the rollout (num_envs x num_steps)"),
@@ -328,7 +329,8 @@ class Spaces(gym.Env):
            "from1": lambda: spaces.Discrete(2, start=1),
            "box": lambda: spaces.Box(-1.0, 1.0, (1,), np.float32),
            "inf": lambda: spaces.Box(-np.inf, np.inf, (1,), np.float32),
-           "halfinf": lambda: spaces.Box(np.array([-1.0], np.float32), np.array([np.inf], np.float32)),
+           "halfinf": lambda: spaces.Box(np.array([-1.0], np.float32),
+                                         np.array([np.inf], np.float32)),
            "int": lambda: spaces.Box(-3, 3, (1,), np.int64),
            "box2d": lambda: spaces.Box(-1.0, 1.0, (1, 2), np.float32),
            "multidiscrete": lambda: spaces.MultiDiscrete([2, 2]),
