@@ -98,8 +98,9 @@ class DDPGConfig(AgentConfig):
     """Concurrent environments the command line creates (Table 2: 4)."""
     noise_theta: float = param(0.15, "(0, 1]")
     """Ornstein-Uhlenbeck mean-reversion rate (Table 2); ``OrnsteinUhlenbeckNoise``'s range."""
-    noise_mu: float = param(0.0)
-    """Ornstein-Uhlenbeck mean (Table 2)."""
+    noise_mu: float = param(0.0, "[-1, 1]")
+    """Ornstein-Uhlenbeck mean (Table 2), in the actor's [-1, 1] scale: beyond it every noisy
+    action is clipped to a bound."""
     sigma_init: float = param(0.8, ">= 0")
     """Initial Ornstein-Uhlenbeck sigma (Table 2)."""
     sigma_decay: float = param(0.99, "(0, 1]")

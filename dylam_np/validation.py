@@ -201,13 +201,15 @@ def parse_value(f, text):
 
 def algo_for_spaces(obs, act):
     """``{"algo", "obs_dim", "n_out"}``: "ppo" for a Discrete action space (from 0) of
-    ``n_out`` actions, "ddpg" for a 1-D float Box of finite bounds and ``n_out`` dimensions;
+    ``n_out`` >= 2 actions, "ddpg" for a 1-D float Box of finite bounds and ``n_out`` dimensions;
     ``ValueError`` ("the action space ...") for spaces the agents cannot take. The
     networks read an observation as a flat array of numbers: a Box, MultiBinary,
     MultiDiscrete, or Discrete (its index), of one number at least; DDPG needs it 1-D
     (``DDPG.__init__``). Tuple, Dict, Text and Graph are refused."""
     from gymnasium import spaces
     if isinstance(act, spaces.Discrete):
+        if act.n < 2:
+            raise ValueError(f"the action space {act}: one action leaves PPO nothing to learn")
         if act.start != 0:
             raise ValueError(f"the action space {act}, which starts at {act.start}; PPO's "
                              "actions are 0, ..., n - 1")

@@ -98,6 +98,7 @@ DDPG_BAD = [
     (["noise_theta=0"], "noise_theta must be in (0, 1], got 0.0"),
     (["noise_theta=2"], "noise_theta must be in (0, 1], got 2.0"),
     (["noise_mu=nan"], "--set noise_mu: expected a finite number, got 'nan'"),
+    (["noise_mu=1e308"], "noise_mu must be in [-1, 1], got 1e+308"),
     (["sigma_init=-1"], "sigma_init must be a finite number >= 0, got -1.0"),
     (["sigma_decay=0"], "sigma_decay must be in (0, 1], got 0.0"),
     (["sigma_decay=1.5"], "sigma_decay must be in (0, 1], got 1.5"),
@@ -134,7 +135,7 @@ def test_every_field_declares_what_is_valid(config_class):
         assert {"valid", "choices", "none"} <= set(f.metadata), f.name
         assert validation.field_kind(f) is not None, f.name
         kind = validation.field_kind(f)
-        if kind in (int, float) and f.name != "noise_mu":  # noise_mu: any finite mean
+        if kind in (int, float):
             assert f.metadata["valid"], f.name
         if kind is str:
             assert f.default in f.metadata["choices"], f.name
@@ -326,6 +327,7 @@ class Spaces(gym.Env):
            "text": lambda: spaces.Text(5),
            "graph": lambda: spaces.Graph(spaces.Box(-1, 1, (2,)), None)}
     ACT = {"discrete": lambda: spaces.Discrete(2),
+           "one": lambda: spaces.Discrete(1),
            "from1": lambda: spaces.Discrete(2, start=1),
            "box": lambda: spaces.Box(-1.0, 1.0, (1,), np.float32),
            "inf": lambda: spaces.Box(-np.inf, np.inf, (1,), np.float32),
@@ -379,6 +381,7 @@ def _space_env(obs, act, **kwargs):
     ("discrete", "box", "has the observation space Discrete(5); DDPG reads a 1-D array"),
     ("box2d", "box", "has the observation space Box(-1.0, 1.0, (2, 3), float32); DDPG reads a "
                      "1-D array"),
+    ("box", "one", "has the action space Discrete(1): one action leaves PPO nothing to learn"),
     ("box", "from1", "has the action space Discrete(2, start=1), which starts at 1; PPO's "
                      "actions are 0, ..., n - 1"),
     ("box", "inf", "has the action space Box(-inf, inf, (1,), float32); DDPG needs finite "
