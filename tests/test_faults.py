@@ -18,7 +18,7 @@ import pytest
 from dylam_np import nn
 from dylam_np import train as train_cli
 from dylam_np.nn import load_state
-from dylam_np.run_dir import history, load_csv, run_state
+from dylam_np.run_dir import checkpoint_step, history, load_csv, run_state
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TRAIN = [sys.executable, "-m", "dylam_np.train"]
@@ -136,8 +136,17 @@ def test_sigterm_writes_a_checkpoint_flushes_and_exits_143_with_one_line(tmp_pat
 def test_kill_9_then_resume_keeps_every_row_before_the_checkpoint_once(tmp_path, monkeypatch):
     out = str(tmp_path / "run")
     proc = start(LONG + ["--out", out])
-    wait_for(os.path.join(out, "checkpoint.npz"))
-    time.sleep(1.5)
+    deadline = time.monotonic() + 120
+    while True:  # until a checkpoint has 100 episodes and a later row is on its way
+        assert time.monotonic() < deadline, "the run never reached 100 episodes"
+        time.sleep(0.2)
+        try:
+            step = checkpoint_step(out)
+            ends = load_csv(os.path.join(out, "metrics.csv"))["step"]
+        except (OSError, KeyError, ValueError):
+            continue
+        if (ends <= step).sum() >= 100 and (ends > step).any():
+            break
     proc.kill()
     proc.wait()
     step = int(load_state(os.path.join(out, "checkpoint.npz"))["global_step"])
