@@ -185,19 +185,38 @@ class MLP:
         return {f"{i}.{name}": p.copy() for i, layer in enumerate(self.linears)
                 for name, p in zip(("W", "b"), layer.params())}
 
-    def load_state_dict(self, state):
-        pairs = []
+    def check_state_dict(self, state, where=""):
+        """``ValueError`` (one line, naming the parameter) unless ``state`` holds exactly this
+        network's parameters, each a float array of its shape; changes nothing."""
+        return self._loadable(state, where)
+
+    def _loadable(self, state, where=""):
+        if not isinstance(state, dict):
+            raise ValueError(f"{where or 'the state'} is a {type(state).__name__}, expected "
+                             "a dict of parameters")
+        pairs, keys = [], set()
         for i, layer in enumerate(self.linears):  # check every array before loading any
             for name, p in zip(("W", "b"), layer.params()):
                 key = f"{i}.{name}"
+                keys.add(key)
                 if key not in state:
-                    raise ValueError(f"parameter {key} is missing from the state")
+                    raise ValueError(f"parameter {join_key(where, key)} is missing from the state")
                 value = np.asarray(state[key])
                 if value.shape != p.shape:
-                    raise ValueError(f"parameter {key} has shape {value.shape}, "
-                                     f"the network expects {p.shape}")
+                    raise ValueError(f"parameter {join_key(where, key)} has shape "
+                                     f"{value.shape}, the network expects {p.shape}")
+                if value.dtype.kind != "f":
+                    raise ValueError(f"parameter {join_key(where, key)} holds {value.dtype}, "
+                                     "expected floating-point numbers")
                 pairs.append((p, value))
-        for p, value in pairs:
+        extra = sorted(set(state) - keys)
+        if extra:
+            raise ValueError(f"{where or 'the state'} has {', '.join(extra[:4])}, which this "
+                             f"network of {len(self.linears)} layers has not")
+        return pairs
+
+    def load_state_dict(self, state):
+        for p, value in self._loadable(state):
             p[...] = value
 
 
@@ -295,13 +314,16 @@ def read_state_entry(path, key):
     raise KeyError(f"{path} holds no {key!r}")
 
 
-def load_state(path):
-    """Read what ``save_state`` wrote, as the same nested dict."""
+def load_state(path, keys=None):
+    """Read what ``save_state`` wrote, as the same nested dict; with ``keys``, only the
+    entries under those top-level keys (the others are not read)."""
     state = {}
     with np.load(os.fspath(path), allow_pickle=False) as data:
         for flat_key in data.files:
             is_json = flat_key.startswith("json:")
             key = flat_key[5:] if is_json else flat_key
+            if keys is not None and key.split("/")[0] not in keys:
+                continue
             value = json.loads(str(data[flat_key])) if is_json else data[flat_key]
             *parents, leaf = key.split("/")
             node = state
@@ -309,3 +331,76 @@ def load_state(path):
                 node = node.setdefault(parent, {})
             node[leaf] = value
     return state
+
+
+# --------------------------------------------------------------------------- checking a state
+# What every load_state_dict calls before it assigns anything: a ValueError of one line
+# naming the entry (``where``, a "/" path as in the .npz) and what it should be.
+
+def join_key(where, key):
+    return f"{where}/{key}" if where else str(key)
+
+
+def check_parts(state, checks, where=""):
+    """``checks[key](state[key], path)`` for each key of ``checks``: ``ValueError`` if
+    ``state`` is not a dict or lacks one."""
+    if not isinstance(state, dict):
+        raise ValueError(f"{where or 'the state'} is a {type(state).__name__}, expected a "
+                         f"dict of {', '.join(checks)}")
+    for key, check in checks.items():
+        if key not in state:
+            raise ValueError(f"{join_key(where, key)} is missing from the state")
+        check(state[key], join_key(where, key))
+
+
+def check_array(value, where, shape, kinds="fiu", finite=False):
+    """``value`` as an array: ``ValueError`` unless its dtype kind is in ``kinds`` and its
+    shape is ``shape`` (a None entry: any length)."""
+    try:
+        arr = np.asarray(value)
+    except ValueError:
+        raise ValueError(f"{where} is not an array") from None
+    if arr.dtype.kind not in kinds:
+        raise ValueError(f"{where} holds {arr.dtype}, expected numbers")
+    if arr.ndim != len(shape) or any(n is not None and a != n for a, n in zip(arr.shape, shape)):
+        want = str(tuple("n" if n is None else n for n in shape)).replace("'", "")
+        raise ValueError(f"{where} has shape {arr.shape}, expected {want}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{where} holds a NaN or infinite value")
+    return arr
+
+
+def check_int(value, where, low=0, high=None):
+    """``int(value)``: ``ValueError`` unless it is an integer in ``[low, high]``."""
+    arr = np.asarray(value)
+    if arr.shape != () or arr.dtype.kind not in "iu" or arr < low or (high is not None
+                                                                      and arr > high):
+        bound = f"in [{low}, {high}]" if high is not None else f">= {low}"
+        raise ValueError(f"{where} is {str(value)[:30]}, expected an integer {bound}")
+    return int(arr)
+
+
+def check_real(value, where, low=-np.inf, above=False):
+    """``float(value)``: ``ValueError`` unless it is a finite number ``>= low`` (``> low``
+    with ``above``)."""
+    arr = np.asarray(value)
+    if (arr.shape != () or arr.dtype.kind not in "iuf" or not np.isfinite(arr)
+            or arr < low or (above and arr == low)):
+        bound = "" if low == -np.inf else f" {'>' if above else '>='} {low}"
+        raise ValueError(f"{where} is {str(value)[:30]}, expected a finite number{bound}")
+    return float(arr)
+
+
+def check_flag(value, where):
+    """``ValueError`` unless ``value`` is true or false."""
+    if np.asarray(value).shape != () or np.asarray(value).dtype.kind != "b":
+        raise ValueError(f"{where} is {str(value)[:30]}, expected true or false")
+
+
+def check_rng(bit_generator, state, where):
+    """``ValueError`` unless ``state`` can be the state of a ``bit_generator`` like this one."""
+    try:
+        type(bit_generator)().state = state
+    except (ValueError, TypeError, KeyError) as e:
+        raise ValueError(f"{where} is not a {type(bit_generator).__name__} state "
+                         f"({type(e).__name__}: {' '.join(str(e).split())[:60]})") from None

@@ -19,6 +19,23 @@ Rows are appended and flushed as the run goes; ``RunWriter(..., resume_step=S)``
 row written after the checkpoint at step ``S`` (a run killed between two checkpoints), so a
 resumed run's files read as if it had never stopped. Every other module reads and writes
 these files through the functions here.
+
+Reading. Every reader (``read_config``, ``read_table``/``load_csv``, ``load_checkpoint``,
+``best_so_far``, ``checkpoint_step``, ``run_state``, ``read_invocations``; ``check_run``
+reads them all) raises ``DamagedRunFile``, a ``NotARunDirectory`` and so a ``ValueError``,
+whose message is one line naming the file and what is wrong, for a file that is there but
+is not what is written here: a ``.npz`` that is empty, truncated, not an archive or lacks
+``actor`` and its step; a ``config.json`` that is not a JSON object or has a setting of the
+wrong type or value (``run_checks.CONFIG_FIELDS``); a CSV whose header is not the one the
+run's ``config.json`` gives, or with a row of the wrong length, a cell that is not a number
+or empty, a missing step or a step lower than the row before. Readers never write. They
+tolerate one thing: a last line without its newline (a row being written, or torn by a
+kill) in a CSV or ``invocations.jsonl`` is left out. A missing file is ``NotARunDirectory``
+(config, checkpoint) or None (a CSV, ``best.npz``). The shapes inside a checkpoint are
+checked by the agent's ``load_state_dict`` before it assigns anything.
+
+A *summary* (``run_summary``, ``docs/data``) is in this format, already smoothed: CSVs and a
+``config.json`` without ``out`` (``is_summary``), no checkpoint.
 """
 import csv
 import json
@@ -26,15 +43,14 @@ import os
 
 import numpy as np
 
-from .nn import load_state, read_state_entry, save_state
+from .nn import load_state, save_state
+from .run_checks import (NEEDS, NPZ_ERRORS, RUN_KEYS, DamagedRunFile, NotARunDirectory,  # noqa: F401
+                         check_config, check_state_file, load_csv, parse_config, read_bytes,
+                         read_text)
 
 CONFIG, CHECKPOINT, BEST = "config.json", "checkpoint.npz", "best.npz"
 METRICS, WEIGHTS, LOSSES, RANGES = "metrics.csv", "weights.csv", "losses.csv", "ranges.csv"
 INVOCATIONS = "invocations.jsonl"
-
-
-class NotARunDirectory(ValueError):
-    """A path that lacks a file every run directory has."""
 
 
 # --------------------------------------------------------------------------- writing
@@ -145,32 +161,53 @@ class RunWriter:
 
 # --------------------------------------------------------------------------- reading
 
-def load_csv(path):
-    """A CSV written by ``RunWriter`` as a dict of float columns (empty cells are NaN)."""
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    header, body = rows[0], rows[1:]
-    cols = {h: np.full(len(body), np.nan) for h in header}
-    for j, row in enumerate(body):
-        for h, cell in zip(header, row):
-            if cell != "":
-                cols[h][j] = float(cell)
-    return cols
+def table_columns(config, name):
+    """``(columns, required)`` of the CSV ``name`` of a run with ``config``: its exact header
+    where the config settles it (None where not), and columns it must hold (``losses.csv``:
+    the agent's losses; a summary adds columns)."""
+    rewards = config.get("reward_names")
+    trained = config.get("train_reward_names") or rewards
+    if name == METRICS and rewards is not None:
+        key = config.get("success_key")
+        return (["step", "original_return", *[f"return_{n}" for n in rewards], "length",
+                 *([key] if key else [])], ())
+    if name == WEIGHTS and trained is not None:
+        return ["step", *[f"lambda_{n}" for n in trained]], ()
+    if name == RANGES and trained is not None:
+        return ["step", *[f"rmin_{n}" for n in trained], *[f"rmax_{n}" for n in trained]], ()
+    if name == LOSSES and config.get("algo") in ("ppo", "ddpg"):
+        from .ddpg import DDPG
+        from .ppo import PPO
+        return None, {"ppo": PPO, "ddpg": DDPG}[config["algo"]].loss_names
+    return None, ()
 
 
-def read_table(run_dir, name):
-    """``metrics.csv``, ``weights.csv`` or ``losses.csv`` of a run; None if it has none."""
+def read_table(run_dir, name, required=(), config=None):
+    """A CSV of a run (``metrics.csv``, ``weights.csv``, ``losses.csv``, ``ranges.csv``),
+    its header checked against ``config`` (default: the run's ``config.json``, if it has
+    one) and holding ``required``; None if the run has no such file."""
     path = os.path.join(run_dir, name)
-    return load_csv(path) if os.path.isfile(path) else None
+    if not os.path.isfile(path):
+        return None
+    if config is None and os.path.isfile(os.path.join(run_dir, CONFIG)):
+        config = read_config(run_dir)
+    columns, needed = table_columns(config or {}, name)
+    return load_csv(path, columns, tuple(needed) + tuple(required))
 
 
-def read_config(run_dir):
-    """The ``config.json`` of a run directory; ``NotARunDirectory`` if there is none."""
+def is_summary(config):
+    """Whether a ``config.json`` is a summary's (``run_summary`` drops the run's ``out``)."""
+    return "out" not in config
+
+
+def read_config(run_dir, required=()):
+    """The ``config.json`` of a run directory: ``NotARunDirectory`` if there is none,
+    ``DamagedRunFile`` unless it is a JSON object whose settings are valid
+    (``run_checks.check_config``) and has the ``required`` ones (``RUN_KEYS``: all a run has)."""
     path = os.path.join(run_dir, CONFIG)
     if not os.path.isfile(path):
         raise NotARunDirectory(f"{run_dir!r} has no {CONFIG} (is it a run directory?)")
-    with open(path) as f:
-        return json.load(f)
+    return parse_config(path, required)
 
 
 # --------------------------------------------------------------------------- checkpoints
@@ -188,15 +225,39 @@ def save_checkpoint(run_dir, state):
     save_state(checkpoint_path(run_dir), state)
 
 
-def load_checkpoint(run_dir, which="final"):
-    """The final checkpoint (``checkpoint.npz``) or, ``which="best"``, ``best.npz``."""
+def _read_npz(path, keys=None, needs=None):
+    """The top-level ``keys`` (all: None) of a file ``nn.save_state`` wrote, checked to hold
+    ``needs`` (default: all ``run_checks.NEEDS`` says it holds); ``DamagedRunFile`` for any
+    other file."""
+    needs = NEEDS[os.path.basename(path)] if needs is None else needs
+    magic = read_bytes(path, 4)
+    if not magic:
+        raise DamagedRunFile(path, "is empty, expected a .npz archive (nn.save_state)")
+    if magic != b"PK\x03\x04":
+        raise DamagedRunFile(path, f"is not a .npz archive (nn.save_state); it starts with "
+                                   f"{magic!r}")
+    try:
+        state = load_state(path, None if keys is None else {*keys, *needs})
+    except NPZ_ERRORS as e:
+        raise DamagedRunFile(path, f"cannot be read as a .npz of nn.save_state "
+                                   f"(truncated or foreign? {type(e).__name__}: {e})")
+    check_state_file(path, state, needs)
+    return state
+
+
+def load_checkpoint(run_dir, which="final", only=None):
+    """The final checkpoint (``checkpoint.npz``) or, ``which="best"``, ``best.npz``; with
+    ``only`` (top-level keys, e.g. ``["actor"]``) just those and the counters, without
+    reading the rest (a DDPG checkpoint holds its replay buffer). ``NotARunDirectory`` if
+    the file is missing, ``DamagedRunFile`` unless ``nn.save_state`` wrote it with an
+    ``actor`` and its step (checked here; the shapes are the agent's ``load_state_dict``'s)."""
     name = {"final": CHECKPOINT, "best": BEST}[which]
     path = os.path.join(run_dir, name)
     if not os.path.isfile(path):
         why = ("(the run has not yet had 100 episodes)" if which == "best"
                else "(is it a run directory?)")
         raise NotARunDirectory(f"{run_dir!r} has no {name} {why}")
-    return load_state(path)
+    return _read_npz(path, only)
 
 
 def best_so_far(run_dir):
@@ -204,12 +265,13 @@ def best_so_far(run_dir):
     path = os.path.join(run_dir, BEST)
     if not os.path.isfile(path):
         return None
-    return float(read_state_entry(path, "mean_return")), int(read_state_entry(path, "step"))
+    state = _read_npz(path, (), {"step": "int", "mean_return": "number"})
+    return float(state["mean_return"]), int(state["step"])
 
 
 def checkpoint_step(run_dir):
     """The ``global_step`` of a run's checkpoint, read without loading the rest."""
-    return int(read_state_entry(checkpoint_path(run_dir), "global_step"))
+    return int(_read_npz(checkpoint_path(run_dir), (), {"global_step": "int"})["global_step"])
 
 
 def run_state(run_dir):
@@ -224,9 +286,23 @@ def run_state(run_dir):
         return ("broken" if has_config else "fresh"), None, None
     if not has_config:
         raise ValueError(f"{run_dir} has a checkpoint but no {CONFIG}; move it away by hand")
-    total = int(read_config(run_dir)["total_steps"])
+    total = read_config(run_dir, required=("total_steps",))["total_steps"]
     step = checkpoint_step(run_dir)
     return ("finished" if step >= total else "interrupted"), step, total
+
+
+def check_run(run_dir, config=None):
+    """Read every file of a run directory as its reader does (``config.json``, the CSVs,
+    ``checkpoint.npz``, ``best.npz``, ``invocations.jsonl``): ``DamagedRunFile`` at the first
+    that is damaged or foreign. The agent's ``load_state_dict`` checks the shapes."""
+    config = read_config(run_dir, RUN_KEYS) if config is None else config
+    for name in (METRICS, WEIGHTS, LOSSES, RANGES):
+        read_table(run_dir, name, config=config)
+    if has_checkpoint(run_dir):
+        load_checkpoint(run_dir)
+    best_so_far(run_dir)
+    read_invocations(run_dir)
+    return config
 
 
 # --------------------------------------------------------------------------- invocations
@@ -238,9 +314,21 @@ def append_invocation(run_dir, record):
 
 
 def read_invocations(run_dir):
-    """The records ``append_invocation`` wrote (oldest first)."""
+    """The records ``append_invocation`` wrote (oldest first); a last line without its
+    newline is left out, and ``DamagedRunFile`` for a line that is not a JSON object."""
     path = os.path.join(run_dir, INVOCATIONS)
     if not os.path.isfile(path):
         return []
-    with open(path) as f:
-        return [json.loads(line) for line in f if line.strip()]
+    records = []
+    for n, line in enumerate(read_text(path, complete_lines=True).split("\n"), 1):
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError as e:
+            raise DamagedRunFile(path, f"line {n} is not JSON ({e.msg})")
+        if not isinstance(record, dict):
+            raise DamagedRunFile(path, f"line {n} holds a JSON {type(record).__name__}, "
+                                       "expected an object (one process's record)")
+        records.append(record)
+    return records
