@@ -12,6 +12,8 @@ Shapes: ``T`` steps per rollout, ``K`` environments, ``N`` reward components.
 """
 import numpy as np
 
+from .nn import check_array, check_int, check_parts
+
 
 def gae(rewards, values, terminated, truncated, valid, gamma, gae_lambda):
     """Generalised advantage estimates per reward component (the ``A_i`` of Eq. 4.12).
@@ -148,16 +150,19 @@ class ReplayBuffer:
         state.update(ptr=self.ptr, size=self.size)
         return state
 
-    def load_state_dict(self, state):
+    def check_state_dict(self, state, where=""):
+        """``ValueError`` (one line) unless ``state`` is a state of this buffer (at most
+        ``capacity`` rows, each field of its shape); changes nothing."""
+        check_parts(state, {"size": lambda v, w: check_int(v, w, 0, self.capacity),
+                            "ptr": lambda v, w: check_int(v, w, 0, self.capacity - 1)}, where)
         n = int(state["size"])
-        if n > self.capacity:
-            raise ValueError(f"the saved buffer holds {n} rows, more than the capacity "
-                             f"{self.capacity}")
+        check_parts(state, {name: lambda v, w, s=getattr(self, name).shape[1:]:
+                            check_array(v, w, (n, *s), kinds="fiub") for name in self.FIELDS},
+                    where)
+
+    def load_state_dict(self, state):
+        self.check_state_dict(state)  # every field before loading any
+        n = int(state["size"])
         for name in self.FIELDS:
-            value = np.asarray(state[name])
-            store = getattr(self, name)
-            if value.shape != (n,) + store.shape[1:]:
-                raise ValueError(f"saved {name} has shape {value.shape}, "
-                                 f"expected {(n,) + store.shape[1:]}")
-            store[:n] = value
+            getattr(self, name)[:n] = np.asarray(state[name])
         self.ptr, self.size = int(state["ptr"]), n

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .buffers import ReplayBuffer
-from .nn import MLP, SQRT2, soft_update
+from .nn import MLP, SQRT2, check_int, check_parts, check_rng, soft_update
 from .noise import OrnsteinUhlenbeckNoise, SigmaSchedule
 from .optim import Adam, clip_grad_norm
 from .agent import Agent, AgentConfig
@@ -405,8 +405,29 @@ class DDPG(Agent):
             state["replay"] = self.replay.state_dict()
         return state
 
+    def check_state_dict(self, state):
+        """``ValueError`` (one line, naming the entry) unless ``state`` is a ``state_dict`` of
+        this agent: every part there, every array of its shape, its seed this agent's.
+        Changes nothing."""
+        parts = {name: getattr(self, name).check_state_dict for name in (
+            "actor", "critic", "actor_target", "critic_target", "actor_opt", "critic_opt",
+            "noise", "weighting")}
+        parts.update(global_step=check_int, counters=self._check_counters,
+                     replay_rng=lambda v, w: check_rng(self.replay_rng.bit_generator, v, w))
+        if isinstance(state, dict) and "replay" in state:  # optional: checkpoint_replay
+            parts["replay"] = self.replay.check_state_dict
+        check_parts(state, parts)
+
+    def _check_counters(self, counters, where):
+        check_parts(counters, {"n_updates": check_int, "update_credit": check_int}, where)
+        if "seed" in counters and check_int(counters["seed"], f"{where}/seed",
+                                            -2**63) != self.seed:
+            raise ValueError(f"{where}/seed is {counters['seed']}, this agent's is "
+                             f"{self.seed}: the checkpoint of another run")
+
     def load_state_dict(self, state):
-        """Restore what ``state_dict`` saved.
+        """Restore what ``state_dict`` saved, after ``check_state_dict`` (a wrong checkpoint
+        changes nothing).
 
         An environment's internal state is not part of the checkpoint, so the partial
         episodes are dropped and the envs are reset on the next ``iterate`` with a seed
@@ -414,6 +435,7 @@ class DDPG(Agent):
         replay buffer the buffer starts empty and learning waits for ``learning_starts``
         new transitions.
         """
+        self.check_state_dict(state)
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.actor_target.load_state_dict(state["actor_target"])

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .nn import check_array, check_parts, check_real, check_rng
+
 
 class OrnsteinUhlenbeckNoise:
     """``K x A`` independent Ornstein-Uhlenbeck processes, stepped together.
@@ -72,11 +74,16 @@ class OrnsteinUhlenbeckNoise:
         return {"x": self.x.copy(), "sigma": self.sigma,
                 "rng": self.rng.bit_generator.state}
 
+    def check_state_dict(self, state, where=""):
+        """``ValueError`` (one line) unless ``state`` is a state of this process; changes
+        nothing."""
+        check_parts(state, {"x": lambda v, w: check_array(v, w, self.shape, finite=True),
+                            "sigma": lambda v, w: check_real(v, w, 0.0),
+                            "rng": lambda v, w: check_rng(self.rng.bit_generator, v, w)}, where)
+
     def load_state_dict(self, state):
-        x = np.asarray(state["x"], dtype=np.float64)
-        if x.shape != self.shape:
-            raise ValueError(f"noise state has shape {x.shape}, expected {self.shape}")
-        self.x[...] = x
+        self.check_state_dict(state)
+        self.x[...] = np.asarray(state["x"], dtype=np.float64)
         self.sigma = float(state["sigma"])
         self.rng.bit_generator.state = state["rng"]
 

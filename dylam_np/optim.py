@@ -1,6 +1,8 @@
 """Adam and gradient clipping by global norm, over lists of parameter arrays."""
 import numpy as np
 
+from .nn import check_array, check_int, check_parts, check_real
+
 
 class Adam:
     """Adam (Kingma and Ba, 2015) with bias correction, updating arrays in place.
@@ -54,13 +56,17 @@ class Adam:
                 "m": {str(i): m.copy() for i, m in enumerate(self.m)},
                 "v": {str(i): v.copy() for i, v in enumerate(self.v)}}
 
+    def check_state_dict(self, state, where=""):
+        """``ValueError`` (one line) unless ``state`` is an Adam state for these parameters;
+        changes nothing."""
+        moments = {str(i): (lambda v, w, p=p: check_array(v, w, p.shape))
+                   for i, p in enumerate(self.params)}
+        check_parts(state, {"t": check_int, "lr": lambda v, w: check_real(v, w, 0.0, above=True),
+                            "m": lambda v, w: check_parts(v, moments, w),
+                            "v": lambda v, w: check_parts(v, moments, w)}, where)
+
     def load_state_dict(self, state):
-        for key in ("m", "v"):  # check every array before loading any
-            for i, p in enumerate(self.params):
-                shape = np.shape(state[key][str(i)])
-                if shape != p.shape:
-                    raise ValueError(f"Adam state {key}[{i}] has shape {shape}, "
-                                     f"the parameter has {p.shape}")
+        self.check_state_dict(state)  # every array before loading any
         self.t, self.lr = int(state["t"]), float(state["lr"])
         for i, (m, v) in enumerate(zip(self.m, self.v)):
             m[...] = state["m"][str(i)]

@@ -33,7 +33,7 @@ import numpy as np
 
 from .buffers import RolloutBuffer, gae
 from .distributions import Categorical, NonFiniteLogits, sample_actions
-from .nn import MLP, SQRT2, flatten_params
+from .nn import MLP, SQRT2, check_int, check_parts, check_rng, flatten_params
 from .optim import Adam, clip_grad_norm
 from .agent import Agent, AgentConfig
 
@@ -414,10 +414,23 @@ class PPO(Agent):
             "iteration": self.iteration,
         }
 
+    def check_state_dict(self, state):
+        """``ValueError`` (one line, naming the entry) unless ``state`` is a ``state_dict`` of
+        this agent: every part there, every array of its shape. Changes nothing."""
+        check_parts(state, {
+            "actor": self.actor.check_state_dict, "critic": self.critic.check_state_dict,
+            "optimizer": self.optimizer.check_state_dict,
+            "weighting": self.weighting.check_state_dict,
+            "act_rng": lambda v, w: check_rng(self.act_rng.bit_generator, v, w),
+            "batch_rng": lambda v, w: check_rng(self.batch_rng.bit_generator, v, w),
+            "global_step": check_int, "iteration": check_int})
+
     def load_state_dict(self, state):
-        """Restore networks, optimiser, weights and RNGs. The environments cannot be
-        restored mid-episode (Box2D state is not serialisable), so they are reset with a
-        seed derived from the run's seed and the restored step."""
+        """Restore networks, optimiser, weights and RNGs, after ``check_state_dict`` (a
+        wrong checkpoint changes nothing). The environments cannot be restored mid-episode
+        (Box2D state is not serialisable), so they are reset with a seed derived from the
+        run's seed and the restored step."""
+        self.check_state_dict(state)
         self.actor.load_state_dict(state["actor"])
         self.critic.load_state_dict(state["critic"])
         self.optimizer.load_state_dict(state["optimizer"])

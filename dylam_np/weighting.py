@@ -29,6 +29,8 @@ from collections import deque
 
 import numpy as np
 
+from .nn import check_array, check_flag, check_int, check_parts
+
 
 def _vector(name, value, n=None):
     arr = np.array(value, dtype=np.float64)  # a copy: callers may reuse their array
@@ -39,6 +41,11 @@ def _vector(name, value, n=None):
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite, got {value!r}")
     return arr
+
+
+def _finite_vector(n):
+    """A check of a state entry (``nn.check_parts``): ``n`` finite numbers."""
+    return lambda value, where: check_array(value, where, (n,), finite=True)
 
 
 def smooth_returns(r_bar_prev, r_t, tau):
@@ -86,7 +93,12 @@ class StaticWeights:
     def state_dict(self):
         return {"weights": self.weights.copy()}
 
+    def check_state_dict(self, state, where=""):
+        """``ValueError`` (one line) unless ``state`` holds ``n`` finite weights."""
+        check_parts(state, {"weights": _finite_vector(self.n)}, where)
+
     def load_state_dict(self, state):
+        self.check_state_dict(state)
         self.weights = _vector("weights", state["weights"], self.n)
 
 
@@ -170,7 +182,20 @@ class DyLam:
             "weights": self.weights.copy(),
         }
 
+    def check_state_dict(self, state, where=""):
+        """``ValueError`` (one line) unless ``state`` is a state of this DyLam (its queue at
+        most ``queue_len`` episodes of ``n`` components); changes nothing."""
+        check_parts(state, {"queue": lambda v, w: self._rows_check(v, w, self.queue_len),
+                            "r_bar": lambda v, w: check_array(v, w, (self.n,)),
+                            "weights": _finite_vector(self.n)}, where)
+
+    def _rows_check(self, value, where, most):
+        rows = check_array(value, where, (None, self.n), finite=True)
+        if len(rows) > most:
+            raise ValueError(f"{where} holds {len(rows)} episodes, more than {most}")
+
     def load_state_dict(self, state):
+        self.check_state_dict(state)  # every entry (a subclass's too) before loading any
         self.queue = deque((np.array(q, dtype=np.float64) for q in state["queue"]),
                            maxlen=self.queue_len)
         r_bar = np.asarray(state["r_bar"], dtype=np.float64)
@@ -255,8 +280,15 @@ class AutoRangeDyLam(DyLam):
                      settled=bool(self.settled))
         return state
 
+    def check_state_dict(self, state, where=""):
+        super().check_state_dict(state, where)
+        vector = _finite_vector(self.n)
+        check_parts(state, {"r_min": vector, "r_max": vector, "probe_sum": vector,
+                            "recent": lambda v, w: self._rows_check(v, w, self.window),
+                            "seen": check_int, "settled": check_flag}, where)
+
     def load_state_dict(self, state):
-        super().load_state_dict(state)
+        super().load_state_dict(state)  # which checks all of it first
         self.r_min = np.asarray(state["r_min"], dtype=np.float64).copy()
         self.r_max = np.asarray(state["r_max"], dtype=np.float64).copy()
         self.recent = deque((np.array(r, dtype=np.float64) for r in state["recent"]),
