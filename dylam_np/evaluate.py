@@ -12,38 +12,102 @@ policy PPO trained: on Lunar Lander the two differ sharply, because the lander o
 as "at rest" once Box2D lets its body sleep, and an argmax policy that keeps one engine
 firing near the ground hovers until the time limit (see docs/errata.md). ``--policy``
 picks one of them; ``--checkpoint best`` evaluates ``best.npz`` (the policy when the
-100-episode mean return was at its best) instead of the final checkpoint; ``--gif FILE`` saves one episode of the first policy evaluated as an
-animation with matplotlib's Pillow writer.
+100-episode mean return was at its best) instead of the final checkpoint; ``--gif FILE``
+saves one episode of the first policy evaluated as an animation with matplotlib's Pillow
+writer.
+
+Before any episode is played, every file it reads is checked (``config.json``, the
+checkpoint and the actor's shapes, ``--gif``'s directory): a damaged or foreign one is one
+line on stderr and exit code 2, and nothing is written.
 """
+import os
 import sys
 
 import numpy as np
 
-from .config import ArgumentParser, UsageError, build_agent, load_run_config, positive_int, report
-from .run_dir import NotARunDirectory, load_checkpoint
+from .config import (ArgumentParser, UsageError, algo_config, build_agent, make_weighting,
+                     positive_int, probe_env, report)
+from .run_dir import (BEST, CHECKPOINT, CONFIG, RUN_KEYS, NotARunDirectory, load_checkpoint,
+                      read_config)
+
+
+def load_config(run_dir):
+    """The run's ``config.json``, checked to hold every setting of a run, an environment
+    that can be made and whose reward and action space are the run's, and values its
+    weighting and algorithm accept; ``UsageError`` naming the file otherwise."""
+    try:
+        config = read_config(run_dir, RUN_KEYS)
+    except NotARunDirectory as e:  # DamagedRunFile too
+        raise UsageError(str(e))
+    path = os.path.join(run_dir, CONFIG)
+    try:
+        probe = probe_env(config["env"])
+    except UsageError as e:
+        raise UsageError(f"{path}: setting 'env': {e}")
+    n, names = probe["reward_dim"] or 1, config["reward_names"]
+    kind = "discrete" if probe["discrete"] else "continuous" if probe["continuous"] else "other"
+    if len(names) != n or {"discrete": "ppo", "continuous": "ddpg"}.get(kind) != config["algo"]:
+        raise UsageError(f"{path}: a {config['algo']} run with {len(names)} reward components, "
+                         f"but {config['env']!r} has {n} and a {kind} action space")
+    try:
+        make_weighting(config)
+    except ValueError as e:
+        raise UsageError(f"{path}: weighting {config['weighting']!r}: {e}")
+    try:
+        algo_config(config["algo"], saved=config["algo_config"])
+    except UsageError as e:
+        raise UsageError(f"{path}: setting 'algo_config': {e}")
+    return config
 
 
 def load_policy(run_dir, checkpoint="final"):
     """The run's configuration and the agent (``agent.act(obs, greedy)`` is the policy) with
-    the actor of the final checkpoint or of ``best.npz`` (``checkpoint="best"``)."""
-    config = load_run_config(run_dir)
+    the actor of the final checkpoint or of ``best.npz`` (``checkpoint="best"``); every
+    file checked first (``UsageError`` naming the file)."""
+    config = load_config(run_dir)
+    path = os.path.join(run_dir, {"final": CHECKPOINT, "best": BEST}[checkpoint])
     try:
-        state = load_checkpoint(run_dir, checkpoint)
-    except NotARunDirectory as e:
+        state = load_checkpoint(run_dir, checkpoint, only=("actor",))
+    except NotARunDirectory as e:  # DamagedRunFile too
         raise UsageError(str(e))
     # one env is enough to build the networks; only the actor is loaded, because the rest
     # of a checkpoint (OU noise, replay) is shaped for the training envs
     agent = build_agent(config, num_envs=1)
     agent.envs.close()
+    try:
+        agent.actor.check_state_dict(state["actor"], "actor")
+    except ValueError as e:
+        raise UsageError(f"{path}: {e} (the checkpoint of another run or environment?)")
     agent.actor.load_state_dict(state["actor"])
     return config, agent
 
 
-def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoint="final"):
-    """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate."""
+def check_gif_path(path):
+    """``UsageError`` unless an animated GIF can be written at ``path``: a name ending in
+    .gif, not a directory, in a directory that exists and can be written."""
+    where = os.path.dirname(path) or "."
+    if not path.lower().endswith(".gif"):
+        why = "must be a file name ending in .gif"
+    elif os.path.isdir(path):
+        why = "is a directory; give a file name ending in .gif"
+    elif not os.path.isdir(where):
+        why = f"is in {where!r}, which is " + ("not a directory" if os.path.exists(where)
+                                               else "missing")
+    elif not os.access(where, os.W_OK | os.X_OK) or (os.path.exists(path)
+                                                     and not os.access(path, os.W_OK)):
+        why = "cannot be written (permission denied)"
+    else:
+        return path
+    raise UsageError(f"--gif {path!r} {why}")
+
+
+def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoint="final",
+             loaded=None):
+    """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate.
+    ``loaded``: what ``load_policy`` returned (default: load it here)."""
     import gymnasium as gym
     import envs  # noqa: F401
-    config, agent = load_policy(run_dir, checkpoint)
+    config, agent = loaded or load_policy(run_dir, checkpoint)
     policy = lambda obs: agent.act(obs, greedy=greedy)  # noqa: E731
     env = gym.make(config["env"])
     key = config.get("success_key")
@@ -114,15 +178,19 @@ def main(argv=None):
                         "100-episode mean during training")
     try:
         args = p.parse_args(argv)
-        algo = load_run_config(args.run_dir).get("algo")
+        if args.gif:  # before any episode is played
+            check_gif_path(args.gif)
+        loaded = load_policy(args.run_dir, args.checkpoint)  # every file checked: one line
+        algo = loaded[0]["algo"]
         modes = {"greedy": [True], "sampled": [False], "both": [True, False]}[args.policy]
         if algo == "ddpg":
             if args.policy == "sampled":
                 raise UsageError("--policy sampled needs a discrete (PPO) policy; DDPG's "
                                  "policy is deterministic")
             modes = [True]
+        # one agent for both policies: the greedy one draws no random numbers
         results = [evaluate(args.run_dir, args.episodes, args.seed, args.gif if k == 0 else None,
-                            greedy, args.checkpoint) for k, greedy in enumerate(modes)]
+                            greedy, args.checkpoint, loaded) for k, greedy in enumerate(modes)]
     except UsageError as e:
         return report(p.prog, e)
     for result in results:
