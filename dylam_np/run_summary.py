@@ -17,6 +17,11 @@ directory of the same name under ``--out`` holding
 
 in the format of a run directory, so ``run_dir.load_csv`` reads it and the plotting code of
 ``plots.py`` draws it (already smoothed: with ``window=1``).
+
+Every run is read and checked, and every summary made, before anything is written: a
+damaged file, a summary given as a run (its config.json has no ``out``), two runs of the
+same name (their summaries would be one directory), or an ``--out`` that would write over
+a run directory, is one line on stderr with exit code 2, and nothing is written.
 """
 import os
 import sys
@@ -25,18 +30,17 @@ import numpy as np
 
 from .config import ArgumentParser, UsageError, positive_int, report
 from .plots import curve_on_grid, rolling_std_on_grid
-from .run_dir import CONFIG, LOSSES, METRICS, WEIGHTS, config_text, read_config, read_table
+from .run_dir import (CHECKPOINT, CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory,
+                      config_text, is_summary, read_config, read_table)
 
 POLICY_LOSSES = ("actor_loss", "policy_loss")
 
 
-def _write(path, columns):
+def _csv_text(columns):
     names = list(columns)
     rows = np.column_stack([columns[n] for n in names])
-    with open(path, "w") as f:
-        f.write(",".join(names) + "\n")
-        for row in rows:
-            f.write(",".join("" if np.isnan(x) else f"{x:.7g}" for x in row) + "\n")
+    return "".join([",".join(names) + "\n"] + [
+        ",".join("" if np.isnan(x) else f"{x:.7g}" for x in row) + "\n" for row in rows])
 
 
 def _grid(steps, points):
@@ -76,19 +80,66 @@ def summarise_losses(lo, points, loss_window):
     return out
 
 
+def summarise(run_dir, points=200, window=100, loss_window=50):
+    """The files of the summary of ``run_dir``, ``{name: text}`` (see the module docstring),
+    from files read and checked by ``run_dir`` (``DamagedRunFile``); writes nothing."""
+    config = read_config(run_dir)
+    if is_summary(config):
+        raise UsageError(f"{os.path.join(run_dir, CONFIG)} has no 'out': {run_dir!r} is a "
+                         "summary (already smoothed), not a run directory")
+    files = {CONFIG: config_text({k: v for k, v in config.items() if k != "out"})}
+    for name, summarise_table in (
+            (METRICS, lambda t: summarise_metrics(t, points, window)),
+            (WEIGHTS, lambda t: summarise_weights(t, points)),
+            (LOSSES, lambda t: summarise_losses(t, points, loss_window))):
+        table = read_table(run_dir, name, config=config)
+        if table is not None and table["step"].size:
+            files[name] = _csv_text(summarise_table(table))
+    return files
+
+
+def write_summary(out_dir, files):
+    """Write ``summarise``'s files into ``out_dir``; a table this summary has not (a run
+    without rows) is removed if an earlier summary left one there."""
+    os.makedirs(out_dir, exist_ok=True)
+    for name in (CONFIG, METRICS, WEIGHTS, LOSSES):
+        path = os.path.join(out_dir, name)
+        if name in files:
+            with open(path, "w") as f:
+                f.write(files[name])
+        elif os.path.isfile(path):
+            os.remove(path)
+    return out_dir
+
+
 def summarise_run(run_dir, out_dir, points=200, window=100, loss_window=50):
     """Write the summary of ``run_dir`` into ``out_dir`` (see the module docstring)."""
-    os.makedirs(out_dir, exist_ok=True)
-    config = {k: v for k, v in read_config(run_dir).items() if k != "out"}
-    with open(os.path.join(out_dir, CONFIG), "w") as f:
-        f.write(config_text(config))
-    for name, summarise in ((METRICS, lambda t: summarise_metrics(t, points, window)),
-                            (WEIGHTS, lambda t: summarise_weights(t, points)),
-                            (LOSSES, lambda t: summarise_losses(t, points, loss_window))):
-        table = read_table(run_dir, name)
-        if table is not None and table["step"].size:
-            _write(os.path.join(out_dir, name), summarise(table))
-    return out_dir
+    return write_summary(out_dir, summarise(run_dir, points, window, loss_window))
+
+
+def targets(run_dirs, out):
+    """``[(run_dir, summary directory)]``; ``UsageError`` for a directory that is not a run,
+    two runs of one name, or a summary directory that is a run directory."""
+    by_name, pairs = {}, []
+    for d in run_dirs:
+        if not os.path.isfile(os.path.join(d, CONFIG)):
+            raise UsageError(f"{d!r} has no {CONFIG} (is it a run directory?)")
+        name = os.path.basename(os.path.normpath(d))
+        target = os.path.join(out, name)
+        if name in by_name:
+            raise UsageError(f"{by_name[name]!r} and {d!r} are both named {name!r}: their "
+                             f"summaries would be one directory, {target!r}; summarise them "
+                             "into different --out directories")
+        by_name[name] = d
+        if os.path.realpath(target) == os.path.realpath(d):
+            raise UsageError(f"--out {out!r} would write the summary of {d!r} over the run")
+        if os.path.isfile(os.path.join(target, CHECKPOINT)) or (
+                os.path.isfile(os.path.join(target, CONFIG)) and not is_summary(
+                    read_config(target))):
+            raise UsageError(f"{target!r} holds a run directory, not a summary; choose "
+                             "another --out")
+        pairs.append((d, target))
+    return pairs
 
 
 def main(argv=None):
@@ -102,14 +153,12 @@ def main(argv=None):
                    help="iterations of the policy loss's rolling standard deviation")
     try:
         args = p.parse_args(argv)
-        for d in args.run_dirs:
-            if not os.path.isfile(os.path.join(d, CONFIG)):
-                raise UsageError(f"{d!r} has no {CONFIG} (is it a run directory?)")
-    except UsageError as e:
+        summaries = [(d, target, summarise(d, args.points, args.window, args.loss_window))
+                     for d, target in targets(args.run_dirs, args.out)]
+    except (UsageError, NotARunDirectory) as e:  # DamagedRunFile too
         return report(p.prog, e)
-    for d in args.run_dirs:
-        out = summarise_run(d, os.path.join(args.out, os.path.basename(os.path.normpath(d))),
-                            args.points, args.window, args.loss_window)
+    for d, target, files in summaries:  # all read and checked: now write
+        out = write_summary(target, files)
         size = sum(os.path.getsize(os.path.join(out, f)) for f in os.listdir(out))
         print(f"{d} -> {out} ({size / 1024:.0f} kB)")
     return 0
