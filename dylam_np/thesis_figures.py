@@ -10,6 +10,14 @@ are merged) and draws every figure they allow, each curve the mean over seeds wi
 standard error shaded: Figs. 8-14 and 18 (the catalogue, with what each file shows, is in
 ``docs/experiments.md``). Prints the path of each figure written, a line for each one
 skipped, and for Fig. 18b the policy-loss variance with and without smoothing.
+
+Before anything is drawn, every run of an experiment a figure draws is checked
+(``check_runs``): its files must be readable, and its ``config.json`` must be a soccer run
+(``dylam/VSSStrat-v0``) of that experiment (``Experiment.conflicts_with``: weighting,
+weights, tau, the seed of its name), with the hyperparameters of the experiment's other
+seeds, and no seed may come twice (two copies of one run are not two seeds). A summary
+(``docs/data``: already smoothed) is not a run. Anything else is one line naming the runs,
+exit code 2, and nothing is written.
 """
 import os
 import re
@@ -18,14 +26,18 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from .config import ArgumentParser, UsageError, report
-from .experiments import COMPONENTS, GOAL_WINDOW
+from .config import PRESETS, ArgumentParser, UsageError, report
+from .experiments import COMPONENTS, GOAL_WINDOW, SWEEPS
 from .plots import (mean_and_stderr, plot_components, plot_groups, plot_weights_mean,
                     rolling_std, rolling_std_on_grid)
-from .run_dir import CONFIG, LOSSES, METRICS, read_table
+from .run_dir import (CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory, is_summary,
+                      read_config, read_table)
 
 RUN_DIR = re.compile(r"^(?P<experiment>.+)__(?P<seed>\d+)$")
 GOAL_LABEL = f"goal score (mean of last {GOAL_WINDOW} episodes)"
+#: Every experiment a figure draws, by name (the sweeps' experiments).
+EXPERIMENTS = {e.name: e for experiments in SWEEPS.values() for e in experiments}
+SOCCER_ENV = PRESETS["soccer"]["env"]
 
 
 def discover(sweep_dirs):
@@ -38,6 +50,58 @@ def discover(sweep_dirs):
             if m and os.path.isfile(os.path.join(path, CONFIG)):
                 runs.setdefault(m["experiment"], []).append((int(m["seed"]), path))
     return {e: [p for _, p in sorted(v)] for e, v in runs.items()}
+
+
+def _why_not(experiment, run_dir, config, first):
+    """Why the run ``run_dir`` (its ``config``) is not a seed of ``experiment`` beside the
+    experiment's ``first`` run (``(dir, config)`` or None), or None."""
+    if is_summary(config):
+        return "a summary, already smoothed; notebooks/ch5 draws docs/data with window=1"
+    if config["env"] != SOCCER_ENV:
+        return f"env {config['env']!r}, expected {SOCCER_ENV!r}"
+    seed = int(RUN_DIR.match(os.path.basename(run_dir))["seed"])
+    try:
+        why = experiment.conflicts_with(config, seed)
+    except ValueError:  # weights of another length than the experiment's
+        why = f"weights {config.get('weights')}, expected {list(experiment.weights)}"
+    if why or first is None:
+        return why
+    theirs, ours = first[1].get("algo_config") or {}, config.get("algo_config") or {}
+    differ = sorted(k for k in {*theirs, *ours} if theirs.get(k) != ours.get(k))
+    return f"{', '.join(differ[:3])} not those of {first[0]}" if differ else None
+
+
+def check_runs(runs):
+    """``UsageError`` (one line, naming them) unless every run of an experiment a figure
+    draws is readable, a soccer run of that experiment, of one seed each (see the module
+    docstring). Unknown experiments are left alone: no figure draws them."""
+    problems = []
+    for name, dirs in runs.items():
+        experiment, first, seeds = EXPERIMENTS.get(name), None, {}
+        if experiment is None:
+            continue
+        for d in dirs:
+            try:
+                config = read_config(d, ("env", "weighting", "seed"))
+                for source in (METRICS, WEIGHTS, LOSSES):
+                    read_table(d, source, config=config)
+            except NotARunDirectory as e:  # a DamagedRunFile: the file says what is wrong
+                raise UsageError(str(e))
+            seed = config["seed"]
+            why = _why_not(experiment, os.path.normpath(d), config, first)
+            if why is None and seed in seeds:
+                same = os.path.realpath(d) == os.path.realpath(seeds[seed])
+                why = (f"seed {seed} again, as {seeds[seed]}"
+                       + (", the same directory" if same else "") + ": one seed is not two")
+            if why:
+                problems.append(f"{d} ({why})")
+            else:
+                first = first or (d, config)
+                seeds[seed] = d
+    if problems:
+        more = f"; and {len(problems) - 5} more" if len(problems) > 5 else ""
+        raise UsageError(f"{len(problems)} run(s) that no figure draws: "
+                         + "; ".join(problems[:5]) + more)
 
 
 def with_rows(dirs, source):
@@ -237,9 +301,10 @@ def main(argv=None):
                 raise UsageError(f"{d!r} is not a directory")
         if args.loss_window < 2:
             raise UsageError(f"--loss-window must be at least 2, got {args.loss_window}")
+        runs = discover(args.sweep_dirs)
+        check_runs(runs)  # before anything is drawn or written
     except UsageError as e:
         return report(p.prog, e)
-    runs = discover(args.sweep_dirs)
     if not runs:
         print(f"no run directories <experiment>__<seed> in {', '.join(args.sweep_dirs)}")
         return 0

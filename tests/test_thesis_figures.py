@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from dylam_np import thesis_figures
-from dylam_np.experiments import COMPONENTS
+from dylam_np.experiments import COMPONENTS, SWEEPS
 from dylam_np.run_dir import RunWriter
 from tests.test_sweep import ROOT, run_sweep
 
@@ -36,6 +36,16 @@ def test_plot_on_a_tiny_real_sweep_draws_figs_13_and_14_and_skips_the_rest(tmp_p
                                "fig18a_smoothing_goal.png", "fig18b_smoothing_policy_loss.png"]
 
 
+def _config(experiment, seed, run_dir):
+    """The settings of ``config.json`` that say which experiment and seed a run is."""
+    e = {e.name: e for runs in SWEEPS.values() for e in runs}[experiment]
+    return {"env": "dylam/VSSStrat-v0", "algo": "ddpg", "weighting": e.weighting,
+            "weights": None if e.weights is None else list(e.weights),
+            "tau": 0.0 if e.tau is None else e.tau, "seed": seed, "out": run_dir,
+            "reward_names": list(COMPONENTS), "train_reward_names": list(COMPONENTS),
+            "success_key": "goal"}
+
+
 def _fake_runs(sweep_dir, experiments, seeds=(1, 2)):
     """Run directories as the sweep writes them, with known actor losses."""
     losses = {}
@@ -44,7 +54,7 @@ def _fake_runs(sweep_dir, experiments, seeds=(1, 2)):
         for seed in seeds:
             rng = np.random.default_rng(1000 * seed + len(exp))
             d = os.path.join(sweep_dir, f"{exp}__{seed}")
-            run = RunWriter(d, {"seed": seed}, COMPONENTS, names, success_key="goal")
+            run = RunWriter(d, _config(exp, seed, d), COMPONENTS, names, success_key="goal")
             for k in range(1, 150):
                 g = float(rng.choice([-1, 0, 1]))
                 run.log_episode({"step": 100 * k, "original_return": np.nan,
