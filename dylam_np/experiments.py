@@ -103,8 +103,10 @@ DEFAULT_OUT = {"soccer-grid": os.path.join("runs", "sweep_soccer_grid"),
 
 def summarise_run(run_dir, window=GOAL_WINDOW):
     """Goal score and Move return of a run: means over its last ``window`` episodes
-    (NaN without episodes), with the episode count and the last logged step."""
-    m = read_table(run_dir, METRICS)
+    (NaN without episodes), with the episode count and the last logged step.
+    ``run_dir.DamagedRunFile`` if its config.json or metrics.csv is damaged, or has no goal
+    or Move column (not a soccer run)."""
+    m = read_table(run_dir, METRICS, required=("goal", "return_Move"))
     if m is None:
         return {"goal": math.nan, "move": math.nan, "episodes": 0, "step": 0}
     n = m["step"].size

@@ -275,27 +275,31 @@ def _pm(mean, se, fmt="{:+.3f}"):
 
 
 def summary_table(jobs, window=GOAL_WINDOW):
-    """Lines of the final table: per experiment, mean over seeds +- standard error."""
+    """Lines of the final table: per experiment, mean over seeds +- standard error. A run
+    with a damaged file is left out of its row (its metrics) or of the finished count (its
+    checkpoint), and a line after the table names the file and what is wrong."""
     by_exp = {}
     for job in jobs:
         by_exp.setdefault(job.experiment.name, []).append(job)
     lines = [f"mean over seeds +- standard error; each seed: mean of its last {window} episodes",
              f"{'experiment':<15}{'finished':>9}{'episodes':>10}{'goal score':>20}"
              f"{'Move return':>20}"]
+    damaged = []
     for name, exp_jobs in by_exp.items():
-        rows = [summarise_run(j.run_dir, window) for j in exp_jobs]
-        done = 0
+        rows, done = [], 0
         for j in exp_jobs:
             try:
+                rows.append(summarise_run(j.run_dir, window))
                 state = run_state(j.run_dir)
-            except (OSError, ValueError, KeyError):
+            except (OSError, ValueError, KeyError) as e:  # run_dir.DamagedRunFile among them
+                damaged.append(f"{j.name:<15} left out: {e}")
                 continue
             done += state[0] == "finished" and state[1] >= j.total_steps
-        episodes = min(r["episodes"] for r in rows)
+        episodes = min((r["episodes"] for r in rows), default=0)
         lines.append(f"{name:<15}{f'{done}/{len(exp_jobs)}':>9}{episodes:>10}"
                      f"{_pm(*mean_stderr([r['goal'] for r in rows])):>20}"
                      f"{_pm(*mean_stderr([r['move'] for r in rows])):>20}")
-    return lines
+    return lines + damaged
 
 
 # --------------------------------------------------------------------------- command line
