@@ -10,7 +10,7 @@ import warnings
 
 import numpy as np
 
-from .run_dir import METRICS, WEIGHTS, load_csv
+from .run_dir import CONFIG, METRICS, WEIGHTS, load_csv, read_config
 
 
 def running_mean(x, window=100):
@@ -127,6 +127,21 @@ def rolling_std_on_grid(steps, values, grid, window):
                     np.interp(grid, steps[window - 1:], rolling_std(values, window)))
 
 
+def distinct_runs(dirs):
+    """``dirs``; ``ValueError`` (one line) if a directory, or a seed of their config.json,
+    comes twice: a group's curve is a mean over seeds, and two copies of a run are not two."""
+    seen = {}
+    for d in dirs:
+        seed = (read_config(d).get("seed") if os.path.isfile(os.path.join(d, CONFIG))
+                else None)
+        for key in (("the same run", os.path.realpath(d)), (f"seed {seed}", seed)):
+            if key[1] is not None and key in seen:
+                raise ValueError(f"{seen[key]!r} and {d!r} are {key[0]}: a group averages "
+                                 "distinct seeds")
+            seen[key] = d
+    return list(dirs)
+
+
 def mean_and_stderr(curves):
     """Mean over runs and standard error (std / sqrt(n), ddof=1), ignoring NaN."""
     curves = np.asarray(curves, dtype=np.float64)
@@ -148,7 +163,7 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
     fig, ax = _figure((6.5, 4))
     ax = ax[0, 0]
     for label, dirs in groups.items():
-        data = [load_csv(os.path.join(d, source)) for d in dirs]
+        data = [load_csv(os.path.join(d, source)) for d in distinct_runs(dirs)]
         data = [d for d in data if d["step"].size]
         if not data:
             continue
@@ -176,7 +191,7 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
 def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     """Each lambda_i over steps, mean over the runs with the standard error shaded
     (the thesis's Figs. 14 and 16)."""
-    data = [load_csv(os.path.join(d, WEIGHTS)) for d in dirs]
+    data = [load_csv(os.path.join(d, WEIGHTS)) for d in distinct_runs(dirs)]
     data = [d for d in data if d["step"].size]
     if not data:
         return None
@@ -201,7 +216,7 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
 def plot_components(dirs, out_path, window=100, title=None, grid_points=200, ylabel=None):
     """Every component's episode return (the ``return_<name>`` columns of metrics.csv),
     one panel each, mean over the runs with the standard error shaded (the thesis's Fig. 7)."""
-    data = [load_csv(os.path.join(d, METRICS)) for d in dirs]
+    data = [load_csv(os.path.join(d, METRICS)) for d in distinct_runs(dirs)]
     data = [d for d in data if d["step"].size]
     if not data:
         return None
