@@ -21,6 +21,11 @@ timing), the kernelspec is the plain ``python3`` one, and a notebook whose outpu
 this machine's paths (the repository root, the home or temporary directory, the Python
 prefix) is refused (``machine_paths``). Seeding is the notebooks' own job.
 
+Bad input (an unknown option or name, a timeout that is not a positive number of seconds, a
+notebook file that is not JSON or not a valid nbformat 4 notebook) is one line on stderr,
+``python notebooks/execute.py: error: ...``, with exit code 2; every named notebook is read
+and checked before any is run, so nothing is written.
+
 This script is the one place that knows how a notebook is executed; the test suite imports
 ``run``, ``code_sha256`` and ``machine_paths`` from it. It is not part of the ``dylam_np``
 package, which stays free of Jupyter.
@@ -28,10 +33,12 @@ package, which stays free of Jupyter.
 import argparse
 import hashlib
 import json
+import math
 import os
 import sys
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,6 +47,19 @@ KERNEL_NAME = "dylam-np-python"
 #: The kernelspec recorded in every notebook: the ordinary one a reader's Jupyter has.
 KERNELSPEC = {"display_name": "Python 3", "language": "python", "name": "python3"}
 METADATA_KEY = "dylam_np"
+PROG = "python notebooks/execute.py"
+
+
+class UsageError(SystemExit):
+    """Bad input: ``main`` prints it as one line with exit code 2. A ``SystemExit``, so a
+    caller of ``resolve`` outside ``main`` still stops with the message."""
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse, raising ``UsageError`` instead of printing usage and exiting."""
+
+    def error(self, message):
+        raise UsageError(message)
 
 
 def code_sha256(nb):
@@ -155,17 +175,49 @@ def resolve(names):
     chosen = []
     for name in names:
         path = Path(name)
-        if path.suffix == ".ipynb" and path.exists():
+        if path.suffix == ".ipynb" and path.is_file():
             matches = [path.resolve()]
+        elif path.suffix == ".ipynb" and len(path.parts) > 1:
+            raise UsageError(f"{name!r}: no such notebook file")
         else:
             stem = path.name.removesuffix(".ipynb")
             matches = [p for p in notebooks if p.stem == stem or p.stem.startswith(stem + "_")]
         if len(matches) != 1:
             known = ", ".join(p.stem for p in notebooks)
-            raise SystemExit(f"execute.py: {name!r} names {len(matches)} notebooks; "
-                             f"known: {known}")
-        chosen.append(matches[0])
+            raise UsageError(f"{name!r} names {len(matches)} notebooks; known: {known}")
+        if matches[0] not in chosen:
+            chosen.append(matches[0])
     return chosen
+
+
+def read_notebook(path):
+    """The nbformat 4 notebook at ``path``; ``UsageError`` naming the file and what is wrong
+    (not readable, not JSON, not a notebook nbformat can validate)."""
+    import nbformat
+
+    where = _relative(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise UsageError(f"{where}: cannot be read ({getattr(e, 'strerror', None) or e})")
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise UsageError(f"{where}: is not JSON ({e.msg} at line {e.lineno} column {e.colno}); "
+                         "restore it with git checkout")
+    if not isinstance(data, dict) or data.get("nbformat") != 4:
+        what = (f"nbformat {data.get('nbformat', '(none)')}" if isinstance(data, dict)
+                else f"a JSON {type(data).__name__}")
+        raise UsageError(f"{where}: is {what}, expected an nbformat 4 notebook")
+    try:
+        with warnings.catch_warnings():  # nbformat warns on what it would repair
+            warnings.simplefilter("ignore")
+            nbformat.validate(nbformat.from_dict(json.loads(text)))
+    except Exception as e:  # jsonschema's ValidationError, or whatever a broken cell raises
+        message = getattr(e, "message", None) or str(e)
+        raise UsageError(f"{where}: is not a valid notebook "
+                         f"({' '.join(str(message).split())[:120]})")
+    return nbformat.reads(text, as_version=4)
 
 
 def _relative(path):
@@ -184,22 +236,30 @@ def status(nb):
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
+        prog=PROG,
         description="Re-execute notebooks in place with their outputs (see the module docstring).")
     parser.add_argument("names", nargs="*", help="notebooks to run (default: all)")
     parser.add_argument("--check", action="store_true",
                         help="only report which notebooks are stale or unexecuted")
     parser.add_argument("--timeout", type=float, default=600,
                         help="seconds allowed per notebook (default 600)")
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+        if not (math.isfinite(args.timeout) and args.timeout > 0):
+            raise UsageError(f"--timeout must be a positive number of seconds, got "
+                             f"{args.timeout}")
+        notebooks = [(path, read_notebook(path)) for path in resolve(args.names)]
+    except UsageError as e:  # before any notebook runs: nothing is written
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
 
     import nbformat
 
-    paths = resolve(args.names)
     if args.check:
         bad = 0
-        for path in paths:
-            state = status(nbformat.read(path, as_version=4))
+        for path, nb in notebooks:
+            state = status(nb)
             bad += state != "ok"
             print(f"{state:>10}  {_relative(path)}")
         return 1 if bad else 0
@@ -209,8 +269,7 @@ def main(argv=None):
     failed = []
     with tempfile.TemporaryDirectory() as kernels:
         ksm = write_kernel_spec(kernels)
-        for path in paths:
-            nb = nbformat.read(path, as_version=4)
+        for path, nb in notebooks:
             print(f"{_relative(path)}: running ...", flush=True)
             try:
                 elapsed = run(nb, ksm, args.timeout)
