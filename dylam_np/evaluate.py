@@ -67,9 +67,14 @@ def load_policy(run_dir, checkpoint="final"):
     config = load_config(run_dir)
     path = os.path.join(run_dir, {"final": CHECKPOINT, "best": BEST}[checkpoint])
     try:
-        state = load_checkpoint(run_dir, checkpoint, only=("actor",))
+        state = load_checkpoint(run_dir, checkpoint, only=("actor", "counters"))
     except NotARunDirectory as e:  # DamagedRunFile too
         raise UsageError(str(e))
+    counters = state.get("counters")
+    seed = counters.get("seed") if isinstance(counters, dict) else None
+    if seed is not None and seed != config["seed"]:  # DDPG keeps its seed in the checkpoint
+        raise UsageError(f"{path}: counters/seed is {seed}, but {CONFIG} says seed "
+                         f"{config['seed']}: the checkpoint of another run")
     # one env is enough to build the networks; only the actor is loaded, because the rest
     # of a checkpoint (OU noise, replay) is shaped for the training envs
     agent = build_agent(config, num_envs=1)

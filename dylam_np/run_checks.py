@@ -66,12 +66,16 @@ def _check_header(path, header, columns, required):
                                        f"column name {name!r}")
         seen.add(name)
     if columns is not None and header != list(columns):
-        raise DamagedRunFile(path, f"its header is {','.join(header)}; the run's {CONFIG} "
-                                   f"gives {','.join(columns)}")
+        k = next((k for k, (a, b) in enumerate(zip(header, columns)) if a != b),
+                 min(len(header), len(columns)))
+        got = repr(header[k]) if k < len(header) else "missing"
+        want = f"{columns[k]!r}" if k < len(columns) else "no column"
+        raise DamagedRunFile(path, f"its header's column {k + 1} is {got}, the run's {CONFIG} "
+                                   f"gives {want}")
     missing = [c for c in required if c not in seen]
     if missing:
-        raise DamagedRunFile(path, f"has no column {', '.join(missing)} (its header is "
-                                   f"{','.join(header)})")
+        raise DamagedRunFile(path, f"has no column {', '.join(missing)} (its header has "
+                                   f"{len(header)}: {short(','.join(header), 60)})")
 
 
 def load_csv(path, columns=None, required=()):
@@ -85,12 +89,13 @@ def load_csv(path, columns=None, required=()):
     try:
         header = next(reader, None)
         if not header:
-            raise DamagedRunFile(path, "is empty, expected a header line starting with 'step'")
+            raise DamagedRunFile(path, "is empty or its first line is, expected a header "
+                                       "starting with 'step'")
         _check_header(path, header, columns, required)
         for row in reader:
             line = reader.line_num
             if len(row) != len(header):
-                raise DamagedRunFile(path, f"line {line} has {len(row)} cells, its header "
+                raise DamagedRunFile(path, f"line {line} has {len(row)} cells, its header has "
                                            f"{len(header)}")
             try:
                 values = [float(cell) if cell != "" else math.nan for cell in row]
@@ -99,9 +104,9 @@ def load_csv(path, columns=None, required=()):
                 raise DamagedRunFile(path, f"line {line}, column {header[j]}: "
                                            f"{short(row[j], 24)} is not a number")
             if not math.isfinite(values[0]) or values[0] < last:
-                raise DamagedRunFile(path, f"line {line}: step {short(row[0], 24)} "
-                                           + ("follows step " + repr(last) if
-                                              math.isfinite(values[0]) else "is not a number"))
+                raise DamagedRunFile(path, f"line {line}: step {short(row[0], 24)} " + (
+                    f"is below the step of the line before, {last:.15g} (steps never decrease)"
+                    if math.isfinite(values[0]) else "is not a number"))
             last = values[0]
             rows.append(values)
     except csv.Error as e:
@@ -139,7 +144,8 @@ def _ranges(v, c):
         return True
     n = len(c["reward_names"]) if _names(c.get("reward_names")) else None
     return (isinstance(v, list) and len(v) == 2 and isinstance(v[0], list)
-            and all(_nums(r, len(v[0]) if n is None else n) for r in v))
+            and all(_nums(r, len(v[0]) if n is None else n) for r in v)
+            and all(lo < hi for lo, hi in zip(*v)))
 
 
 #: Each setting of ``config.json``: (is the value valid, given the config; what is valid).
@@ -150,7 +156,8 @@ CONFIG_FIELDS = {
                   "'dylam', 'static' or 'scalar'"),
     "reward_names": (lambda v, c: _names(v), "a non-empty list of names"),
     "train_reward_names": (lambda v, c: _names(v), "a non-empty list of names"),
-    "ranges": (_ranges, "null, 'auto' or [R_min, R_max], a number per reward component each"),
+    "ranges": (_ranges, "null, 'auto' or [R_min, R_max], a number per reward component each, "
+                        "R_min < R_max"),
     "weights": (lambda v, c: v is None or _nums(v, len(c["train_reward_names"]) if _names(
         c.get("train_reward_names")) else len(v)), "null or a number per trained component"),
     "tau": (lambda v, c: _num(v) and 0 <= v < 1, "a number in [0, 1)"),
@@ -219,13 +226,23 @@ def parse_config(path, required=()):
     return config
 
 
+def _top_level_keys(path):
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = z.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return []
+    return sorted({n.removeprefix("json:").removesuffix(".npy").split("/")[0] for n in names})
+
+
 def check_state_file(path, state, needs):
     """``DamagedRunFile`` unless ``state`` (read from ``path``) holds ``needs`` (key: kind,
     as in ``NEEDS``)."""
     for key, kind in needs.items():
         if key not in state:
-            raise DamagedRunFile(path, f"holds no {key!r} (it holds {short(sorted(state))}): "
-                                       f"not a {os.path.basename(path)} of this project")
+            held = ", ".join(_top_level_keys(path)) or "nothing"
+            raise DamagedRunFile(path, f"holds no {key!r} (it holds {short(held, 60)}): not a "
+                                       f"{os.path.basename(path)} of this project")
         if not kind_ok(state[key], kind):
             raise DamagedRunFile(path, f"its {key!r} is {short(state[key])}, expected "
                                        + {"dict": "a dict of arrays", "int": "an integer >= 0",
