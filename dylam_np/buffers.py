@@ -12,7 +12,7 @@ Shapes: ``T`` steps per rollout, ``K`` environments, ``N`` reward components.
 """
 import numpy as np
 
-from .nn import check_array, check_int, check_parts
+from .state_checks import check_array, check_int, check_parts
 
 
 def gae(rewards, values, terminated, truncated, valid, gamma, gae_lambda):

@@ -55,7 +55,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .buffers import ReplayBuffer
-from .nn import MLP, SQRT2, check_int, check_parts, check_rng, soft_update
+from .nn import MLP, SQRT2, soft_update
+from .state_checks import check_int, check_parts, check_rng
 from .noise import OrnsteinUhlenbeckNoise, SigmaSchedule
 from .optim import Adam, clip_grad_norm
 from .agent import Agent, AgentConfig

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .nn import check_array, check_parts, check_real, check_rng
+from .state_checks import check_array, check_parts, check_real, check_rng
 
 
 class OrnsteinUhlenbeckNoise:

@@ -1,7 +1,7 @@
 """Adam and gradient clipping by global norm, over lists of parameter arrays."""
 import numpy as np
 
-from .nn import check_array, check_int, check_parts, check_real
+from .state_checks import check_array, check_int, check_parts, check_real
 
 
 class Adam:

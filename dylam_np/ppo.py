@@ -33,7 +33,8 @@ import numpy as np
 
 from .buffers import RolloutBuffer, gae
 from .distributions import Categorical, NonFiniteLogits, sample_actions
-from .nn import MLP, SQRT2, check_int, check_parts, check_rng, flatten_params
+from .nn import MLP, SQRT2, flatten_params
+from .state_checks import check_int, check_parts, check_rng
 from .optim import Adam, clip_grad_norm
 from .agent import Agent, AgentConfig
 

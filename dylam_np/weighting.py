@@ -29,7 +29,7 @@ from collections import deque
 
 import numpy as np
 
-from .nn import check_array, check_flag, check_int, check_parts
+from .state_checks import check_array, check_flag, check_int, check_parts
 
 
 def _vector(name, value, n=None):
