@@ -139,12 +139,19 @@ def _nums(v, n):
     return isinstance(v, list) and len(v) == n > 0 and all(_num(x) for x in v)
 
 
+def _count(c, names, v):
+    """How many numbers ``v`` must hold: one per entry of the list ``c[names]`` (any number,
+    if the config does not say)."""
+    if _names(c.get(names)):
+        return len(c[names])
+    return len(v) if isinstance(v, list) else -1
+
+
 def _ranges(v, c):
     if v is None or v == "auto":
         return True
-    n = len(c["reward_names"]) if _names(c.get("reward_names")) else None
     return (isinstance(v, list) and len(v) == 2 and isinstance(v[0], list)
-            and all(_nums(r, len(v[0]) if n is None else n) for r in v)
+            and all(_nums(r, _count(c, "reward_names", v[0])) for r in v)
             and all(lo < hi for lo, hi in zip(*v)))
 
 
@@ -158,8 +165,8 @@ CONFIG_FIELDS = {
     "train_reward_names": (lambda v, c: _names(v), "a non-empty list of names"),
     "ranges": (_ranges, "null, 'auto' or [R_min, R_max], a number per reward component each, "
                         "R_min < R_max"),
-    "weights": (lambda v, c: v is None or _nums(v, len(c["train_reward_names"]) if _names(
-        c.get("train_reward_names")) else len(v)), "null or a number per trained component"),
+    "weights": (lambda v, c: v is None or _nums(v, _count(c, "train_reward_names", v)),
+                "null or a number per trained component"),
     "tau": (lambda v, c: _num(v) and 0 <= v < 1, "a number in [0, 1)"),
     "queue_len": (lambda v, c: _int(v, 1), "an integer >= 1"),
     "floor": (lambda v, c: _num(v) and v >= 0, "a number >= 0"),
@@ -195,7 +202,7 @@ def check_config(config, path=CONFIG, required=()):
 
 
 NPZ_ERRORS = (OSError, ValueError, EOFError, KeyError, IndexError, TypeError,
-               zipfile.BadZipFile, zlib.error)
+              zipfile.BadZipFile, zlib.error)
 #: What each file of ``nn.save_state`` holds at its top level, and of what kind.
 NEEDS = {"checkpoint.npz": {"actor": "dict", "global_step": "int"},
          "best.npz": {"actor": "dict", "step": "int", "mean_return": "number"}}

@@ -298,9 +298,9 @@ def check_run(run_dir, config=None):
     config = read_config(run_dir, RUN_KEYS) if config is None else config
     for name in (METRICS, WEIGHTS, LOSSES, RANGES):
         read_table(run_dir, name, config=config)
-    if has_checkpoint(run_dir):
-        load_checkpoint(run_dir)
-    best_so_far(run_dir)
+    for which, name in (("final", CHECKPOINT), ("best", BEST)):
+        if os.path.isfile(os.path.join(run_dir, name)):
+            load_checkpoint(run_dir, which)  # every entry: a zip checks each one's CRC
     read_invocations(run_dir)
     return config
 
