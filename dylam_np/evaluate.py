@@ -51,7 +51,7 @@ def load_config(run_dir):
                          f"but {config['env']!r} has {n} and a {kind} action space")
     try:
         make_weighting(config)
-    except ValueError as e:
+    except (ValueError, TypeError, OverflowError) as e:
         raise UsageError(f"{path}: weighting {config['weighting']!r}: {e}")
     try:
         algo_config(config["algo"], saved=config["algo_config"])
@@ -77,7 +77,11 @@ def load_policy(run_dir, checkpoint="final"):
                          f"{config['seed']}: the checkpoint of another run")
     # one env is enough to build the networks; only the actor is loaded, because the rest
     # of a checkpoint (OU noise, replay) is shaped for the training envs
-    agent = build_agent(config, num_envs=1)
+    try:
+        agent = build_agent(config, num_envs=1)
+    except (ValueError, TypeError, OverflowError) as e:  # a value no dataclass checks
+        raise UsageError(f"{os.path.join(run_dir, CONFIG)}: the agent cannot be built from "
+                         f"its settings ({type(e).__name__}: {' '.join(str(e).split())})")
     agent.envs.close()
     try:
         agent.actor.check_state_dict(state["actor"], "actor")

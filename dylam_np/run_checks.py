@@ -171,7 +171,7 @@ CONFIG_FIELDS = {
     "queue_len": (lambda v, c: _int(v, 1), "an integer >= 1"),
     "floor": (lambda v, c: _num(v) and v >= 0, "a number >= 0"),
     "total_steps": (lambda v, c: _int(v, 1), "an integer >= 1"),
-    "seed": (lambda v, c: _int(v), "an integer"),
+    "seed": (lambda v, c: _int(v, 0), "an integer >= 0 (NumPy's seeds are)"),
     "checkpoint_every": (lambda v, c: _int(v, 1), "an integer >= 1"),
     "success_key": (lambda v, c: v is None or isinstance(v, str) and bool(v), "null or a name"),
     "out": (lambda v, c: isinstance(v, str) and bool(v), "the run directory's path"),

@@ -168,6 +168,11 @@ def damage_json(path, kind):
         config["ranges"] = config["ranges"][::-1]
     elif kind == "unknown hyperparameter":
         config["algo_config"]["bogus"] = 1
+    elif kind == "hyperparameter of another type":
+        lr = "learning_rate" if "learning_rate" in config["algo_config"] else "actor_lr"
+        config["algo_config"][lr] = "fast"
+    elif kind == "negative seed":
+        config["seed"] = -1
     else:
         raise AssertionError(kind)
     if kind in ("not JSON", "truncated", "empty", "not an object"):
@@ -247,7 +252,8 @@ def test_evaluate_refuses_a_damaged_or_foreign_best_npz(runs, tmp_path, capsys, 
 
 
 EVALUATE_JSON = JSON_DAMAGE + ["missing env", "missing algo_config", "unknown env",
-                               "another env", "inverted ranges", "unknown hyperparameter"]
+                               "another env", "inverted ranges", "unknown hyperparameter",
+                               "hyperparameter of another type", "negative seed"]
 
 
 @pytest.mark.parametrize("which", ["lunar", "soccer"])
