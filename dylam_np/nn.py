@@ -18,6 +18,8 @@ import tempfile
 
 import numpy as np
 
+from .state_checks import join_key
+
 SQRT2 = float(np.sqrt(2.0))
 
 
@@ -185,19 +187,38 @@ class MLP:
         return {f"{i}.{name}": p.copy() for i, layer in enumerate(self.linears)
                 for name, p in zip(("W", "b"), layer.params())}
 
-    def load_state_dict(self, state):
-        pairs = []
+    def check_state_dict(self, state, where=""):
+        """``ValueError`` (one line, naming the parameter) unless ``state`` holds exactly this
+        network's parameters, each a float array of its shape; changes nothing."""
+        return self._loadable(state, where)
+
+    def _loadable(self, state, where=""):
+        if not isinstance(state, dict):
+            raise ValueError(f"{where or 'the state'} is a {type(state).__name__}, expected "
+                             "a dict of parameters")
+        pairs, keys = [], set()
         for i, layer in enumerate(self.linears):  # check every array before loading any
             for name, p in zip(("W", "b"), layer.params()):
                 key = f"{i}.{name}"
+                keys.add(key)
                 if key not in state:
-                    raise ValueError(f"parameter {key} is missing from the state")
+                    raise ValueError(f"parameter {join_key(where, key)} is missing from the state")
                 value = np.asarray(state[key])
                 if value.shape != p.shape:
-                    raise ValueError(f"parameter {key} has shape {value.shape}, "
-                                     f"the network expects {p.shape}")
+                    raise ValueError(f"parameter {join_key(where, key)} has shape "
+                                     f"{value.shape}, the network expects {p.shape}")
+                if value.dtype.kind != "f":
+                    raise ValueError(f"parameter {join_key(where, key)} holds {value.dtype}, "
+                                     "expected floating-point numbers")
                 pairs.append((p, value))
-        for p, value in pairs:
+        extra = sorted(set(state) - keys)
+        if extra:
+            raise ValueError(f"{where or 'the state'} has {', '.join(extra[:4])}, which this "
+                             f"network of {len(self.linears)} layers has not")
+        return pairs
+
+    def load_state_dict(self, state):
+        for p, value in self._loadable(state):
             p[...] = value
 
 
@@ -295,13 +316,16 @@ def read_state_entry(path, key):
     raise KeyError(f"{path} holds no {key!r}")
 
 
-def load_state(path):
-    """Read what ``save_state`` wrote, as the same nested dict."""
+def load_state(path, keys=None):
+    """Read what ``save_state`` wrote, as the same nested dict; with ``keys``, only the
+    entries under those top-level keys (the others are not read)."""
     state = {}
     with np.load(os.fspath(path), allow_pickle=False) as data:
         for flat_key in data.files:
             is_json = flat_key.startswith("json:")
             key = flat_key[5:] if is_json else flat_key
+            if keys is not None and key.split("/")[0] not in keys:
+                continue
             value = json.loads(str(data[flat_key])) if is_json else data[flat_key]
             *parents, leaf = key.split("/")
             node = state

@@ -37,8 +37,8 @@ from . import config as cli
 from .agent import NonFiniteError
 from .distributions import NonFiniteLogits
 from .locking import lock_dir, refuse_if_locked, refuse_shipped
-from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, RunWriter, best_so_far, checkpoint_step,
-                      history, load_checkpoint, run_files)
+from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, RunWriter, best_so_far, check_run,
+                      checkpoint_step, history, load_checkpoint, run_files)
 
 #: A monitored loss this many times its early level (the median of its first 10 values),
 #: or above ``EXPLODED`` in size, gets a warning line: finite, but exploding (a learning
@@ -341,6 +341,8 @@ def main(argv=None):
         if args.resume or args.out:
             refuse_if_locked(args.resume or args.out)
         config = cli.resolve_config(args)
+        if args.resume:  # every file of the run, before anything is built or written
+            check_run(config["out"])
         refuse_shipped(config["out"], "--resume" if args.resume else "--out")
         if not args.resume:
             _refuse_others_run(config["out"])
@@ -348,7 +350,7 @@ def main(argv=None):
         lock = lock_dir(config["out"])  # one writer: held until this process ends
         if not args.resume:
             _refuse_others_run(config["out"])  # again, now that no one else can write it
-    except cli.UsageError as e:
+    except (cli.UsageError, DamagedRunFile) as e:
         if lock is not None:
             lock.release()
         return cli.report(parser.prog, e)
