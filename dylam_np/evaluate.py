@@ -45,8 +45,8 @@ def load_config(run_dir):
     except UsageError as e:
         raise UsageError(f"{path}: setting 'env': {e}")
     n, names = probe["reward_dim"] or 1, config["reward_names"]
-    kind = "discrete" if probe["discrete"] else "continuous" if probe["continuous"] else "other"
-    if len(names) != n or {"discrete": "ppo", "continuous": "ddpg"}.get(kind) != config["algo"]:
+    if len(names) != n or probe["algo"] != config["algo"]:
+        kind = {"ppo": "discrete", "ddpg": "continuous"}[probe["algo"]]
         raise UsageError(f"{path}: a {config['algo']} run with {len(names)} reward components, "
                          f"but {config['env']!r} has {n} and a {kind} action space")
     try:
@@ -169,8 +169,17 @@ def save_gif(env_id, policy, path, seed, fps=30, max_frames=1000):
     ax.axis("off")
     image = ax.imshow(frames[0])
     anim = FuncAnimation(fig, lambda k: [image.set_data(frames[k])], frames=len(frames))
-    anim.save(path, writer=PillowWriter(fps=fps))
-    plt.close(fig)
+    # written beside PATH and renamed into place: a failed or concurrent write never leaves
+    # half a GIF at PATH
+    tmp = os.path.join(os.path.dirname(os.path.abspath(path)),
+                       f".{os.path.basename(path)}.{os.getpid()}.gif")
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.remove(tmp)
     return path
 
 

@@ -70,7 +70,7 @@ def config_text(config):
     return json.dumps(config, indent=2, sort_keys=True)
 
 
-def _atomic_write(path, data):
+def atomic_write(path, data):
     """Write ``data`` (bytes) to ``path`` through a temporary file renamed into place: a
     crash or a full disk leaves the old file or the new one, never half of one."""
     tmp = os.path.join(os.path.dirname(path) or ".", f".{os.path.basename(path)}.writing")
@@ -123,7 +123,7 @@ class _Csv:
         w = csv.writer(text)
         w.writerow(self.header)
         w.writerows(rows or [])
-        _atomic_write(path, text.getvalue().encode())
+        atomic_write(path, text.getvalue().encode())
         self.file = open(path, "a", newline="")
         self.writer = csv.writer(self.file)
 
@@ -186,7 +186,7 @@ class RunWriter:
                  for name, header in headers.items()}
         # written on resume too (a resumed run may have a new --total-steps), once the CSVs
         # are in order
-        _atomic_write(os.path.join(out_dir, CONFIG), config_text(config).encode())
+        atomic_write(os.path.join(out_dir, CONFIG), config_text(config).encode())
         self.metrics, self.weights, self.losses = files[METRICS], files[WEIGHTS], files[LOSSES]
         self.ranges = files.get(RANGES)
         self._files = list(files.values())

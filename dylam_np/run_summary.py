@@ -29,9 +29,10 @@ import sys
 import numpy as np
 
 from .config import ArgumentParser, UsageError, positive_int, report
+from .locking import DirLock
 from .plots import curve_on_grid, rolling_std_on_grid
 from .run_dir import (CHECKPOINT, CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory,
-                      config_text, is_summary, read_config, read_table)
+                      atomic_write, config_text, is_summary, read_config, read_table)
 
 POLICY_LOSSES = ("actor_loss", "policy_loss")
 
@@ -105,8 +106,7 @@ def write_summary(out_dir, files):
     for name in (CONFIG, METRICS, WEIGHTS, LOSSES):
         path = os.path.join(out_dir, name)
         if name in files:
-            with open(path, "w") as f:
-                f.write(files[name])
+            atomic_write(path, files[name].encode())
         elif os.path.isfile(path):
             os.remove(path)
     return out_dir
@@ -117,9 +117,10 @@ def summarise_run(run_dir, out_dir, points=200, window=100, loss_window=50):
     return write_summary(out_dir, summarise(run_dir, points, window, loss_window))
 
 
-def targets(run_dirs, out):
+def targets(run_dirs, out, overwrite=False):
     """``[(run_dir, summary directory)]``; ``UsageError`` for a directory that is not a run,
-    two runs of one name, or a summary directory that is a run directory."""
+    two runs of one name, a summary directory that is a run directory, or (unless
+    ``overwrite``) one that already holds a summary."""
     by_name, pairs = {}, []
     for d in run_dirs:
         if not os.path.isfile(os.path.join(d, CONFIG)):
@@ -138,6 +139,8 @@ def targets(run_dirs, out):
                     read_config(target))):
             raise UsageError(f"{target!r} holds a run directory, not a summary; choose "
                              "another --out")
+        if os.path.isfile(os.path.join(target, CONFIG)) and not overwrite:
+            raise UsageError(f"{target!r} already holds a summary; --overwrite replaces it")
         pairs.append((d, target))
     return pairs
 
@@ -151,16 +154,27 @@ def main(argv=None):
                    help="episodes of the running mean (default 100, the thesis's)")
     p.add_argument("--loss-window", type=positive_int, default=50,
                    help="iterations of the policy loss's rolling standard deviation")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace summaries already in --out (default: refuse them)")
+    lock = None
     try:
         args = p.parse_args(argv)
+        lock = DirLock(args.out, tidy=True).acquire()  # one writer of --out
         summaries = [(d, target, summarise(d, args.points, args.window, args.loss_window))
-                     for d, target in targets(args.run_dirs, args.out)]
+                     for d, target in targets(args.run_dirs, args.out, args.overwrite)]
+        for d, target, files in summaries:  # all read and checked: now write
+            out = write_summary(target, files)
+            size = sum(os.path.getsize(os.path.join(out, f)) for f in os.listdir(out))
+            print(f"{d} -> {out} ({size / 1024:.0f} kB)")
     except (UsageError, NotARunDirectory) as e:  # DamagedRunFile too
         return report(p.prog, e)
-    for d, target, files in summaries:  # all read and checked: now write
-        out = write_summary(target, files)
-        size = sum(os.path.getsize(os.path.join(out, f)) for f in os.listdir(out))
-        print(f"{d} -> {out} ({size / 1024:.0f} kB)")
+    except OSError as e:
+        print(f"{p.prog}: error: writing {args.out!r} failed: {e.strerror or e}",
+              file=sys.stderr)
+        return 1
+    finally:
+        if lock is not None:
+            lock.release()
     return 0
 
 

@@ -28,6 +28,7 @@ from matplotlib.figure import Figure
 
 from .config import PRESETS, ArgumentParser, UsageError, report
 from .experiments import COMPONENTS, GOAL_WINDOW, SWEEPS
+from .locking import DirLock, refuse_shipped
 from .plots import (mean_and_stderr, plot_components, plot_groups, plot_weights_mean,
                     rolling_std, rolling_std_on_grid)
 from .run_dir import (CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory, is_summary,
@@ -308,9 +309,20 @@ def main(argv=None):
     if not runs:
         print(f"no run directories <experiment>__<seed> in {', '.join(args.sweep_dirs)}")
         return 0
-    print("runs: " + ", ".join(f"{e} x{len(d)}" for e, d in runs.items()))
     out = args.out or os.path.join(args.sweep_dirs[0], "figures")
-    draw_all(runs, out, args.loss_window)
+    try:
+        refuse_shipped(out)
+        lock = DirLock(out).acquire()  # one writer of the figures' directory
+    except UsageError as e:
+        return report(p.prog, e)
+    print("runs: " + ", ".join(f"{e} x{len(d)}" for e, d in runs.items()))
+    try:
+        draw_all(runs, out, args.loss_window)
+    except OSError as e:
+        print(f"{p.prog}: error: writing {out!r} failed: {e.strerror or e}", file=sys.stderr)
+        return 1
+    finally:
+        lock.release()
     return 0
 
 

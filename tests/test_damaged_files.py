@@ -693,3 +693,41 @@ def test_execute_check_of_the_committed_notebooks_still_works(capsys):
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-q"]))
+
+
+# --------------------------------------------------------------------------- their writers
+
+def test_run_summary_and_thesis_figures_are_one_writer_of_their_out(runs, tmp_path, capsys):
+    """A second writer of a summary or figure directory is refused, naming the holder."""
+    from dylam_np.locking import DirLock
+    sweep_dir = _sweep(runs, tmp_path)
+    for prog, main, argv, out in (
+            ("run_summary", run_summary.main, [os.path.join(sweep_dir, "Balanced__1")],
+             str(tmp_path / "summaries")),
+            ("thesis_figures", thesis_figures.main, [sweep_dir], str(tmp_path / "figures"))):
+        with DirLock(out):  # another process's lock, as this process holds it on its own
+            assert main([*argv, "--out", out]) == 2
+        line = capsys.readouterr().err.strip()
+        assert line.startswith(f"python -m dylam_np.{prog}: error: ") and "\n" not in line
+        assert f"process {os.getpid()}" in line and repr(os.path.abspath(out)) in line
+        assert os.listdir(out) == []  # nothing written, and the lock file gone with the lock
+
+
+def test_run_summary_refuses_to_replace_a_summary_without_overwrite(runs, tmp_path, capsys):
+    run = copy_run(runs, "lunar", tmp_path)
+    out = str(tmp_path / "summaries")
+    assert run_summary.main([run, "--out", out]) == 0
+    before = hashes(os.path.join(out, os.path.basename(run)))
+    assert run_summary.main([run, "--out", out]) == 2
+    assert "already holds a summary; --overwrite replaces it" in capsys.readouterr().err
+    assert hashes(os.path.join(out, os.path.basename(run))) == before
+    assert run_summary.main([run, "--out", out, "--overwrite"]) == 0
+    assert hashes(os.path.join(out, os.path.basename(run))) == before  # the same summary
+
+
+def test_thesis_figures_never_writes_into_the_shipped_data(runs, tmp_path, capsys):
+    sweep_dir = _sweep(runs, tmp_path)
+    target = os.path.join(ROOT, "docs", "data", "figures_here")
+    assert thesis_figures.main([sweep_dir, "--out", target]) == 2
+    assert "shipped data" in capsys.readouterr().err
+    assert not os.path.exists(target)
