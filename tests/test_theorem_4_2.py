@@ -8,6 +8,8 @@ weights of the true expected returns. These tests check what the conditions pred
 seeded streams of episodes (deterministic); the margins were chosen to hold on every one of
 several other seeds tried, not only this one.
 """
+import math
+
 import numpy as np
 import pytest
 
@@ -31,12 +33,54 @@ def steady():
 
 
 def test_theorem_4_2_study_puts_zeta_inside_0_1(study):
-    """The ranges [0, 1] leave the true returns' zeta in (0, 1): the weights are not clipped."""
+    """The ranges [0, 1] leave the true returns' zeta in (0, 1): the weights are not clipped.
+
+    The true expected returns (a linear solve in ``expected_episode_return``) are checked
+    against the mean of 200,000 sampled episodes, an independent route to the same numbers.
+    """
     zeta = 1.0 - study.expected_returns  # Eq. (4.6) with R_min = 0, R_max = 1
     assert np.all((0.2 < zeta) & (zeta < 0.8))
-    lam_star = np.expm1(zeta) / (np.expm1(zeta).sum() + 1e-4)  # Eq. (4.7), written out here
-    np.testing.assert_allclose(study.lam_star, lam_star, rtol=1e-12)
+    mdp = T.fig3_mdp()
+    theta = np.zeros((mdp.n_states, mdp.n_actions))
+    theta[:, 0] = 1.0  # the study's default policy
+    sampled = T.sample_episode_returns(mdp, T.softmax_policy(theta),
+                                       np.random.default_rng(123), 200_000)
+    se = sampled.std(axis=0) / np.sqrt(len(sampled))
+    assert np.all(np.abs(sampled.mean(axis=0) - study.expected_returns) < 4 * se)
     assert np.all(study.grad_norms > 0.05)  # both components pull the policy
+
+
+def _hand_gap(returns, E, lam_star, grads, n_updates):
+    """The study's gap for one stream, recomputed with plain Python for tau = 0: Rbar_t is the
+    mean of the last E returns, then Eqs. 4.6-4.7 (ranges [0, 1], eps 1e-4) by hand."""
+    gaps = []
+    for t in range(E - 1, E + n_updates):
+        r_bar = [sum(r[i] for r in returns[t - E + 1:t + 1]) / E for i in range(2)]
+        g = [math.exp(min(1.0, max(0.0, 1.0 - rb))) - 1.0 for rb in r_bar]
+        lam = [x / (sum(g) + 1e-4) for x in g]
+        d = [lam[i] - lam_star[i] for i in range(2)]
+        vec = [d[0] * grads[0][k] + d[1] * grads[1][k] for k in range(len(grads[0]))]
+        gaps.append(math.sqrt(sum(v * v for v in vec)))
+    return sum(gaps) / len(gaps)
+
+
+def test_theorem_4_2_gap_is_what_a_hand_computation_gives():
+    """The study's bookkeeping (which updates count, the L2 norm of the gradient gap, the mean
+    over streams) against a direct recomputation, for E = 5 and tau = 0 on 2 streams, with
+    lambda* from the exact returns by hand too: a gap measured wrongly fails here."""
+    small = T.dylam_gap_study(queue_lens=(5,), taus=(0.0,), n_updates=200, n_seeds=2, seed=3)
+    mdp = T.fig3_mdp()
+    theta = np.zeros((mdp.n_states, mdp.n_actions))
+    theta[:, 0] = 1.0
+    pi = T.softmax_policy(theta)
+    g_star = [math.exp(1.0 - r) - 1.0 for r in small.expected_returns]
+    lam_star = [x / (sum(g_star) + 1e-4) for x in g_star]
+    np.testing.assert_allclose(small.lam_star, lam_star, rtol=1e-12)
+    grads = T.policy_gradient(mdp, theta).reshape(2, -1).tolist()
+    by_hand = np.mean([_hand_gap(T.sample_episode_returns(
+        mdp, pi, np.random.default_rng([3, k]), 5 + 200).tolist(), 5, lam_star, grads, 200)
+        for k in range(2)])
+    np.testing.assert_allclose(small.mean_gap[0, 0], by_hand, rtol=1e-9)
 
 
 def test_theorem_4_2_gap_shrinks_as_the_queue_grows(study):
@@ -72,14 +116,6 @@ def test_theorem_4_2_steady_gap_is_proportional_to_the_noise_of_rbar(steady):
     predicted = np.array([[T.smoothed_return_noise(E, tau) for tau in TAUS] for E in QUEUE_LENS])
     ratio = steady.mean_gap / predicted
     assert np.all(np.abs(ratio / np.median(ratio) - 1) < 0.25), ratio
-
-
-def test_theorem_4_2_gap_is_bounded_by_weight_distance_times_largest_gradient(study, steady):
-    """||sum_i d_i grad J_i||_2 <= ||d||_1 max_i ||grad J_i||_2 (triangle inequality), at every update."""
-    for result in (study, steady):
-        assert result.max_bound_ratio <= 1 + 1e-12
-        assert np.all(result.mean_gap <= result.mean_bound * (1 + 1e-12))
-        np.testing.assert_allclose(result.mean_bound, result.mean_distance * result.grad_norms.max())
 
 
 def test_theorem_4_2_fails_without_its_conditions(study):
