@@ -153,11 +153,18 @@ def test_rollout_masks_reset_steps_and_counts_only_real_steps():
 def test_a_diverged_actor_stops_the_rollout_with_nothing_of_it_booked():
     agent = make_agent()
     agent.iterate()
-    step, n_episodes = agent.global_step, len(agent.pop_episodes())
+    agent.pop_episodes()
+    step = agent.global_step
+    sums, lengths = agent.tracker.sums.copy(), agent.tracker.lengths.copy()
+    queue = [q.copy() for q in getattr(agent.weighting, "queue", [])]
     agent.actor.linears[-1].b[0] = np.nan  # every logit row is NaN from the next step on
     with pytest.raises(NonFiniteLogits, match="rollout step 0"), np.errstate(invalid="ignore"):
         agent.iterate()
-    assert agent.global_step == step and not agent.pop_episodes() and n_episodes >= 0
+    # nothing of the failed rollout is booked: no step, no episode, no partial return
+    assert agent.global_step == step and not agent.pop_episodes()
+    np.testing.assert_array_equal(agent.tracker.sums, sums)
+    np.testing.assert_array_equal(agent.tracker.lengths, lengths)
+    assert len(getattr(agent.weighting, "queue", [])) == len(queue)
 
 
 def test_observations_of_any_shape_are_flattened_per_env():

@@ -406,8 +406,7 @@ def test_floor_mixes_eq_4_7_with_uniform_and_keeps_the_order():
     returns = [0.2, 0.5, 1.0]
     base = _hand_weights(returns, [0, 0, 0], [1, 1, 1])  # Eq. 4.7 by hand; the last is 0
     assert base[2] == 0.0
-    np.testing.assert_array_equal(_floored(0.0, returns), _floored(0.0, returns))
-    np.testing.assert_allclose(_floored(0.0, returns), base, rtol=1e-12)
+    np.testing.assert_allclose(_floored(0.0, returns), base, rtol=1e-12)  # floor 0: Eq. 4.7
     lam = _floored(0.1, returns)
     np.testing.assert_allclose(lam, 0.7 * base + 0.1, rtol=1e-12)
     assert lam.min() >= 0.1 and list(np.argsort(lam)) == list(np.argsort(base))
