@@ -73,7 +73,7 @@ FIXTURES = {  # what the cases copy: the real CLI with tiny budgets (ppo has 129
 
 
 def prog(entry):
-    return "execute.py" if entry == "execute" else f"python -m {MODULES[entry]}"
+    return "python notebooks/execute.py" if entry == "execute" else f"python -m {MODULES[entry]}"
 
 
 def spawn(entry, argv):
@@ -367,12 +367,15 @@ for name, argv in {
 C("train works: --out over unrelated files", "train", LUNAR, "works", [("put", "out/notes.txt", "mine")],
   check=sound())
 
-# train --resume: each option it would ignore is refused (--checkpoint-every too, chosen), and
-# so is a --total-steps below the step it reached (chosen: it would silently do nothing)
+# train --resume: each option it would ignore is refused, and so is a --total-steps below the
+# step it reached (it would silently do nothing); --checkpoint-every applies to the resumed run
+# (config.py's design: a new rhythm of checkpoints changes no result)
 for opt in ["--seed=5", "--weighting=static", "--weights=" + TEN("0.1"), "--ranges=" + TEN("-1:1"), "--tau=0.5",
             "--queue-len=5", "--floor=0.01", "--adv-norm=joint", "--num-envs=2", "--env=dylam/GridWorld-v0",
-            "--out={W}/other", "--checkpoint-every=2048", "--set=gamma=0.9", "lunar", "--total-steps=1000"]:
+            "--out={W}/other", "--set=gamma=0.9", "lunar", "--total-steps=1000"]:
     C(f"train --resume with {opt[:24]}", "train", RESUME + [opt], setup=[PPO])
+C("train --resume works: --checkpoint-every=2048", "train", RESUME + ["--checkpoint-every=2048"],
+  "works", setup=[PPO])
 for name, path, setup in (("a missing dir", "{W}/nope", []), ("a file", "{W}/file", [("put", "file", "x")]),
                           ("an empty dir", "{W}/empty", [("mkdir", "empty")]), ("''", "", []),
                           ("a sweep's dir", "{W}/sw", [SWEEP])):
@@ -444,10 +447,14 @@ for name, argv, setup in (
         ("--out a regular file", SW[:-1] + ["{W}/file"], [("put", "file", "x")]),
         ("--out under a regular file", SW[:-1] + ["{W}/file/sub"], [("put", "file", "x")]),
         ("--out /proc/...", SW[:-1] + ["/proc/dylam_fuzz"], []),
-        ("over another run", GRID, [SWEEP, ("rm", "sw/DyLam__1"), ("cp", "ppo", "sw/DyLam__1")]),
-        *[(f"over a run with {what}", GRID, [SWEEP, *damages("sw/DyLam__1")[what]])
-          for what in ("config not JSON", "metrics.csv header", "checkpoint truncated")]):
+        ):
     C(f"sweep {name}", "sweep", argv, setup=setup)
+# a sweep over a directory it must not touch runs the other runs and reports that one FAILED:
+# exit 1, as docs/experiments.md says (not 2: the command itself was good)
+for name, setup in (("over another run", [SWEEP, ("rm", "sw/DyLam__1"), ("cp", "ppo", "sw/DyLam__1")]),
+                    *[(f"over a run with {what}", [SWEEP, *damages("sw/DyLam__1")[what]])
+                      for what in ("config not JSON", "metrics.csv header", "checkpoint truncated")]):
+    C(f"sweep {name}", "sweep", GRID, "stops", setup, code=1)
 C("sweep --out ''", "sweep", SW[:-1] + [""], shared=True)
 C("sweep --out docs/data/_fuzz", "sweep", SW[:-1] + ["{DOCS}/_fuzz_sweep"], shared=True)
 C("sweep works: new", "sweep", SW, "works", check=sound("sw/DyLam_tau0__1"))

@@ -97,9 +97,15 @@ def _integer(text, low, expected, high=None):
     return value
 
 
+#: The largest step count a run may be given: int64 holds it with room (steps add up in
+#: int64 arrays), and no run on any machine reaches it.
+MAX_COUNT = 2 ** 62
+
+
 def positive_int(text):
-    """argparse type: ``"1_000"`` -> 1000; anything below 1 is an error."""
-    return _integer(text, 1, "a positive integer")
+    """argparse type: ``"1_000"`` -> 1000; anything below 1, or above ``MAX_COUNT``, is an
+    error."""
+    return _integer(text, 1, "a positive integer up to 2**62", MAX_COUNT)
 
 
 def queue_len(text):
@@ -259,7 +265,12 @@ def resolve_config(args):
         if not run_dir.has_checkpoint(args.resume):
             raise UsageError(f"--resume {args.resume!r}: no {run_dir.CHECKPOINT} in that "
                              "directory")
-        config = load_run_config(args.resume)
+        from .evaluate import load_config  # every setting checked, the env made once
+        config = load_config(args.resume)
+        reached = run_dir.checkpoint_step(args.resume)
+        if args.total_steps and args.total_steps < reached:
+            raise UsageError(f"--total-steps {args.total_steps:,} is below the step the run "
+                             f"has reached, {reached:,}; give at least that")
         for key in ("total_steps", "checkpoint_every"):
             if getattr(args, key):
                 config[key] = getattr(args, key)

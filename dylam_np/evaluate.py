@@ -26,7 +26,7 @@ import sys
 import numpy as np
 
 from .config import (ArgumentParser, UsageError, algo_config, build_agent, make_weighting,
-                     positive_int, probe_env, report)
+                     positive_int, probe_env, report, seed_int)
 from .run_dir import (BEST, CHECKPOINT, CONFIG, RUN_KEYS, NotARunDirectory, load_checkpoint,
                       read_config)
 
@@ -187,7 +187,8 @@ def main(argv=None):
     p = ArgumentParser(prog="python -m dylam_np.evaluate", description=__doc__.split("\n")[0])
     p.add_argument("run_dir")
     p.add_argument("--episodes", type=positive_int, default=100)
-    p.add_argument("--seed", type=int, default=10_000, help="seed of the first episode")
+    p.add_argument("--seed", type=seed_int, default=10_000,
+                   help="seed of the first episode (an integer >= 0)")
     p.add_argument("--policy", choices=("greedy", "sampled", "both"), default="both",
                    help="which policy to evaluate (sampled: discrete actions only)")
     p.add_argument("--gif", metavar="FILE", help="save one episode as an animated GIF")
@@ -196,7 +197,7 @@ def main(argv=None):
                         "100-episode mean during training")
     try:
         args = p.parse_args(argv)
-        if args.gif:  # before any episode is played
+        if args.gif is not None:  # before any episode is played ('' too)
             check_gif_path(args.gif)
         loaded = load_policy(args.run_dir, args.checkpoint)  # every file checked: one line
         algo = loaded[0]["algo"]

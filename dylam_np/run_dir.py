@@ -259,6 +259,17 @@ def read_table(run_dir, name, required=(), config=None):
     return load_csv(path, columns, tuple(needed) + tuple(required))
 
 
+def read_tables(run_dir, config=None, names=(METRICS, WEIGHTS, LOSSES)):
+    """``{name: read_table(...)}`` of tables every run has: ``DamagedRunFile`` for one that
+    is missing as well as for one that is damaged."""
+    tables = {}
+    for name in names:
+        tables[name] = read_table(run_dir, name, config=config)
+        if tables[name] is None:
+            raise DamagedRunFile(os.path.join(run_dir, name), "is missing; every run has it")
+    return tables
+
+
 def is_summary(config):
     """Whether a ``config.json`` is a summary's (``run_summary`` drops the run's ``out``)."""
     return "out" not in config

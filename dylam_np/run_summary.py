@@ -14,6 +14,11 @@ directory of the same name under ``--out`` holding
                   previous point), and ``<loss>_rolling_std``: the standard deviation of
                   the policy loss over the last ``loss_window`` iterations (Figs. 18b, 19b)
     config.json   the run's configuration (without its path on the machine that ran it)
+    facts.json    the numbers a text quotes, exact, from the run's own per-episode rows
+                  (``facts``): the final and peak ``window``-episode mean return and success
+                  rate, ``best.npz``'s mean and step, the first step at which the mean
+                  reaches each ``--target``, and with ``--evaluate N`` what ``evaluate``
+                  reports for N episodes of each policy
 
 in the format of a run directory, so ``run_dir.load_csv`` reads it and the plotting code of
 ``plots.py`` draws it (already smoothed: with ``window=1``).
@@ -23,6 +28,8 @@ damaged file, a summary given as a run (its config.json has no ``out``), two run
 same name (their summaries would be one directory), or an ``--out`` that would write over
 a run directory, is one line on stderr with exit code 2, and nothing is written.
 """
+import argparse
+import json
 import os
 import sys
 
@@ -30,11 +37,21 @@ import numpy as np
 
 from .config import ArgumentParser, UsageError, positive_int, report
 from .locking import DirLock
-from .plots import curve_on_grid, rolling_std_on_grid
+from .plots import curve_on_grid, episode_return, rolling_std_on_grid, running_mean, success_column
 from .run_dir import (CHECKPOINT, CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory,
-                      atomic_write, config_text, is_summary, read_config, read_table)
+                      atomic_write, best_so_far, config_text, is_summary, read_config,
+                      read_table, read_tables)
 
 POLICY_LOSSES = ("actor_loss", "policy_loss")
+FACTS = "facts.json"
+
+
+def at_least_2(text):
+    """argparse type of ``--points``: a curve needs two points."""
+    value = positive_int(text)
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 2, got {text!r}")
+    return value
 
 
 def _csv_text(columns):
@@ -81,21 +98,60 @@ def summarise_losses(lo, points, loss_window):
     return out
 
 
-def summarise(run_dir, points=200, window=100, loss_window=50):
+def facts(run_dir, window=100, targets=(), evaluate_episodes=0):
+    """The numbers of ``facts.json`` (see the module docstring), exact: means over the last
+    ``window`` episodes at each episode, as ``benchmarks/ppo_lunar.py`` reads them, and
+    ``best.npz``'s mean, which the training loop tracks once per iteration."""
+    m = read_table(run_dir, METRICS)
+    if m is None or m["step"].size < window:
+        raise UsageError(f"{run_dir!r} has fewer than {window} episodes: no facts to summarise")
+    ret = running_mean(episode_return(m), window)[window - 1:]
+    steps = m["step"][window - 1:]
+    key = success_column(m)
+    peak = int(np.argmax(ret))
+    out = {"window": window, "episodes": int(m["step"].size), "last_step": int(m["step"][-1]),
+           "final_return": float(ret[-1]), "peak_return": float(ret[peak]),
+           "peak_step": int(steps[peak]),
+           "first_reach": {f"{t:g}": (int(steps[np.argmax(ret >= t)]) if (ret >= t).any()
+                                      else None) for t in targets}}
+    if key:
+        out["success_key"] = key
+        out["final_success"] = float(running_mean(m[key], window)[-1])
+    best = best_so_far(run_dir)
+    if best is not None:
+        out["best_npz"] = {"mean_return": best[0], "step": best[1]}
+    if evaluate_episodes:
+        from .evaluate import evaluate
+        algo = read_config(run_dir)["algo"]
+        out["evaluation"] = {
+            r["policy"]: {k: r[k] for k in ("episodes", "mean_return", "stderr",
+                                            "success_rate")}
+            for r in (evaluate(run_dir, evaluate_episodes, greedy=g)
+                      for g in ((True, False) if algo == "ppo" else (True,)))}
+    return out
+
+
+def summarise(run_dir, points=200, window=100, loss_window=50, targets=(),
+              evaluate_episodes=0):
     """The files of the summary of ``run_dir``, ``{name: text}`` (see the module docstring),
-    from files read and checked by ``run_dir`` (``DamagedRunFile``); writes nothing."""
+    from files read and checked by ``run_dir`` (``DamagedRunFile``); writes nothing.
+    ``facts.json`` is made when ``targets`` or ``evaluate_episodes`` ask for it."""
     config = read_config(run_dir)
     if is_summary(config):
         raise UsageError(f"{os.path.join(run_dir, CONFIG)} has no 'out': {run_dir!r} is a "
                          "summary (already smoothed), not a run directory")
     files = {CONFIG: config_text({k: v for k, v in config.items() if k != "out"})}
+    tables = read_tables(run_dir, config)  # every run has all three
     for name, summarise_table in (
             (METRICS, lambda t: summarise_metrics(t, points, window)),
             (WEIGHTS, lambda t: summarise_weights(t, points)),
             (LOSSES, lambda t: summarise_losses(t, points, loss_window))):
-        table = read_table(run_dir, name, config=config)
-        if table is not None and table["step"].size:
+        table = tables[name]
+        if table["step"].size:
             files[name] = _csv_text(summarise_table(table))
+    if targets or evaluate_episodes:
+        files[FACTS] = json.dumps(facts(run_dir, window, targets, evaluate_episodes),
+                                  indent=2, sort_keys=True) + "\n"
     return files
 
 
@@ -103,7 +159,7 @@ def write_summary(out_dir, files):
     """Write ``summarise``'s files into ``out_dir``; a table this summary has not (a run
     without rows) is removed if an earlier summary left one there."""
     os.makedirs(out_dir, exist_ok=True)
-    for name in (CONFIG, METRICS, WEIGHTS, LOSSES):
+    for name in (CONFIG, METRICS, WEIGHTS, LOSSES, FACTS):
         path = os.path.join(out_dir, name)
         if name in files:
             atomic_write(path, files[name].encode())
@@ -149,18 +205,25 @@ def main(argv=None):
     p = ArgumentParser(prog="python -m dylam_np.run_summary", description=__doc__.split("\n")[0])
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     p.add_argument("--out", required=True, help="directory of the summaries, one per run")
-    p.add_argument("--points", type=positive_int, default=200, help="points per curve")
+    p.add_argument("--points", type=at_least_2, default=200, help="points per curve (>= 2)")
     p.add_argument("--window", type=positive_int, default=100,
                    help="episodes of the running mean (default 100, the thesis's)")
     p.add_argument("--loss-window", type=positive_int, default=50,
                    help="iterations of the policy loss's rolling standard deviation")
+    p.add_argument("--target", type=float, action="append", default=[],
+                   help="write facts.json with the first step the mean return reaches this "
+                        "(repeatable)")
+    p.add_argument("--evaluate", type=positive_int, metavar="EPISODES",
+                   help="write facts.json with evaluate's result over EPISODES episodes of "
+                        "the final policy (greedy, and sampled for PPO)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace summaries already in --out (default: refuse them)")
     lock = None
     try:
         args = p.parse_args(argv)
         lock = DirLock(args.out, tidy=True).acquire()  # one writer of --out
-        summaries = [(d, target, summarise(d, args.points, args.window, args.loss_window))
+        summaries = [(d, target, summarise(d, args.points, args.window, args.loss_window,
+                                           args.target, args.evaluate or 0))
                      for d, target in targets(args.run_dirs, args.out, args.overwrite)]
         for d, target, files in summaries:  # all read and checked: now write
             out = write_summary(target, files)

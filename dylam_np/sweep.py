@@ -41,7 +41,7 @@ from .config import PRESETS, ArgumentParser, UsageError, positive_int, report
 from .experiments import (DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment, mean_stderr,
                           summarise_run)
 from .locking import LOCK, DirLock, refuse_shipped
-from .run_dir import CONFIG, append_invocation, read_config, run_state
+from .run_dir import CONFIG, append_invocation, read_config, read_tables, run_state
 from .train import EXIT_SIGINT, EXIT_SIGTERM, PARENT_ENV
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -111,6 +111,8 @@ def check_job(job, log=print):
                 log(f"{job.name:<18} FAILED   {job.run_dir} holds another run ({why}); "
                     "left alone")
                 return done("failed", returncode=None)
+        if state in ("finished", "interrupted"):  # neither skip nor resume a damaged run
+            read_tables(job.run_dir, saved)
     except (OSError, ValueError, KeyError) as e:
         log(f"{job.name:<18} FAILED   cannot read {job.run_dir}: {e}")
         return done("failed", returncode=None)
@@ -472,7 +474,12 @@ def main(argv=None):
     if interrupted:
         print("interrupted: rerun the same command to resume", file=sys.stderr)
         return 130
-    return 1 if counts.get("failed") else 0
+    if counts.get("failed"):
+        failed = [r["name"] for r in results if r["status"] == "failed"]
+        print(f"{parser.prog}: error: {len(failed)} of {len(jobs)} runs failed "
+              f"({', '.join(failed)}); their lines above say why", file=sys.stderr)
+        return 1
+    return 0
 
 
 if __name__ == "__main__":

@@ -32,7 +32,7 @@ from .locking import DirLock, refuse_shipped
 from .plots import (mean_and_stderr, plot_components, plot_groups, plot_weights_mean,
                     rolling_std, rolling_std_on_grid)
 from .run_dir import (CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory, is_summary,
-                      read_config, read_table)
+                      read_config, read_table, read_tables)
 
 RUN_DIR = re.compile(r"^(?P<experiment>.+)__(?P<seed>\d+)$")
 GOAL_LABEL = f"goal score (mean of last {GOAL_WINDOW} episodes)"
@@ -84,8 +84,7 @@ def check_runs(runs):
         for d in dirs:
             try:
                 config = read_config(d, ("env", "weighting", "seed"))
-                for source in (METRICS, WEIGHTS, LOSSES):
-                    read_table(d, source, config=config)
+                read_tables(d, config)
             except NotARunDirectory as e:  # a DamagedRunFile: the file says what is wrong
                 raise UsageError(str(e))
             seed = config["seed"]
@@ -307,8 +306,8 @@ def main(argv=None):
     except UsageError as e:
         return report(p.prog, e)
     if not runs:
-        print(f"no run directories <experiment>__<seed> in {', '.join(args.sweep_dirs)}")
-        return 0
+        return report(p.prog, UsageError(f"no run directories <experiment>__<seed> in "
+                                         f"{', '.join(args.sweep_dirs)}"))
     out = args.out or os.path.join(args.sweep_dirs[0], "figures")
     try:
         refuse_shipped(out)

@@ -275,7 +275,11 @@ def main(argv=None):
                 elapsed = run(nb, ksm, args.timeout)
             except (nbclient.exceptions.CellExecutionError,
                     nbclient.exceptions.CellTimeoutError) as err:
-                print(f"{_relative(path)}: FAILED, file left unchanged\n{err}", file=sys.stderr)
+                print(f"{_relative(path)}: the failing cell and its output:\n{err}", flush=True)
+                what = (f"{err.ename}: {err.evalue}" if hasattr(err, "ename")
+                        else str(err).strip().splitlines()[-1])
+                print(f"{PROG}: error: {_relative(path)}: a cell raised {what} (above); file "
+                      "left unchanged", file=sys.stderr)
                 failed.append(path)
                 continue
             leaked = machine_paths(nb)
@@ -290,7 +294,7 @@ def main(argv=None):
             print(f"{_relative(path)}: executed in {elapsed:.1f} s, written ({size_kb:.0f} kB)",
                   flush=True)
     if failed:
-        print("failed: " + ", ".join(str(_relative(p)) for p in failed), file=sys.stderr)
+        print("failed: " + ", ".join(str(_relative(p)) for p in failed))
         return 1
     return 0
 

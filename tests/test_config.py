@@ -231,10 +231,10 @@ def test_the_shipped_presets_fit_in_8_gib():
      "--adv-norm joint and --set adv_norm=none both set adv_norm; give one"),
     (TOY + ["--set", "gamma=0.9", "--set", "gamma=0.8"],
      "--set gamma is given twice (again as 'gamma=0.8'); give it once"),
-    (TOY + ["--total-steps", "0"], "argument --total-steps: expected a positive integer, got '0'"),
+    (TOY + ["--total-steps", "0"], "argument --total-steps: expected a positive integer up to 2**62, got '0'"),
     (TOY + ["--checkpoint-every", "0"],
-     "argument --checkpoint-every: expected a positive integer, got '0'"),
-    (TOY + ["--num-envs", "-1"], "argument --num-envs: expected a positive integer, got '-1'"),
+     "argument --checkpoint-every: expected a positive integer up to 2**62, got '0'"),
+    (TOY + ["--num-envs", "-1"], "argument --num-envs: expected a positive integer up to 2**62, got '-1'"),
 ])
 def test_bad_options_are_one_line(argv, message, tmp_path, capsys):
     assert refused(argv, tmp_path, capsys) == message
@@ -429,3 +429,10 @@ def test_infinity_is_valid_only_where_a_range_says_inf():
         PPOConfig(learning_rate=float("inf"))
     with pytest.raises(ValueError, match=r"clip_coef must be in \(0, inf\], got nan"):
         PPOConfig(clip_coef=float("nan"))
+
+
+def test_a_count_int64_could_not_hold_is_refused(capsys, tmp_path):
+    out = tmp_path / "run"
+    assert train_cli.main(["lunar", "--total-steps", "9" * 30, "--out", str(out)]) == 2
+    assert "expected a positive integer up to 2**62, got '" + "9" * 30 in capsys.readouterr().err
+    assert not out.exists()

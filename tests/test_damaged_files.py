@@ -731,3 +731,26 @@ def test_thesis_figures_never_writes_into_the_shipped_data(runs, tmp_path, capsy
     assert thesis_figures.main([sweep_dir, "--out", target]) == 2
     assert "shipped data" in capsys.readouterr().err
     assert not os.path.exists(target)
+
+
+def test_the_fuzz_cases_that_used_to_slip_through(runs, tmp_path, capsys):
+    """evaluate --seed -1 and --gif ''; run_summary --points 1 and a run missing a table;
+    thesis_figures on a directory with no runs: each one line, exit 2, nothing written."""
+    run = copy_run(runs, "lunar", tmp_path)
+    before = hashes(run)
+    for main, argv, says in (
+            (evaluate.main, [run, "--seed", "-1"], "expected an integer >= 0, got '-1'"),
+            (evaluate.main, [run, "--gif", ""], "--gif"),
+            (run_summary.main, [run, "--out", str(tmp_path / "s"), "--points", "1"],
+             "expected an integer >= 2, got '1'")):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and says in err, err
+    assert hashes(run) == before and not (tmp_path / "s").exists()
+    os.remove(os.path.join(run, run_dir.WEIGHTS))
+    assert run_summary.main([run, "--out", str(tmp_path / "s")]) == 2
+    assert "weights.csv: is missing" in capsys.readouterr().err
+    os.makedirs(tmp_path / "empty")
+    assert thesis_figures.main([str(tmp_path / "empty")]) == 2
+    assert "no run directories" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists() and os.listdir(tmp_path / "empty") == []

@@ -423,3 +423,22 @@ def test_nothing_but_run_summary_writes_into_docs_data(capsys):
     assert train_cli.main(SMALL + ["--out", target]) == 2
     assert "shipped data" in one_error_line(capsys.readouterr().err)
     assert not os.path.exists(target)
+
+
+# --------------------------------------------------------------------------- found by the fuzz
+
+def test_resume_refuses_a_budget_below_its_step_and_an_env_that_cannot_be_made(run, capsys):
+    import json
+    assert train_cli.main(["--resume", run, "--total-steps", "1000", "--quiet"]) == 2
+    assert "--total-steps 1,000 is below the step the run has reached" in \
+        one_error_line(capsys.readouterr().err)
+    cfg = os.path.join(run, "config.json")
+    config = json.load(open(cfg))
+    config["env"] = "dylam/NoSuchEnv-v0"
+    with open(cfg, "w") as f:
+        json.dump(config, f)
+    before = digest(run)
+    assert train_cli.main(["--resume", run, "--quiet"]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "config.json" in line and "NoSuchEnv" in line
+    assert digest(run) == before

@@ -41,10 +41,17 @@ def test_run_job_skips_a_finished_run_and_leaves_another_experiments_run_alone(t
     lines = []
     done = str(tmp_path / "Balanced__1")
     _config(done, 1000, weighting="static", weights=[0.25] * 4, seed=1)
+    for name in ("metrics.csv", "weights.csv", "losses.csv"):  # a finished run has them all
+        with open(os.path.join(done, name), "w") as f:
+            f.write("step,x\r\n1000,0.5\r\n")
     save_state(os.path.join(done, "checkpoint.npz"), {"global_step": 1000})
     r = sweep.run_job(sweep.Job(grid["Balanced"], 1, done, 1000), log=lines.append)
     assert r["status"] == "skipped" and "skipped" in lines[-1]
     assert not os.path.exists(os.path.join(done, "train.log"))  # nothing was launched
+
+    os.remove(os.path.join(done, "losses.csv"))  # a finished run missing a table is damaged
+    r = sweep.run_job(sweep.Job(grid["Balanced"], 1, done, 1000), log=lines.append)
+    assert r["status"] == "failed" and "losses.csv: is missing" in lines[-1]
 
     other = str(tmp_path / "Move_null__1")  # holds Balanced's weights: refuse to touch it
     _config(other, 1000, weighting="static", weights=[0.25] * 4, seed=1)

@@ -208,9 +208,9 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (TOY + ["--floor", "0.1", "--weighting", "scalar"], "--floor is only used with --weighting dylam"),
     (TOY + ["--ranges=0:1"], "--ranges gives 1 ranges but 'tests.toy_envs:ToyVec-v0' has a "
                              "reward vector of length 2"),
-    (["lunar", "--total-steps", "0"], "expected a positive integer, got '0'"),
-    (["lunar", "--total-steps", "-5"], "expected a positive integer, got '-5'"),
-    (["lunar", "--num-envs", "0"], "expected a positive integer, got '0'"),
+    (["lunar", "--total-steps", "0"], "expected a positive integer up to 2**62, got '0'"),
+    (["lunar", "--total-steps", "-5"], "expected a positive integer up to 2**62, got '-5'"),
+    (["lunar", "--num-envs", "0"], "expected a positive integer up to 2**62, got '0'"),
     (["lunar", "--tau", "1.0"], "tau must be in [0, 1), got 1.0"),
     (["--env", "CartPole-v1"], "returns a scalar reward"),
     ([], "name a preset"),

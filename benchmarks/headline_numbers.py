@@ -1,0 +1,57 @@
+"""The README's numbers for the main job, printed from the shipped data alone.
+
+    python benchmarks/headline_numbers.py
+
+The main job (``python -m dylam_np.train lunar``, 2M steps) was run for seeds 1-5 and each run
+summarised with its exact facts (``run_summary --target 200 --evaluate 100``) into
+``docs/data/ppo_lunar_main_2M``. This script prints, from those files only, every number the
+README quotes about those runs, in the README's own words; ``tests/test_headline_numbers.py``
+checks that the README says exactly this, so the text cannot drift from the data.
+"""
+import json
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+GROUP = os.path.join(ROOT, "docs", "data", "ppo_lunar_main_2M")
+SEEDS = (1, 2, 3, 4, 5)
+
+
+def load(seed, group=GROUP):
+    with open(os.path.join(group, f"dylam__{seed}", "facts.json")) as f:
+        return json.load(f)
+
+
+def _k(step):
+    return f"{step / 1000:.0f}k"
+
+
+def headline_lines(group=GROUP):
+    """The README's sentences about the main job, from ``group``'s facts."""
+    one = load(1, group)
+    ev = one["evaluation"]
+    greedy = [load(s, group)["evaluation"]["greedy"]["mean_return"] for s in SEEDS]
+    above = sum(g > 200 for g in greedy)
+    scores = ", ".join(f"{g:.0f}" for g in greedy[:-1]) + f" and {greedy[-1]:.0f}"
+    return [
+        f"With this default seed the 100-episode mean first reaches 200 at "
+        f"{_k(one['first_reach']['200'])} steps, is at its best "
+        f"({one['best_npz']['mean_return']:.1f}) at {_k(one['best_npz']['step'])} and ends at "
+        f"{one['final_return']:.1f} with {one['final_success'] * 100:.0f}% landings",
+        f" greedy policy, 100 episodes: mean return {ev['greedy']['mean_return']:.1f} +- "
+        f"{ev['greedy']['stderr']:.1f} (s.e.), landing rate {ev['greedy']['success_rate']:.2f}",
+        f"sampled policy, 100 episodes: mean return {ev['sampled']['mean_return']:.1f} +- "
+        f"{ev['sampled']['stderr']:.1f} (s.e.), landing rate {ev['sampled']['success_rate']:.2f}",
+        f"over seeds 1-5 the final greedy policy scores {scores} "
+        f"({'four' if above == 4 else above} of five above 200",
+    ]
+
+
+def main():
+    for line in headline_lines():
+        print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
