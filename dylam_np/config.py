@@ -1,5 +1,6 @@
-"""The command line's configuration: parsing, presets, validation, and the factories that
-build what a configuration names (environments, weighting, agent).
+"""The command line's configuration: parsing, validation, and the factories that build what a
+configuration names (environments, weighting, agent). The presets, and where each departs
+from the thesis, are ``presets.py``'s; the help is written from them.
 
 ``train``, ``evaluate`` and ``sweep`` read their options through the public functions here.
 Bad input raises ``UsageError``, which each command prints as one line with exit code 2.
@@ -14,57 +15,16 @@ import argparse
 import os
 import re
 import sys
+import textwrap
 
 import numpy as np
 
 from . import run_dir
+from .presets import (DEFAULTS, PRESETS, option_help, preset_algo_config,  # noqa: F401
+                      preset_lines, preset_saved)
 from .validation import (algo_for_spaces, check_memory, check_static_weights, parse_floats,
                          parse_ranges, parse_set)
 
-PRESETS = {
-    # The main job: the thesis's settings plus, for DyLam, the three levers of the Lunar
-    # Lander study (docs/results.md): each component's advantage standardised before
-    # weighting, a floor of 0.02 under every weight, and no smoothing of the returns
-    # (tau = 0; docs/errata.md entries 37-39). With --weighting static or scalar it is the
-    # thesis's configuration.
-    "lunar": {
-        "env": "dylam/LunarLanderStrat-v0",
-        "total_steps": 2_000_000,
-        "tau": 0.0,
-        "queue_len": 10,
-        "floor": 0.02,
-        "dylam_algo_config": {"adv_norm": "component"},
-    },
-    # Table 3 and Section 5.2.3 as printed: what the reproduction of Figs. 15-17 and 19 uses.
-    "lunar-thesis": {
-        "env": "dylam/LunarLanderStrat-v0",
-        "total_steps": 2_000_000,
-        "tau": 0.995,
-        "queue_len": 10,
-    },
-    "soccer": {
-        "env": "dylam/VSSStrat-v0",
-        "total_steps": 1_000_000,
-        "tau": 0.0,
-        "queue_len": 10,
-        # Sized for ~12 minutes per 1M-step run, two runs on two cores (docs/errata.md 19,
-        # 20): the exploration schedule ten times faster than Table 2's, 2 x 128 networks,
-        # learning rates 3e-4 (actor) and 1e-3 (critic).
-        "algo_config": {"sigma_decay_every": 300, "actor_hidden": (128, 128),
-                        "critic_hidden": (128, 128), "actor_lr": 3e-4, "critic_lr": 1e-3},
-    },
-    # Table 2 as printed (ddpg.table2_preset), DyLam's smoothing 0.99999 and the ~8M steps
-    # of the thesis's soccer curves. Hours per run on a CPU; here for fidelity.
-    "soccer-table2": {
-        "env": "dylam/VSSStrat-v0",
-        "total_steps": 8_000_000,
-        "tau": 0.99999,
-        "queue_len": 10,
-        "algo_config": "table2",
-    },
-}
-DEFAULTS = {"total_steps": 1_000_000, "tau": 0.995, "queue_len": 10, "seed": 1,
-            "checkpoint_every": 100_000}
 SUCCESS_KEYS = ("landed", "goal")
 #: Optional packages of environments, and the command that installs each.
 INSTALL_HINTS = {"mo_gymnasium": "pip install -r requirements-mo.txt"}
@@ -72,6 +32,13 @@ INSTALL_HINTS = {"mo_gymnasium": "pip install -r requirements-mo.txt"}
 
 class UsageError(Exception):
     """Bad input: reported as one line on stderr with exit code 2."""
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """argparse's, keeping the epilog's lines and never breaking a name at its hyphen."""
+
+    def _split_lines(self, text, width):
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
 
 
 class ArgumentParser(argparse.ArgumentParser):
@@ -123,13 +90,15 @@ def nonblank(text):
 def train_parser():
     """The options of ``python -m dylam_np.train``."""
     p = ArgumentParser(prog="python -m dylam_np.train",
-                       description="Train an agent with static or dynamic reward weights.")
+                       description="Train an agent with static or dynamic reward weights.",
+                       epilog=preset_lines(), formatter_class=HelpFormatter)
     p.add_argument("preset", nargs="?", choices=sorted(PRESETS),
-                   help="a ready-made experiment (may be left out with --env or --resume)")
+                   help="a ready-made experiment, listed below (may be left out with --env "
+                        "or --resume)")
     p.add_argument("--env", type=nonblank,
                    help="any gymnasium id with a vector reward (module:Name-v0 ok)")
     p.add_argument("--ranges", help="DyLam ranges R_min:R_max per component, comma-separated, "
-                   "or 'auto' to estimate them from the run's own episodes")
+                   "or 'auto'; " + option_help("ranges"))
     p.add_argument("--weighting", choices=("dylam", "static", "scalar"), default=None,
                    help="dylam (default), static (--weights) or scalar (original reward)")
     p.add_argument("--weights", help="static weights w1,...,wN")
@@ -137,13 +106,13 @@ def train_parser():
     p.add_argument("--seed", type=seed_int, help="seed of every random source, an integer >= 0 "
                    "(default 1)")
     p.add_argument("--num-envs", type=positive_int, help="concurrent environments")
-    p.add_argument("--tau", type=float, help="DyLam smoothing factor of Eq. 4.5, in [0, 1)")
+    p.add_argument("--tau", type=float, help="DyLam smoothing factor of Eq. 4.5, in [0, 1); "
+                   + option_help("tau"))
     p.add_argument("--queue-len", type=queue_len, help="DyLam reward queue length E")
     p.add_argument("--floor", type=float, help="DyLam: a lower bound on every weight, in "
-                   "[0, 1/N) (default 0; the lunar preset 0.02)")
+                   "[0, 1/N); " + option_help("floor"))
     p.add_argument("--adv-norm", choices=("weighted", "joint", "none", "component"),
-                   help="PPO advantage normalisation (default weighted; the lunar preset "
-                        "component)")
+                   help="PPO advantage normalisation; " + option_help("adv_norm"))
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="set one field of the algorithm's config (PPOConfig or DDPGConfig), "
                         "e.g. actor_lr=3e-4 or hidden=128,128; repeatable")
@@ -348,7 +317,7 @@ def resolve_config(args):
     except ValueError as e:
         flag = {"static": "--weights", "dylam": "--ranges/--tau/--queue-len/--floor"}[weighting]
         raise UsageError(f"{flag}: {e}")
-    cfg = algo_config(algo, args, saved=_preset_saved(preset, weighting))
+    cfg = algo_config(algo, args, saved=preset_saved(preset, weighting))
     try:
         check_memory(cfg, probe["obs_dim"], probe["n_out"], len(config["train_reward_names"]))
     except ValueError as e:
@@ -370,23 +339,6 @@ def prepare_out_dir(config):
     except OSError as e:
         raise UsageError(f"cannot write the run directory {out!r}: "
                          f"{e.strerror or e}")
-
-
-def _preset_saved(preset, weighting="dylam"):
-    """The hyperparameter values a preset (a dict of ``PRESETS``) sets for ``weighting``,
-    None for none (``dylam_algo_config`` applies to DyLam runs only)."""
-    saved = preset.get("algo_config")
-    if saved == "table2":
-        from .ddpg import table2_preset
-        saved = table2_preset().to_dict()
-    if weighting == "dylam" and "dylam_algo_config" in preset:
-        saved = dict(saved or {}, **preset["dylam_algo_config"])
-    return saved
-
-
-def preset_algo_config(name):
-    """The DDPG hyperparameters a soccer preset gives a new run, as ``to_dict()``."""
-    return algo_config("ddpg", saved=_preset_saved(PRESETS[name])).to_dict()
 
 
 def algo_config(algo, args=None, saved=None):
