@@ -123,6 +123,9 @@ def train_parser():
     p.add_argument("--resume", type=nonblank, metavar="DIR", help="continue the run saved in DIR "
                    "(with --total-steps, --checkpoint-every and --quiet only)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--dry-run", action="store_true", help="check everything a run checks "
+                   "before it writes, print the resolved configuration (where it departs from "
+                   "the thesis, with the errata entries) and write nothing")
     return p
 
 
@@ -206,7 +209,7 @@ def load_run_config(path):
 
 
 #: What ``--resume`` may be given with: every other option would be ignored.
-RESUME_OPTIONS = ("resume", "total_steps", "checkpoint_every", "quiet")
+RESUME_OPTIONS = ("resume", "total_steps", "checkpoint_every", "quiet", "dry_run")
 
 
 def check_resume_options(args):
@@ -329,9 +332,23 @@ def resolve_config(args):
     return config
 
 
+def check_out_dir(out):
+    """UsageError naming ``out`` if the run directory could not be created or written;
+    creates nothing (what ``prepare_out_dir`` checks first, and ``--dry-run`` alone)."""
+    path = os.path.abspath(out)
+    while not os.path.lexists(path):
+        path = os.path.dirname(path)
+    why = ("not a directory" if not os.path.isdir(path) else
+           "not writable" if not os.access(path, os.W_OK | os.X_OK) else None)
+    if why:
+        where = "" if path == os.path.abspath(out) else f" ({path} is {why})"
+        raise UsageError(f"cannot write the run directory {out!r}: {why}{where}")
+
+
 def prepare_out_dir(config):
     """Create the run directory, or UsageError naming the path that cannot be written."""
     out = config["out"]
+    check_out_dir(out)
     try:
         os.makedirs(out, exist_ok=True)
         if not os.access(out, os.W_OK | os.X_OK):

@@ -34,6 +34,7 @@ from collections import deque
 import numpy as np
 
 from . import config as cli
+from . import dry_run
 from .agent import NonFiniteError
 from .distributions import NonFiniteLogits
 from .locking import lock_dir, refuse_if_locked, refuse_shipped
@@ -331,21 +332,34 @@ def _io_message(config, error):
             f"stopped, {kept}")
 
 
+def check(args):
+    """Every check a run makes before it writes anything, ``--dry-run``'s too: the resolved
+    configuration, or ``UsageError`` / ``DamagedRunFile``. Creates nothing."""
+    if args.resume or args.out:
+        refuse_if_locked(args.resume or args.out)
+    config = cli.resolve_config(args)
+    if args.resume:  # every file of the run, before anything is built or written
+        check_run(config["out"])
+    refuse_shipped(config["out"], "--resume" if args.resume else "--out")
+    if not args.resume:
+        _refuse_others_run(config["out"])
+    refuse_if_locked(config["out"])  # what lock_dir would refuse, for the default --out too
+    cli.check_out_dir(config["out"])
+    return config
+
+
 def main(argv=None):
-    """The command line; exit codes: 0 done, 1 diverged or a write failed, 2 bad input
-    (nothing written), 130 stopped by SIGINT, 143 by SIGTERM (checkpoint written)."""
+    """The command line; exit codes: 0 done (or ``--dry-run`` valid), 1 diverged or a write
+    failed, 2 bad input (nothing written), 130 stopped by SIGINT, 143 by SIGTERM
+    (checkpoint written)."""
     parser = cli.train_parser()
     lock = None
     try:
         args = parser.parse_args(argv)
-        if args.resume or args.out:
-            refuse_if_locked(args.resume or args.out)
-        config = cli.resolve_config(args)
-        if args.resume:  # every file of the run, before anything is built or written
-            check_run(config["out"])
-        refuse_shipped(config["out"], "--resume" if args.resume else "--out")
-        if not args.resume:
-            _refuse_others_run(config["out"])
+        config = check(args)
+        if args.dry_run:  # what would run, and nothing written
+            print(dry_run.describe(config, args))
+            return 0
         cli.prepare_out_dir(config)
         lock = lock_dir(config["out"])  # one writer: held until this process ends
         if not args.resume:

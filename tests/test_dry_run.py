@@ -1,0 +1,155 @@
+"""``--dry-run`` of ``train`` (issue 18, item 3): every check a real run makes
+before it writes, the resolved configuration printed, and nothing written: no run
+directory, no lock file, no file of an existing run touched."""
+import hashlib
+import os
+
+import pytest
+
+import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
+from dylam_np import config as cli
+from dylam_np import train as train_cli
+from dylam_np.locking import SHIPPED, DirLock
+from tests.test_run_dir import _config
+
+TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
+
+
+def tree(path):
+    """Every file and directory under ``path`` with its size and content hash."""
+    found = {}
+    for top, dirs, files in os.walk(path):
+        for name in dirs:
+            found[os.path.relpath(os.path.join(top, name), path)] = "dir"
+        for name in files:
+            p = os.path.join(top, name)
+            with open(p, "rb") as f:
+                found[os.path.relpath(p, path)] = hashlib.sha256(f.read()).hexdigest()
+    return found
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    """A finished 600-step run of the toy environment."""
+    out = str(tmp_path_factory.mktemp("runs") / "toy")
+    assert train_cli.main(TOY + ["--out", out, "--quiet"]) == 0
+    return out
+
+
+def dry(argv, capsys, main=train_cli.main):
+    code = main(list(argv) + ["--dry-run"])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+# --------------------------------------------------------------------------- train
+
+def test_train_lunar_dry_run_prints_the_configuration_and_writes_nothing(tmp_path, capsys,
+                                                                         monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    code, out, err = dry(["lunar"], capsys)
+    assert code == 0 and err == "", err
+    assert os.listdir(tmp_path) == []  # no runs/, no run directory, no lock file
+    for line in ("preset       lunar: the main job", "algorithm    ppo, weighting dylam",
+                 "seed         1", "steps        2,000,000",
+                 "output       runs/LunarLanderStrat-v0__ppo__dylam__1 (would be created)",
+                 "  tau 0 (Table 3: 0.995; errata 39)",
+                 "  floor 0.02 (the thesis has no floor; errata 37)",
+                 "  adv_norm component (thesis: weighted, as errata 7 reads it; errata 38)"):
+        assert line in out, out
+    code, out, _ = dry(["lunar-thesis", "--seed", "3"], capsys)
+    assert code == 0 and "no departure from the thesis (Table 3)" in out
+    assert "seed         3" in out and "__dylam__3" in out
+    code, out, _ = dry(["soccer"], capsys)
+    for line in ("  tau 0 (Table 2: 0.99999; errata 22)",
+                 "  sigma_decay_every 300 (Table 2: 3000; errata 20)",
+                 "  actor_hidden 128,128 (Table 2: 256,256,512,512,256; errata 19)",
+                 "  env_steps_per_update 4 (Table 2: 20; errata 31)"):
+        assert line in out, out
+    code, out, _ = dry(["lunar", "--queue-len", "1", "--set", "ent_coef=0.02"], capsys)
+    assert "  queue_len 1 (Table 3: 10; set on the command line)" in out
+    assert "  ent_coef 0.02 (Table 3: 0.01; set on the command line)" in out
+    code, out, _ = dry(["lunar-thesis", "--ranges", "auto"], capsys)
+    assert "  ranges auto (beyond the thesis, whose ranges are in Section 5.1.2; errata 35)" in out
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("argv, other", [
+    (["lunar", "--floor", "0", "--adv-norm", "weighted", "--tau", "0.995"], ["lunar-thesis"]),
+    (["lunar-thesis", "--adv-norm", "component", "--floor", "0.02", "--tau", "0"], ["lunar"]),
+])
+def test_the_documented_equivalences_of_lunar_and_lunar_thesis(argv, other, tmp_path, capsys,
+                                                               monkeypatch):
+    """README: lunar without its three levers is lunar-thesis; docs/lunar_study.md: lunar
+    is lunar-thesis with them. The resolved configurations are equal, key for key."""
+    monkeypatch.chdir(tmp_path)
+    parse = lambda a: cli.resolve_config(cli.train_parser().parse_args(a))  # noqa: E731
+    assert parse(argv) == parse(other)
+    body = lambda a: dry(a, capsys)[1].split("\n", 2)[2]  # noqa: E731  (after the preset line)
+    assert body(argv) == body(other)
+
+
+def test_a_dry_run_of_a_resume_checks_every_file_and_changes_none(tiny_run, capsys):
+    before = tree(tiny_run)
+    code, out, err = dry(["--resume", tiny_run, "--total-steps", "1200"], capsys)
+    assert code == 0, err
+    assert f"resume       {tiny_run}: finished at step" in out and "continues to 1,200" in out
+    assert "preset       none" not in out and "thesis       not an environment" in out
+    assert tree(tiny_run) == before
+    with open(os.path.join(tiny_run, "metrics.csv"), "rb") as f:
+        metrics = f.read()
+    try:  # a damaged file is refused as the real --resume refuses it
+        with open(os.path.join(tiny_run, "metrics.csv"), "ab") as f:
+            f.write(b"1,2\n")
+        damaged = tree(tiny_run)
+        for argv in (["--resume", tiny_run], ["--resume", tiny_run, "--dry-run"]):
+            assert train_cli.main(argv) == 2
+            assert "metrics.csv" in capsys.readouterr().err
+        assert tree(tiny_run) == damaged
+    finally:
+        with open(os.path.join(tiny_run, "metrics.csv"), "wb") as f:
+            f.write(metrics)
+
+
+def _refusals(tmp_path, tiny_run):
+    """(argv, what the one line says): bad run directories, each refused by a real run."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    half = tmp_path / "half"  # a run's files but no checkpoint
+    _config(str(half), 600)
+    return [
+        (TOY + ["--out", tiny_run], "already holds a run"),
+        (TOY + ["--out", str(half)], "but no checkpoint.npz to resume from"),
+        (TOY + ["--out", str(a_file / "x")], "cannot write the run directory"),
+        (TOY + ["--out", os.path.join(SHIPPED, "new")], "is inside the shipped data"),
+        (["--resume", os.path.join(SHIPPED, "ppo_lunar", "dylam__1")], "--resume"),
+        (["--resume", str(tmp_path / "nothing")], "no checkpoint.npz"),
+    ]
+
+
+def test_dry_run_refuses_what_a_real_run_refuses_with_the_same_line(tmp_path, tiny_run, capsys):
+    for argv, says in _refusals(tmp_path, tiny_run):
+        before = tree(tmp_path), tree(tiny_run)
+        real = train_cli.main(argv), capsys.readouterr()
+        dried = train_cli.main(argv + ["--dry-run"]), capsys.readouterr()
+        assert real[0] == dried[0] == 2, (argv, real, dried)
+        assert real[1].err == dried[1].err and says in dried[1].err, (argv, dried[1].err)
+        assert dried[1].out == "" and dried[1].err.count("\n") == 1
+        assert (tree(tmp_path), tree(tiny_run)) == before, argv
+
+
+def test_dry_run_refuses_a_locked_directory_and_leaves_the_lock_alone(tmp_path, capsys,
+                                                                      monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    default = os.path.join("runs", "ToyVec-v0__ppo__dylam__1")
+    for out in (str(tmp_path / "busy"), default):
+        lock = DirLock(out).acquire()
+        try:
+            before = tree(tmp_path)
+            argv = TOY + (["--out", out] if out != default else [])
+            code, stdout, err = dry(argv, capsys)
+            assert code == 2 and stdout == "" and "is being written by process" in err, err
+            assert tree(tmp_path) == before
+        finally:
+            lock.release()
+        assert dry(TOY + ["--out", out], capsys)[0] == 0  # free again
