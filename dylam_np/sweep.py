@@ -5,6 +5,7 @@ Examples::
     python -m dylam_np.sweep soccer-grid --seeds 3 --workers 2 --total-steps 1000000
     python -m dylam_np.sweep soccer-grid --only Balanced,DyLam --seeds 1 --total-steps 200
     python -m dylam_np.sweep soccer-tau --seeds 3 --workers 2
+    python -m dylam_np.sweep soccer-tau --seeds 3 --dry-run     # what it would do, nothing run
     python -m dylam_np.sweep soccer-grid --preset soccer-table2 --backend ray --address auto
     python -m dylam_np.thesis_figures runs/sweep_soccer_grid     # the figures, from the files
 
@@ -21,11 +22,15 @@ or started again; the table of states, the files the runner adds (``train.log``,
 runner looks at it until its child ends, and the child holds the same lock.
 Prints one line per run as it is skipped, started, resumed or ends, then a table of the goal
 score and Move return per experiment. Bad input exits with code 2 and one line on stderr,
-before anything is written.
+before anything is written. ``--dry-run`` makes the same checks, takes no lock, starts and
+writes nothing, and prints each run's directory, what the runner would do with it (the
+line it would log: started, resumed, extended, skipped, FAILED) and its command line (a new
+run's checked as ``train`` checks it); exit code 1 if a run would fail.
 """
 import argparse
 import math
 import os
+import shlex
 import shutil
 import signal
 import subprocess
@@ -40,7 +45,7 @@ import numpy as np
 from .config import PRESETS, ArgumentParser, UsageError, positive_int, report
 from .experiments import (DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment, mean_stderr,
                           summarise_run)
-from .locking import LOCK, DirLock, refuse_shipped
+from .locking import LOCK, DirLock, refuse_if_locked, refuse_shipped
 from .run_dir import CONFIG, append_invocation, read_config, run_state
 from .train import EXIT_SIGINT, EXIT_SIGTERM, PARENT_ENV
 
@@ -164,11 +169,10 @@ def run_job(job, stop=None, log=print, started=None, note=None):
         lock.release()
 
 
-def _run_locked(job, lock, stop, log, started, note, done):
-    """``run_job``'s work, once it holds the run directory's lock."""
-    settled = check_job(job, log)
-    if settled is not None:
-        return settled
+def plan_job(job):
+    """What the runner does with a job ``check_job`` left open: ``(action, cmd, news,
+    step)``, the action ``started``, ``resumed`` or ``extended``, the command line of its
+    child, the line logged and the step it starts from."""
     state, step, total = run_state(job.run_dir)
     target = job.total_steps if total is None else max(total, job.total_steps)
     train = [sys.executable, "-m", "dylam_np.train"]
@@ -177,14 +181,47 @@ def _run_locked(job, lock, stop, log, started, note, done):
         if target > total:
             cmd += ["--total-steps", str(target)]
         action = "extended" if state == "finished" else "resumed"
-        news = f"{action:<8} at step {step:,} of {target:,}"
-    else:
-        cmd = train + [job.preset, *job.experiment.train_args(), "--seed", str(job.seed),
-                       "--total-steps", str(job.total_steps), "--quiet", "--out", job.run_dir]
-        if job.checkpoint_every is not None:
-            cmd += ["--checkpoint-every", str(job.checkpoint_every)]
-        action, step = "started", 0
-        news = f"started  ({job.total_steps:,} steps)"
+        return action, cmd, f"{action:<8} at step {step:,} of {target:,}", step
+    cmd = train + [job.preset, *job.experiment.train_args(), "--seed", str(job.seed),
+                   "--total-steps", str(job.total_steps), "--quiet", "--out", job.run_dir]
+    if job.checkpoint_every is not None:
+        cmd += ["--checkpoint-every", str(job.checkpoint_every)]
+    return "started", cmd, f"started  ({job.total_steps:,} steps)", 0
+
+
+def dry_run_job(job):
+    """What ``run_job`` would do with ``job``, found without its lock and writing nothing:
+    the lines to print and whether it would fail. A new run's command line is checked as
+    the child checks it (``train.check``); a resumed child checks its files as it starts."""
+    from . import config as cli
+    from .train import check
+    lines = []
+    try:
+        refuse_if_locked(job.run_dir)
+    except UsageError as e:
+        return [f"{job.name:<18} FAILED   {e}"], True
+    settled = check_job(job, lines.append)
+    if settled is not None:
+        return lines + [f"{'':<18} {job.run_dir}"], settled["status"] == "failed"
+    action, cmd, news, _ = plan_job(job)
+    if run_state(job.run_dir)[0] == "broken":
+        news += (f"; first removes the files in {job.run_dir} (config.json but no "
+                 "checkpoint: killed before its first checkpoint)")
+    elif action == "started":
+        try:
+            check(cli.train_parser().parse_args(cmd[3:]))
+        except (UsageError, ValueError) as e:
+            return [f"{job.name:<18} FAILED   its command would be refused: {e}"], True
+    return [f"{job.name:<18} {news}", f"{'':<18} {job.run_dir}",
+            f"{'':<18} $ {shlex.join(cmd)}"], False
+
+
+def _run_locked(job, lock, stop, log, started, note, done):
+    """``run_job``'s work, once it holds the run directory's lock."""
+    settled = check_job(job, log)
+    if settled is not None:
+        return settled
+    action, cmd, news, step = plan_job(job)
 
     if stop is not None and stop.is_set():
         log(f"{job.name:<18} not started (interrupted)")
@@ -385,20 +422,34 @@ class LocalBackend:
         pass
 
 
-def open_backend(args):
-    """The backend the options name, connected; UsageError (before anything is written) for
-    options of the other backend, Ray missing or a cluster that cannot be reached."""
+def check_backend(args):
+    """UsageError for options of the other backend or that do not go together, and for
+    Ray: Ray missing or no cluster at HOST:PORT (``sweep_ray.check_address``). Starts and
+    joins nothing: where the runs would go, in words."""
     if args.backend == "local":
         for flag in ("address", "cpus_per_run", "sync_every"):
             if getattr(args, flag) is not None:
                 raise UsageError(f"--{flag.replace('_', '-')} is only used with --backend ray")
-        return LocalBackend(args.workers or 2)
+        return f"{args.workers or 2} at a time"
     if args.sync_every is not None and not args.sync_every >= 0:
         raise UsageError(f"--sync-every: expected seconds >= 0, got {args.sync_every}")
     if args.address is not None and args.workers is not None:
         raise UsageError("--workers sizes a local Ray instance; with --address the cluster's "
                          "CPUs and --cpus-per-run decide how many runs go at a time")
-    from .sweep_ray import RayBackend  # here, so that the package never needs Ray
+    from .sweep_ray import check_address  # here, so that the package never needs Ray
+    check_address(args.address)
+    return (f"one Ray task of {args.cpus_per_run or 1} CPU(s) per run on "
+            + ("a local Ray instance" if args.address is None else
+               f"the cluster at {args.address}"))
+
+
+def open_backend(args):
+    """The backend the options name, connected; UsageError (before anything is written) for
+    what ``check_backend`` refuses or a cluster that cannot be joined."""
+    check_backend(args)
+    if args.backend == "local":
+        return LocalBackend(args.workers or 2)
+    from .sweep_ray import RayBackend
     return RayBackend(args.address, args.cpus_per_run or 1, args.workers,
                       300.0 if args.sync_every is None else args.sync_every)
 
@@ -419,8 +470,38 @@ def build_parser():
                    "runs/sweep_soccer_grid or runs/sweep_soccer_tau; with --preset "
                    "soccer-table2, runs/sweep_soccer_grid_table2 and so on)")
     p.add_argument("--only", help="comma-separated experiment names to run (default all)")
+    p.add_argument("--dry-run", action="store_true", help="check everything, print each run's "
+                   "directory, what the runner would do with it (start, resume, extend, skip "
+                   "or fail) and its command line; write nothing, start nothing (exit 1 if a "
+                   "run would fail)")
     add_backend_options(p)
     return p
+
+
+def _jobs(args, experiments, out):
+    total = args.total_steps or PRESETS[args.preset]["total_steps"]
+    return total, make_jobs(experiments, range(1, args.seeds + 1), out, total, args.preset,
+                            args.checkpoint_every)
+
+
+def dry_run(args, experiments, out, where):
+    """``--dry-run``: the sweep's own checks without its lock (``refuse_if_locked``, the
+    directory writable), then each run as ``dry_run_job`` finds it. Exit code 0, or 1 if a
+    run would fail; UsageError if the sweep itself would be refused."""
+    from .config import check_out_dir
+    refuse_if_locked(out)
+    check_out_dir(out)
+    total, jobs = _jobs(args, experiments, out)
+    print(f"dry run of sweep {args.sweep}: {len(experiments)} experiments x {args.seeds} "
+          f"seeds = {len(jobs)} runs of {total:,} steps ({args.preset} preset), {where} -> "
+          f"{out}; nothing is written or started")
+    failed = 0
+    for job in jobs:
+        lines, fails = dry_run_job(job)
+        failed += fails
+        print("\n".join(lines))
+    print(f"{len(jobs)} runs: {failed} would fail" if failed else f"{len(jobs)} runs: valid")
+    return 1 if failed else 0
 
 
 def main(argv=None):
@@ -440,6 +521,8 @@ def main(argv=None):
         default_out = DEFAULT_OUT[args.sweep] + ("" if args.preset == "soccer" else "_table2")
         out = os.path.abspath(args.out or default_out)
         refuse_shipped(out)
+        if args.dry_run:
+            return dry_run(args, experiments, out, check_backend(args))
         backend = open_backend(args)
         try:  # one sweep per directory (each run's own lock is taken as it starts)
             sweep_lock = DirLock(out).acquire()
@@ -448,9 +531,7 @@ def main(argv=None):
             raise
     except UsageError as e:
         return report(parser.prog, e)
-    total = args.total_steps or PRESETS[args.preset]["total_steps"]
-    jobs = make_jobs(experiments, range(1, args.seeds + 1), out, total, args.preset,
-                     args.checkpoint_every)
+    total, jobs = _jobs(args, experiments, out)
     try:
         print(f"sweep {args.sweep}: {len(experiments)} experiments x {args.seeds} seeds = "
               f"{len(jobs)} runs of {total:,} steps ({args.preset} preset), {backend.where} "

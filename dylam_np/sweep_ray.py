@@ -245,14 +245,24 @@ def _probe(address):
                          "--address out for a local Ray instance")
 
 
+def check_address(address):
+    """What is checked before Ray is started or a cluster joined (``--dry-run`` stops here):
+    the address's form, Ray installed, and for HOST:PORT that something answers there.
+    Returns the ``ray`` module; UsageError otherwise."""
+    if address is not None and address.startswith("ray://"):
+        raise UsageError("--address: Ray Client (ray://) is not supported; run the sweep "
+                         "on a node of the cluster, with --address HOST:PORT or auto")
+    ray = _import_ray(local=address is None)
+    if address not in (None, "auto"):
+        _probe(address)
+    return ray
+
+
 class RayBackend:
     """The sweep's runs as Ray tasks on a cluster (``address``) or a local instance."""
 
     def __init__(self, address, cpus_per_run=1, workers=None, sync_every=300.0):
-        if address is not None and address.startswith("ray://"):
-            raise UsageError("--address: Ray Client (ray://) is not supported; run the sweep "
-                             "on a node of the cluster, with --address HOST:PORT or auto")
-        ray = self.ray = _import_ray(local=address is None)
+        ray = self.ray = check_address(address)
         self.cpus_per_run, self.sync_every = cpus_per_run, sync_every
         options = {"log_to_driver": False, "logging_level": "WARNING",
                    "runtime_env": {"py_modules": [PACKAGE, os.path.join(os.path.dirname(
@@ -265,8 +275,6 @@ class RayBackend:
                          num_cpus=None if workers is None else workers * cpus_per_run,
                          _system_config={"worker_niceness": 0}, **options)
             else:
-                if address != "auto":
-                    _probe(address)
                 ray.init(address=address, **options)
         except (ConnectionError, RuntimeError, ValueError) as e:
             raise UsageError(f"--address {address}: {str(e).strip().splitlines()[0]}")

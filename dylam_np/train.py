@@ -9,19 +9,22 @@ Examples::
     python -m dylam_np.train soccer --set actor_lr=3e-4 --set critic_hidden=256,256
     python -m dylam_np.train --env my_pkg:MyEnv-v0 --ranges=-1:0,0:1
     python -m dylam_np.train --resume runs/LunarLanderStrat-v0__ppo__dylam__1
+    python -m dylam_np.train lunar --dry-run                # what it would run, nothing written
 
 ``--env`` takes any id ``gymnasium.make`` accepts (``module:Name-v0`` imports ``module``
 first) whose reward is a vector (the MO-Gymnasium convention). The algorithm follows the
 action space: discrete -> PPO, continuous -> DDPG. The options are parsed and checked in
 ``config.py``; bad input exits with code 2 and one line on stderr, before anything is
-written. This module is the loop. Ctrl-C (SIGINT) or SIGTERM (what ``timeout``, Slurm and
-``docker stop`` send) stops it at the end of the current iteration: it writes a checkpoint,
-flushes the CSVs, prints one line and exits with 130 or 143 (``--resume DIR`` continues from
-it). A NaN or infinite reward component or loss, or a write that fails (a full disk), stops
-the run with one line and exit code 1, keeping the last good checkpoint. A second process
-that would write the same directory is refused (``locking.py``); a resumed run rebuilds its
-100-episode window and best mean from its files (``run_dir.history``). The guarantees, and
-what ``kill -9`` can lose: docs/experiments.md.
+written (``check``), and ``--dry-run`` stops there, printing the resolved configuration and
+where it departs from the thesis (``dry_run.py``). This module is the loop. Ctrl-C (SIGINT)
+or SIGTERM (what ``timeout``, Slurm and ``docker stop`` send) stops it at the end of the
+current iteration: it writes a checkpoint, flushes the CSVs, prints one line and exits with
+130 or 143 (``--resume DIR`` continues from it). A NaN or infinite reward component or
+loss, or a write that fails (a full disk), stops the run with one line and exit code 1,
+keeping the last good checkpoint. A second process that would write the same directory is
+refused (``locking.py``); a resumed run rebuilds its 100-episode window and best mean from
+its files (``run_dir.history``). The guarantees, and what ``kill -9`` can lose:
+docs/experiments.md.
 """
 import math
 import os

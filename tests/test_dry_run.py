@@ -1,15 +1,19 @@
-"""``--dry-run`` of ``train`` (issue 18, item 3): every check a real run makes
+"""``--dry-run`` of ``train`` and ``sweep`` (issue 18, item 3): every check a real run makes
 before it writes, the resolved configuration printed, and nothing written: no run
 directory, no lock file, no file of an existing run touched."""
 import hashlib
 import os
+import re
+import socket
 
 import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
 from dylam_np import config as cli
+from dylam_np import sweep
 from dylam_np import train as train_cli
 from dylam_np.locking import SHIPPED, DirLock
+from dylam_np.nn import save_state
 from tests.test_run_dir import _config
 
 TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
@@ -153,3 +157,81 @@ def test_dry_run_refuses_a_locked_directory_and_leaves_the_lock_alone(tmp_path, 
         finally:
             lock.release()
         assert dry(TOY + ["--out", out], capsys)[0] == 0  # free again
+
+
+# --------------------------------------------------------------------------- sweep
+
+def _finished(run_dir, steps, total, **config):
+    _config(run_dir, total, seed=int(run_dir[-1]), env="dylam/VSSStrat-v0", **config)
+    save_state(os.path.join(run_dir, "checkpoint.npz"), {"global_step": steps})
+
+
+def test_sweep_dry_run_says_what_the_runner_would_do_with_each_run(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    static = dict(weighting="static", weights=[0.25] * 4)
+    _finished(str(out / "Balanced__1"), 1000, 1000, **static)      # done: skipped
+    _finished(str(out / "Balanced__2"), 1000, 1000, **static)      # extended to 2000 below
+    _finished(str(out / "Move_null__1"), 1000, 1000, **static)     # another run: fails
+    _finished(str(out / "DyLam__1"), 500, 1000, weighting="dylam")  # interrupted: resumed
+    _config(str(out / "DyLam__2"), 1000, weighting="dylam", seed=2)  # broken: started again
+    before = tree(tmp_path)
+    argv = ["soccer-grid", "--only", "Balanced,Move_null,DyLam", "--seeds", "3",
+            "--total-steps", "1000", "--out", str(out)]
+    code, stdout, err = dry(argv, capsys, sweep.main)
+    assert tree(tmp_path) == before
+    assert code == 1 and err == "", err  # one run would fail, as the real sweep's exit 1
+    assert stdout.startswith("dry run of sweep soccer-grid: 3 experiments x 3 seeds = 9 runs")
+    expect = [r"Balanced__1 +skipped +\(finished: 1,000/1,000 steps\)",
+              r"Move_null__1 +FAILED .* holds another run \(weights",
+              r"DyLam__1 +resumed +at step 500 of 1,000",
+              r"DyLam__2 +started .*first removes the files in .*DyLam__2",
+              r"Balanced__3 +started +\(1,000 steps\)",
+              r"\$ \S+ -m dylam_np.train --resume \S+DyLam__1 --quiet\n",
+              r"\$ \S+ -m dylam_np.train soccer --weighting static --weights 0.25,0.25,0.25,0.25 "
+              r"--seed 3 --total-steps 1000 --quiet --out \S+Balanced__3"]
+    for pattern in expect:
+        assert re.search(pattern, stdout), (pattern, stdout)
+    assert stdout.rstrip().endswith("9 runs: 1 would fail")
+
+    code, stdout, _ = dry(argv[:-1] + [str(tmp_path / "new")], capsys, sweep.main)
+    assert code == 0 and stdout.rstrip().endswith("9 runs: valid")
+    assert not (tmp_path / "new").exists()
+    code, stdout, _ = dry(argv[:5] + ["--total-steps", "2000", "--out", str(out)], capsys,
+                          sweep.main)
+    assert re.search(r"Balanced__2 +extended at step 1,000 of 2,000", stdout), stdout
+    assert re.search(r"--resume \S+Balanced__2 --quiet --total-steps 2000", stdout)
+    assert tree(tmp_path) == before
+
+
+def test_sweep_dry_run_refuses_what_the_sweep_refuses(tmp_path, capsys):
+    out = str(tmp_path / "sweep")
+    base = ["soccer-tau", "--seeds", "1", "--out", out]
+    cases = [(base + ["--address", "auto"], "--address is only used with --backend ray"),
+             (base + ["--only", "Nope"], "--only: unknown experiment(s) Nope"),
+             (["soccer-tau", "--out", os.path.join(SHIPPED, "x")], "inside the shipped data")]
+    for argv, says in cases:
+        code, stdout, err = dry(argv, capsys, sweep.main)
+        assert code == 2 and stdout == "" and says in err and err.count("\n") == 1, err
+    with DirLock(out):  # a sweep running in that directory
+        before = tree(tmp_path)
+        code, stdout, err = dry(base, capsys, sweep.main)
+        assert code == 2 and "is being written by process" in err, err
+        assert tree(tmp_path) == before
+    with DirLock(os.path.join(out, "DyLam_tau0__1")):  # one run being written by someone
+        code, stdout, err = dry(base, capsys, sweep.main)
+        assert code == 1 and re.search(r"DyLam_tau0__1 +FAILED .*being written", stdout)
+
+
+def test_sweep_dry_run_with_ray_probes_the_address_and_starts_nothing(tmp_path, capsys):
+    pytest.importorskip("ray")
+    base = ["soccer-tau", "--seeds", "1", "--out", str(tmp_path / "s"), "--backend", "ray"]
+    with socket.socket() as listener:
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        port = listener.getsockname()[1]
+        code, stdout, err = dry(base + ["--address", f"127.0.0.1:{port}"], capsys, sweep.main)
+    assert code == 0, err
+    assert f"on the cluster at 127.0.0.1:{port}" in stdout
+    code, _, err = dry(base + ["--address", f"127.0.0.1:{port}"], capsys, sweep.main)
+    assert code == 2 and "no Ray cluster answers there" in err
+    assert os.listdir(tmp_path) == []
