@@ -4,11 +4,11 @@ documented command can rot.
 
 Commands are taken from fenced code blocks (a line ending in a backslash goes on on the
 next; ``&&`` and ``;`` separate commands; ``#`` starts a comment) and from inline code (a
-span may run over a line break). A mention of the program with no arguments names it and
-is not a command. Each option must be named in full (argparse would take ``--total-step``
-for ``--total-steps``; a document should not). Each command runs in a fresh empty
-directory, so relative run directories are new, and must leave it, and the tiny run it may
-resume, exactly as they were.
+span may run over a line break). A mention of the program with no arguments names it and is
+not a command; ``--help`` runs as it is (exit 0, the usage printed). Each option must be
+named in full (argparse would take ``--total-step`` for ``--total-steps``; a document
+should not). Each command runs in a fresh empty directory, so relative run directories are
+new, and must leave it, and the tiny run it may resume, exactly as they were.
 
 Placeholders, and what the test puts in their place (``SUBSTITUTES``; a command with a
 placeholder not listed here fails, so a new one must be added with its reason). Paths such
@@ -145,7 +145,10 @@ def listening_port():
 
 
 def dry_run(program, args, run, port, capsys):
-    code = PROGRAMS[program](argv_of(args, run, port))
+    try:
+        code = PROGRAMS[program](argv_of(args, run, port))
+    except SystemExit as e:  # --help: argparse prints it and exits
+        code = e.code
     captured = capsys.readouterr()
     return code, captured.out + captured.err
 
@@ -180,7 +183,7 @@ def test_every_documented_command_is_valid(where, program, args, tiny_run, liste
     before = tree(tiny_run)
     code, said = dry_run(program, args, tiny_run, listening_port, capsys)
     assert code == 0, f"{where}: python -m {program} {args}\n{said}"
-    assert "dry run" in said
+    assert ("usage:" if "--help" in args.split() else "dry run") in said
     assert os.listdir(tmp_path) == [], f"{where} wrote {os.listdir(tmp_path)}"
     assert tree(tiny_run) == before
 
