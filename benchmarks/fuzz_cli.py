@@ -280,7 +280,7 @@ for opt, values in {
         "--total-steps": ["x", "", "-1", "0", "1.5", "nan", HUGE], "--seed": ["x", "", "1.5", "-1", "-" + HUGE],
         "--num-envs": ["x", "", "0", "-1", "10000000"], "--tau": ["x", "nan", "inf", "-0.1", "1", "1.5"],
         "--queue-len": ["x", "0", "-1", HUGE], "--floor": ["x", "nan", "-0.1", "0.1", "1"],  # < 1/N
-        "--checkpoint-every": ["x", "", "0", "-1"], "--weighting": ["dyn", "", "STATIC"],
+        "--checkpoint-every": ["x", "", "0", "-1", HUGE], "--weighting": ["dyn", "", "STATIC"],
         "--adv-norm": ["best", ""], "--ranges": ["x", "", "0:1", TEN("1:0"), TEN("nan:1"), TEN("0:0")],
         "--env": ["", "nope-v0", "nosuchmodule:Nope-v0", "CartPole-v1", "dylam/LunarLanderStrat-v99"]}.items():
     for v in values:
@@ -359,7 +359,7 @@ for name, argv in {
         "static weights": LUNAR + STATIC, "scalar": LUNAR + ["--weighting=scalar"],
         "--ranges auto": LUNAR + ["--ranges=auto"], "--seed 0": LUNAR + ["--seed=0"],
         "--seed huge": LUNAR + ["--seed=" + HUGE],
-        "--checkpoint-every huge": LUNAR + ["--checkpoint-every=" + HUGE],
+        "--checkpoint-every 2**62": LUNAR + ["--checkpoint-every=" + str(2 ** 62)],
         "--total-steps 1_000": LUNAR + ["--total-steps=1_000"], "lunar-thesis": ["lunar-thesis"] + LUNAR[1:],
         "--set hidden, dtype": LUNAR + ["--set", "hidden=32,32", "--set", "dtype=float64"],
         "--set max_grad_norm=none": SOCCER + ["--set", "max_grad_norm=none"]}.items():

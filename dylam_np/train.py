@@ -9,19 +9,22 @@ Examples::
     python -m dylam_np.train soccer --set actor_lr=3e-4 --set critic_hidden=256,256
     python -m dylam_np.train --env my_pkg:MyEnv-v0 --ranges=-1:0,0:1
     python -m dylam_np.train --resume runs/LunarLanderStrat-v0__ppo__dylam__1
+    python -m dylam_np.train lunar --dry-run                # what it would run, nothing written
 
 ``--env`` takes any id ``gymnasium.make`` accepts (``module:Name-v0`` imports ``module``
 first) whose reward is a vector (the MO-Gymnasium convention). The algorithm follows the
 action space: discrete -> PPO, continuous -> DDPG. The options are parsed and checked in
 ``config.py``; bad input exits with code 2 and one line on stderr, before anything is
-written. This module is the loop. Ctrl-C (SIGINT) or SIGTERM (what ``timeout``, Slurm and
-``docker stop`` send) stops it at the end of the current iteration: it writes a checkpoint,
-flushes the CSVs, prints one line and exits with 130 or 143 (``--resume DIR`` continues from
-it). A NaN or infinite reward component or loss, or a write that fails (a full disk), stops
-the run with one line and exit code 1, keeping the last good checkpoint. A second process
-that would write the same directory is refused (``locking.py``); a resumed run rebuilds its
-100-episode window and best mean from its files (``run_dir.history``). The guarantees, and
-what ``kill -9`` can lose: docs/experiments.md.
+written (``check``), and ``--dry-run`` stops there, printing the resolved configuration and
+where it departs from the thesis (``dry_run.py``). This module is the loop. Ctrl-C (SIGINT)
+or SIGTERM (what ``timeout``, Slurm and ``docker stop`` send) stops it at the end of the
+current iteration: it writes a checkpoint, flushes the CSVs, prints one line and exits with
+130 or 143 (``--resume DIR`` continues from it). A NaN or infinite reward component or
+loss, or a write that fails (a full disk), stops the run with one line and exit code 1,
+keeping the last good checkpoint. A second process that would write the same directory is
+refused (``locking.py``); a resumed run rebuilds its 100-episode window and best mean from
+its files (``run_dir.history``). The guarantees, and what ``kill -9`` can lose:
+docs/experiments.md.
 """
 import math
 import os
@@ -34,6 +37,7 @@ from collections import deque
 import numpy as np
 
 from . import config as cli
+from . import dry_run
 from .agent import NonFiniteError
 from .distributions import NonFiniteLogits
 from .locking import lock_dir, refuse_if_locked, refuse_shipped
@@ -331,21 +335,34 @@ def _io_message(config, error):
             f"stopped, {kept}")
 
 
+def check(args):
+    """Every check a run makes before it writes anything, ``--dry-run``'s too: the resolved
+    configuration, or ``UsageError`` / ``DamagedRunFile``. Creates nothing."""
+    if args.resume or args.out:
+        refuse_if_locked(args.resume or args.out)
+    config = cli.resolve_config(args)
+    if args.resume:  # every file of the run, before anything is built or written
+        check_run(config["out"])
+    refuse_shipped(config["out"], "--resume" if args.resume else "--out")
+    if not args.resume:
+        _refuse_others_run(config["out"])
+    refuse_if_locked(config["out"])  # what lock_dir would refuse, for the default --out too
+    cli.check_out_dir(config["out"])
+    return config
+
+
 def main(argv=None):
-    """The command line; exit codes: 0 done, 1 diverged or a write failed, 2 bad input
-    (nothing written), 130 stopped by SIGINT, 143 by SIGTERM (checkpoint written)."""
+    """The command line; exit codes: 0 done (or ``--dry-run`` valid), 1 diverged or a write
+    failed, 2 bad input (nothing written), 130 stopped by SIGINT, 143 by SIGTERM
+    (checkpoint written)."""
     parser = cli.train_parser()
     lock = None
     try:
         args = parser.parse_args(argv)
-        if args.resume or args.out:
-            refuse_if_locked(args.resume or args.out)
-        config = cli.resolve_config(args)
-        if args.resume:  # every file of the run, before anything is built or written
-            check_run(config["out"])
-        refuse_shipped(config["out"], "--resume" if args.resume else "--out")
-        if not args.resume:
-            _refuse_others_run(config["out"])
+        config = check(args)
+        if args.dry_run:  # what would run, and nothing written
+            print(dry_run.describe(config, args))
+            return 0
         cli.prepare_out_dir(config)
         lock = lock_dir(config["out"])  # one writer: held until this process ends
         if not args.resume:
