@@ -489,7 +489,7 @@ C("run_summary without --out", "run_summary", ["{W}/run"], setup=[PPO])
 C("run_summary a sweep's dir", "run_summary", ["--out", "{W}/sum", "{W}/sw"], setup=[SWEEP])
 C("run_summary works", "run_summary", ["--out", "{W}/sum", "{W}/ppo", "{W}/ddpg"], "works",
   [("cp", "ppo", "ppo"), ("cp", "ddpg", "ddpg")])
-C("run_summary works: --points 1", "run_summary", ["--out", "{W}/sum", "--points=1", "{W}/run"], "works", [PPO])
+C("run_summary --points 1", "run_summary", ["--out", "{W}/sum", "--points=1", "{W}/run"], setup=[PPO])  # a curve needs 2
 C("run_summary works: --out docs/data/_fuzz", "run_summary", ["--out", "{DOCS}/_fuzz_sum", "{W}/run"], "works",
   [PPO], shared=True)  # the one command that may write docs/data
 for name, argv, setup in (
@@ -530,7 +530,8 @@ C("execute works: a scratch notebook", "execute", ["{W}/tiny.ipynb"], "works", [
 # --------------------------------------------------------------------------- concurrency, signals
 
 def one_line(entry, err, refusal):
-    lines = [x for x in err.splitlines() if x.strip() and not x.startswith("warning:")]
+    # the notebook kernel's own log lines ("[IPKernelApp] WARNING | ...") are not the program's
+    lines = [x for x in err.splitlines() if x.strip() and not x.startswith(("warning:", "[IPKernelApp]"))]
     return len(lines) == 1 and (not refusal or lines[0].startswith(prog(entry) + ": error: "))
 
 

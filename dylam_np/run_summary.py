@@ -35,7 +35,7 @@ import sys
 
 import numpy as np
 
-from .config import ArgumentParser, UsageError, positive_int, report
+from .config import ArgumentParser, UsageError, nonblank, positive_int, report
 from .locking import DirLock
 from .plots import curve_on_grid, episode_return, rolling_std_on_grid, running_mean, success_column
 from .run_dir import (CHECKPOINT, CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory,
@@ -44,6 +44,8 @@ from .run_dir import (CHECKPOINT, CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirec
 
 POLICY_LOSSES = ("actor_loss", "policy_loss")
 FACTS = "facts.json"
+#: What a summary must say about its run: the figures group runs by them (thesis_figures).
+SUMMARY_KEYS = ("env", "weighting", "seed")
 
 
 def at_least_2(text):
@@ -136,7 +138,7 @@ def summarise(run_dir, points=200, window=100, loss_window=50, targets=(),
     """The files of the summary of ``run_dir``, ``{name: text}`` (see the module docstring),
     from files read and checked by ``run_dir`` (``DamagedRunFile``); writes nothing.
     ``facts.json`` is made when ``targets`` or ``evaluate_episodes`` ask for it."""
-    config = read_config(run_dir)
+    config = read_config(run_dir, SUMMARY_KEYS)
     if is_summary(config):
         raise UsageError(f"{os.path.join(run_dir, CONFIG)} has no 'out': {run_dir!r} is a "
                          "summary (already smoothed), not a run directory")
@@ -204,7 +206,8 @@ def targets(run_dirs, out, overwrite=False):
 def main(argv=None):
     p = ArgumentParser(prog="python -m dylam_np.run_summary", description=__doc__.split("\n")[0])
     p.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
-    p.add_argument("--out", required=True, help="directory of the summaries, one per run")
+    p.add_argument("--out", required=True, type=nonblank,
+                   help="directory of the summaries, one per run")
     p.add_argument("--points", type=at_least_2, default=200, help="points per curve (>= 2)")
     p.add_argument("--window", type=positive_int, default=100,
                    help="episodes of the running mean (default 100, the thesis's)")

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import PRESETS, ArgumentParser, UsageError, positive_int, report
+from .config import PRESETS, ArgumentParser, UsageError, nonblank, positive_int, report
 from .experiments import (DEFAULT_OUT, GOAL_WINDOW, SWEEPS, Experiment, mean_stderr,
                           summarise_run)
 from .locking import LOCK, DirLock, refuse_if_locked, refuse_shipped
@@ -318,7 +318,7 @@ def run_jobs(jobs, workers, log=None):
         if not stop.is_set():
             stop.set()
             print(f"\n{signal.Signals(signum).name}: starting no new run; waiting for the "
-                  "running ones to write their checkpoints", file=sys.stderr, flush=True)
+                  "running ones to write their checkpoints", flush=True)
         with children_lock:
             for proc in children:
                 if proc.returncode is None:  # not reaped yet, so the pid is still its own
@@ -468,7 +468,7 @@ def build_parser():
                    help="environment steps per run (default: the preset's)")
     p.add_argument("--checkpoint-every", type=positive_int, default=None,
                    help="steps between a new run's checkpoints (default train's, 100000)")
-    p.add_argument("--out", help="directory of the run directories (default "
+    p.add_argument("--out", type=nonblank, help="directory of the run directories (default "
                    "runs/sweep_soccer_grid or runs/sweep_soccer_tau; with --preset "
                    "soccer-table2, runs/sweep_soccer_grid_table2 and so on)")
     p.add_argument("--only", help="comma-separated experiment names to run (default all)")

@@ -26,7 +26,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from .config import PRESETS, ArgumentParser, UsageError, report
+from .config import PRESETS, ArgumentParser, UsageError, nonblank, report
 from .experiments import COMPONENTS, GOAL_WINDOW, SWEEPS
 from .locking import DirLock, refuse_shipped
 from .plots import (mean_and_stderr, plot_components, plot_groups, plot_weights_mean,
@@ -291,7 +291,8 @@ def main(argv=None):
                        description=__doc__.split("\n")[0])
     p.add_argument("sweep_dirs", nargs="+", metavar="SWEEP_DIR",
                    help="directory of run directories <experiment>__<seed>")
-    p.add_argument("--out", help="where to write the figures (default SWEEP_DIR/figures)")
+    p.add_argument("--out", type=nonblank,
+                   help="where to write the figures (default SWEEP_DIR/figures)")
     p.add_argument("--loss-window", type=int, default=50,
                    help="iterations per window of the rolling policy-loss deviation (default 50)")
     try:

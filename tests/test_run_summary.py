@@ -11,7 +11,8 @@ from dylam_np.run_dir import RunWriter, load_csv
 
 def _run(path, n_episodes=400, n_iters=300):
     rng = np.random.default_rng(7)
-    run = RunWriter(str(path), {"seed": 3, "out": str(path)}, ["a", "b"],
+    run = RunWriter(str(path), {"seed": 3, "out": str(path), "env": "dylam/Toy-v0",
+                                "weighting": "dylam"}, ["a", "b"],
                     ["policy_loss", "value_loss"], success_key="landed")
     for k in range(n_episodes):
         run.log_episode({"step": 10 * (k + 1), "original_return": float(k + rng.normal()),
@@ -34,7 +35,7 @@ def test_summary_equals_direct_computations(tmp_path):
     m, w, lo = (load_csv(os.path.join(out, f)) for f in
                 ("metrics.csv", "weights.csv", "losses.csv"))
     with open(os.path.join(out, "config.json")) as f:
-        assert json.load(f) == {"seed": 3}  # no machine path
+        assert json.load(f) == {"seed": 3, "env": "dylam/Toy-v0", "weighting": "dylam"}  # no machine path
     # metrics: the mean of the last 20 episodes at each step, linear between episodes
     steps, ret = raw_m["step"], raw_m["original_return"]
     direct = np.array([ret[max(0, k - 19):k + 1].mean() for k in range(len(ret))])
