@@ -2,9 +2,10 @@
 
     python benchmarks/headline_numbers.py
 
-The main job (``python -m dylam_np.train lunar``, 2M steps) was run for seeds 1-5 and each run
-summarised with its exact facts (``run_summary --target 200 --evaluate 100``) into
-``docs/data/ppo_lunar_main_2M``. This script prints, from those files only, every number the
+The main job (``python -m dylam_np.train lunar``, 2M steps) was run for seeds 1-5, and the
+thesis's configuration (``lunar-thesis``) for seeds 1-2, and each run summarised with its
+exact facts (``run_summary --target 200 --evaluate 100``) into ``docs/data/ppo_lunar_main_2M``
+and ``docs/data/ppo_lunar_thesis_2M``. This script prints, from those files only, every number the
 README quotes about those runs, in the README's own words; ``tests/test_headline_numbers.py``
 checks that the README says exactly this, so the text cannot drift from the data.
 """
@@ -14,6 +15,7 @@ import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 GROUP = os.path.join(ROOT, "docs", "data", "ppo_lunar_main_2M")
+THESIS = os.path.join(ROOT, "docs", "data", "ppo_lunar_thesis_2M")  # lunar-thesis, seeds 1-2
 SEEDS = (1, 2, 3, 4, 5)
 
 
@@ -26,13 +28,15 @@ def _k(step):
     return f"{step / 1000:.0f}k"
 
 
-def headline_lines(group=GROUP):
-    """The README's sentences about the main job, from ``group``'s facts."""
+def headline_lines(group=GROUP, thesis=THESIS):
+    """The README's sentences about the main job, from ``group``'s facts (and ``thesis``'s,
+    the same runs with the thesis's configuration)."""
     one = load(1, group)
     ev = one["evaluation"]
     greedy = [load(s, group)["evaluation"]["greedy"]["mean_return"] for s in SEEDS]
     above = sum(g > 200 for g in greedy)
     scores = ", ".join(f"{g:.0f}" for g in greedy[:-1]) + f" and {greedy[-1]:.0f}"
+    printed = [load(s, thesis)["evaluation"]["greedy"]["mean_return"] for s in (1, 2)]
     return [
         f"With this default seed the 100-episode mean first reaches 200 at "
         f"{_k(one['first_reach']['200'])} steps, is at its best "
@@ -43,7 +47,8 @@ def headline_lines(group=GROUP):
         f"sampled policy, 100 episodes: mean return {ev['sampled']['mean_return']:.1f} +- "
         f"{ev['sampled']['stderr']:.1f} (s.e.), landing rate {ev['sampled']['success_rate']:.2f}",
         f"over seeds 1-5 the final greedy policy scores {scores} "
-        f"({'four' if above == 4 else above} of five above 200",
+        f"({'four' if above == 4 else above} of five above 200; the thesis's configuration: "
+        f"{printed[0]:.0f} for seed 1, {printed[1]:.0f} for seed 2)",
     ]
 
 
