@@ -65,8 +65,9 @@ class PPOConfig(AgentConfig):
     """Discount factor (Table 3: 0.99)."""
     gae_lambda: float = param(0.95, "[0, 1]")
     """GAE's lambda (Table 3: 0.95)."""
-    clip_coef: float = param(0.2, "> 0")
-    """PPO's clipping epsilon, for the ratio and the value loss (Table 3: 0.2)."""
+    clip_coef: float = param(0.2, "(0, inf]")
+    """PPO's clipping epsilon, for the ratio and the value loss (Table 3: 0.2); inf: no clipping
+    (Chapter 2's comparison)."""
     clip_vloss: bool = param(True)
     """Clip the value loss around the rollout's old values."""
     ent_coef: float = param(0.01, ">= 0")

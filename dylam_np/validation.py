@@ -11,7 +11,7 @@ error message prints it: an interval ``"[0, 1]"``, ``"(0, 1]"`` or a bound ``"> 
 of value follows the field's annotation:
 
 =========  ==================================================================
-``float``  a finite real number (not a bool)
+``float``  a finite real number (not a bool); infinity too where the range is ``(lo, inf]``
 ``int``    an integer (not a bool; ``4.0`` is not an integer)
 ``bool``   True or False
 ``str``    one of ``choices``
@@ -41,7 +41,7 @@ import numpy as np
 
 DTYPES = ("float32", "float64")
 _BOUND = re.compile(r"^(>=|>)\s*(-?[0-9.e+-]+)$")
-_INTERVAL = re.compile(r"^([\[(])\s*(-?[0-9.e+-]+),\s*(-?[0-9.e+-]+)\s*([\])])$")
+_INTERVAL = re.compile(r"^([\[(])\s*(-?[0-9.e+-]+),\s*(-?[0-9.e+-]+|inf)\s*([\])])$")
 
 
 def param(default, valid=None, *, choices=None, none=False):
@@ -66,12 +66,18 @@ def _in_range(value, valid):
             and (value <= hi if right == "]" else value < hi))
 
 
+def _admits_inf(valid):
+    """Whether a range written ``(lo, inf]`` admits infinity (no other range does)."""
+    return bool(valid) and valid.replace(" ", "").endswith(",inf]")
+
+
 def _describe(kind, valid, choices, none):
     """What a field accepts, as the error message says it."""
     where = "" if valid is None else f" in {valid}" if valid[0] in "[(" else f" {valid}"
     text = {bool: "true or false", str: f"one of {choices}",
             tuple: "one or more positive integers (hidden widths)",
-            int: f"an integer{where}", float: f"a finite number{where}"}[kind]
+            int: f"an integer{where}",
+            float: f"a {'' if _admits_inf(valid) else 'finite '}number{where}"}[kind]
     return text + (", or None" if none else "")
 
 
@@ -96,7 +102,8 @@ def _checked(name, kind, meta, value):
         value = int(value) if ok else value
     elif kind is float:
         ok = (isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
-              and math.isfinite(value) and _in_range(value, valid))
+              and (math.isfinite(value) or (value == math.inf and _admits_inf(valid)))
+              and _in_range(value, valid))
     if not ok:
         if kind is float and valid and valid[0] in "[(" and isinstance(value, numbers.Real):
             raise ValueError(f"{name} must be in {valid}, got {value!r}")
@@ -189,7 +196,7 @@ def parse_value(f, text):
             return int(text.replace("_", ""))
         if kind is float:
             value = float(text)
-            if math.isfinite(value):
+            if not math.isnan(value):  # infinity only where the field's range admits it
                 return value
             raise ValueError
         return text

@@ -56,13 +56,13 @@ PPO_BAD = [
     ("gamma=1.5", "gamma must be in [0, 1], got 1.5"),
     ("gae_lambda=-0.1", "gae_lambda must be in [0, 1], got -0.1"),
     ("gae_lambda=2", "gae_lambda must be in [0, 1], got 2.0"),
-    ("clip_coef=-1", "clip_coef must be a finite number > 0, got -1.0"),
-    ("clip_coef=0", "clip_coef must be a finite number > 0, got 0.0"),
+    ("clip_coef=-1", "clip_coef must be in (0, inf], got -1.0"),
+    ("clip_coef=0", "clip_coef must be in (0, inf], got 0.0"),
     ("ent_coef=-1", "ent_coef must be a finite number >= 0, got -1.0"),
     ("vf_coef=-1", "vf_coef must be a finite number >= 0, got -1.0"),
     ("max_grad_norm=0", "max_grad_norm must be a finite number > 0, got 0.0"),
     ("max_grad_norm=none", "--set max_grad_norm: expected a finite number, got 'none'"),
-    ("learning_rate=inf", "--set learning_rate: expected a finite number, got 'inf'"),
+    ("learning_rate=inf", "learning_rate must be a finite number > 0, got inf"),
     ("hidden=", "--set hidden: expected comma-separated positive integers, got ''"),
     ("hidden=64,0", "--set hidden: expected comma-separated positive integers, got '64,0'"),
     ("anneal_lr=2", "--set anneal_lr: expected true or false, got '2'"),
@@ -418,3 +418,14 @@ def test_an_environment_that_fails_its_first_step_is_one_line(tmp_path, capsys):
 def test_spaces_the_agents_read_as_arrays_are_accepted(obs, act, algo, tmp_path):
     argv = ["--env", _space_env(obs, act), "--out", str(tmp_path / "x")]
     assert cli.resolve_config(cli.train_parser().parse_args(argv))["algo"] == algo
+
+
+def test_infinity_is_valid_only_where_a_range_says_inf():
+    """clip_coef's range is (0, inf]: inf means no clipping (Chapter 2 compares the two);
+    every other float field stays finite."""
+    from dylam_np.ppo import PPOConfig
+    assert PPOConfig(clip_coef=float("inf")).clip_coef == float("inf")
+    with pytest.raises(ValueError, match=r"learning_rate must be a finite number > 0, got inf"):
+        PPOConfig(learning_rate=float("inf"))
+    with pytest.raises(ValueError, match=r"clip_coef must be in \(0, inf\], got nan"):
+        PPOConfig(clip_coef=float("nan"))
