@@ -10,19 +10,39 @@ Committed state. A reader of the repository sees the committed outputs, so they 
 and current. Each notebook must be committed from one top-to-bottom run (execution counts 1, 2,
 3, ... and no error output), with the hash of its code cells that ``execute.py`` recorded equal
 to the current one (else it is *stale*: code changed after the outputs were made), without
-absolute paths of this machine in its outputs, and under 1.5 MB. The fresh run's outputs must
-match the committed ones up to numbers: the same kinds of output per cell, the same text once
-every number (and memory address) is masked, the same count of figures. Digits may move with
-float noise or another machine's BLAS; words, lines and figures may not. The fix for any of
-these failures is ``python notebooks/execute.py NAME`` and a commit of the result.
+absolute paths of this machine in its outputs, and under 1.5 MB.
+
+Numbers in outputs. A fresh run must reproduce the committed outputs number for number
+(``compare_outputs``): per code cell the same kinds of output (figures count by their MIME types);
+per output the same text once every number is masked; then the same numbers, token by token,
+compared as strings, so a changed number fails with the notebook, the cell, the old and the new
+number. Every notebook is seeded, and on the machine that made the outputs a fresh run reproduces
+every digit (checked with one and with two BLAS threads), so exact is the rule. Two cell tags are
+the only exceptions, and each is narrow:
+
+* ``float-noise``: the cell's numbers are compared within a relative ``FLOAT_NOISE_RTOL`` (1e-6),
+  for a computation whose last digits move from run to run on one machine (a threaded BLAS, a
+  summation order). No cell needs it today.
+* ``machine-facts``: the cell's numbers are not compared (its words are): timings, rates,
+  memory, versions, dates. The tag is honest only if the cell's source asks the machine (a clock,
+  the platform, a version or a memory call) and every number of its outputs sits beside a unit
+  (s, ms, steps/s, MB, ...) or is part of a version or a date (``machine_facts_problems``, checked
+  on every committed notebook).
+
+The outputs are the reference machine's: another CPU's BLAS kernels or other library versions
+can move digits, and the fix is then the same re-run. The fix for any failure of this or the
+previous paragraph is ``python notebooks/execute.py NAME`` and a commit of the result.
 
 Equation map. ``docs/equations.md``: every numbered equation of Chapters 2 and 4 (2.1-2.14,
 4.1-4.13), every algorithm (1-4) and every theorem must be cited both there and in the markdown
 of at least one notebook; every ``dylam_np.`` / ``envs.`` name it lists must exist; every
 notebook section it points to must exist.
 """
+import ast
 import importlib
 import importlib.util
+import itertools
+import math
 import re
 import sys
 from pathlib import Path
@@ -211,65 +231,6 @@ def test_chapter_5_has_a_section_for_every_result_of_the_thesis():
     assert not wanted - found, f"ch5 has no section for {sorted(wanted - found)}"
 
 
-_NUMBER = re.compile(r"0x[0-9a-fA-F]+|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|\bnan\b|\binf\b")
-
-
-def _mask(text):
-    """Numbers -> "#", and spaces dropped (a sign flip of a ~0 entry re-aligns an array's columns)."""
-    return re.sub(r"[ \t]+", "", _NUMBER.sub("#", text))
-
-
-def outputs_up_to_numbers(nb):
-    """Per code cell, its outputs up to numbers: consecutive stream outputs merged (the kernel may
-    split one print across several), text through ``_mask``, figures by their MIME type only."""
-    cells = []
-    for cell in nb.cells:
-        if cell.cell_type != "code":
-            continue
-        outs = []
-        for out in cell.get("outputs", []):
-            kind = out["output_type"]
-            if kind == "stream":
-                text = _mask(out["text"])
-                if outs and outs[-1][0] == ("stream", out["name"]):
-                    outs[-1] = (outs[-1][0], outs[-1][1] + text)
-                else:
-                    outs.append((("stream", out["name"]), text))
-            elif kind in ("display_data", "execute_result"):
-                data = out.get("data", {})
-                text = _mask(data.get("text/plain", ""))
-                outs.append(((kind, tuple(sorted(m for m in data if m != "text/plain"))), text))
-            else:
-                outs.append(((kind,), ""))
-        cells.append(outs)
-    return cells
-
-
-def test_outputs_up_to_numbers_ignores_digits_and_stream_splits_only():
-    stream = lambda text: nbformat.v4.new_output("stream", name="stdout", text=text)  # noqa: E731
-    one = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
-        "x", outputs=[stream("loss 0.1234\n"), stream("err 1e-10 at <obj 0x7f3a9c>\n")])])
-    two = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
-        "x", outputs=[stream("loss -0.1301\nerr 9.8e-11 at <obj 0x55d1>\n")])])
-    assert outputs_up_to_numbers(one) == outputs_up_to_numbers(two)
-    three = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
-        "x", outputs=[stream("loss 0.1234\nerror 1e-10\n")])])
-    assert outputs_up_to_numbers(one) != outputs_up_to_numbers(three)
-
-
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
-def test_fresh_outputs_match_the_committed_ones_up_to_numbers(path, kernel_spec_manager, fresh_runs):
-    """Outputs are seeded and machine-independent: a re-run reproduces them, digits aside."""
-    fresh = outputs_up_to_numbers(_fresh_run(path, kernel_spec_manager, fresh_runs))
-    committed = outputs_up_to_numbers(nbformat.read(path, as_version=4))
-    for i, (new, old) in enumerate(zip(fresh, committed)):
-        assert new == old, (f"{path.name}, code cell {i}: the committed outputs differ from a fresh "
-                            f"run beyond numbers (unseeded randomness, or the library changed "
-                            f"since they were made?);\ncommitted: {old}\nfresh:     {new}\n"
-                            + RERUN.format(stem=path.stem))
-    assert len(fresh) == len(committed)
-
-
 def test_the_hash_covers_code_cells_only():
     cells = [nbformat.v4.new_markdown_cell("# text"), nbformat.v4.new_code_cell("x = 1")]
     nb = nbformat.v4.new_notebook(cells=cells)
@@ -293,6 +254,199 @@ def test_execute_script_resolves_chapter_names():
     assert execute_script.resolve([]) == NOTEBOOKS
     with pytest.raises(SystemExit, match="names 0 notebooks"):
         execute_script.resolve(["ch9"])
+
+
+# ------------------------------------------------------------------------------ numbers in outputs
+
+#: A number of an output, as the comparison sees it: a memory address, a signed decimal with an
+#: optional exponent, nan or inf. "lambda_2" holds the number 2; "2/3" the numbers 2 and 3.
+_NUMBER = re.compile(r"0x[0-9a-fA-F]+|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|\bnan\b|\binf\b")
+
+#: Cell tag: this cell's numbers may move in their last digits (a BLAS or summation order that is
+#: not reproducible run to run); they are compared within ``FLOAT_NOISE_RTOL``, and the spaces of
+#: its outputs are ignored (a longer number re-aligns an array's columns). No cell needs it today.
+FLOAT_NOISE = "float-noise"
+FLOAT_NOISE_RTOL = 1e-6
+#: Cell tag: this cell prints facts of the machine (timings, rates, memory, versions, dates); its
+#: numbers are not compared. ``machine_facts_problems`` checks the tag is used for nothing else.
+MACHINE_FACTS = "machine-facts"
+#: What a machine-facts cell's source must ask the machine: a clock, the platform, a version, memory.
+_MACHINE_QUERY = re.compile(r"\b(?:time\.\w+|perf_counter|process_time|platform\.\w+|sys\.version"
+                            r"|__version__|importlib\.metadata|datetime|psutil|resource\.getrusage"
+                            r"|tracemalloc|os\.cpu_count)")
+#: What each number of its outputs must be: beside a unit of time, rate or memory, or in a version
+#: (1.26.4) or a date (2026-12-17).
+_MACHINE_FACT = re.compile(
+    r"(?:\d{1,3}(?:,\d{3})+(?:\.\d+)?|\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"            # a number
+    r"\s?(?:steps/s|it/s|episodes/s|/s|ms|µs|us|ns|s|min|h|[kMG]i?B|B)(?![\w/])"     # and its unit
+    r"|\b\d+\.\d+\.\d+\w*"                                                       # a version
+    r"|\b\d{4}-\d{2}-\d{2}(?:[T ]\d{2}:\d{2}(?::\d{2})?)?")                          # a date
+
+
+def cell_outputs(nb):
+    """Per code cell of ``nb``: its index in ``nb.cells``, its tags and its outputs as
+    ``[(kind, text)]``. Consecutive stream outputs are merged (the kernel may split one print
+    across several); a display's text is its text/plain and text/markdown (a Markdown table has
+    its numbers only there); a figure counts by its MIME types, not its pixels."""
+    cells = []
+    for index, cell in enumerate(nb.cells):
+        if cell.cell_type != "code":
+            continue
+        outs = []
+        for out in cell.get("outputs", []):
+            kind = out["output_type"]
+            if kind == "stream":
+                kind = f"stream {out['name']}"
+                if outs and outs[-1][0] == kind:
+                    outs[-1] = (kind, outs[-1][1] + out["text"])
+                else:
+                    outs.append((kind, out["text"]))
+            elif kind in ("display_data", "execute_result"):
+                data = out.get("data", {})
+                text = "\n".join(data[m] for m in ("text/plain", "text/markdown") if m in data)
+                outs.append((f"{kind} {sorted(data)}", text))
+            else:
+                outs.append((kind, "\n".join(out.get("traceback", []))))
+        cells.append((index, set(cell.get("metadata", {}).get("tags", [])), outs))
+    return cells
+
+
+def _mask(text, loose=False):
+    """``text`` with every number replaced by "#" (and, if ``loose``, without spaces or tabs)."""
+    masked = _NUMBER.sub("#", text)
+    return re.sub(r"[ \t]+", "", masked) if loose else masked
+
+
+def _same_number(old, new, loose):
+    if old == new:
+        return True
+    try:
+        return loose and math.isclose(float(old), float(new), rel_tol=FLOAT_NOISE_RTOL)
+    except ValueError:  # a memory address
+        return False
+
+
+def compare_outputs(name, committed, fresh):
+    """The differences between notebook ``name``'s committed outputs and a fresh run's, one
+    message each naming the cell and what changed, and the count of numbers compared.
+
+    Per output, the text with its numbers masked must be identical, and then the numbers, token
+    by token: as strings (exactly), within ``FLOAT_NOISE_RTOL`` in a cell tagged ``float-noise``,
+    not at all in a cell tagged ``machine-facts``.
+    """
+    old_cells, new_cells = cell_outputs(committed), cell_outputs(fresh)
+    if len(old_cells) != len(new_cells):
+        return [f"{name}: {len(old_cells)} code cells committed, {len(new_cells)} fresh"], 0
+    problems, compared = [], 0
+    for (index, tags, old), (_, _, new) in zip(old_cells, new_cells):
+        where = f"{name}, cell {index} (In [{committed.cells[index].get('execution_count')}])"
+        if [kind for kind, _ in old] != [kind for kind, _ in new]:
+            problems.append(f"{where}: outputs {[k for k, _ in old]} committed, "
+                            f"{[k for k, _ in new]} in the fresh run")
+            continue
+        loose = FLOAT_NOISE in tags
+        for (kind, old_text), (_, new_text) in zip(old, new):
+            old_lines, new_lines = old_text.splitlines(), new_text.splitlines()
+            if _mask(old_text, loose) != _mask(new_text, loose):
+                changed = next((o, n) for o, n in itertools.zip_longest(old_lines, new_lines,
+                                                                         fillvalue="")
+                               if _mask(o, loose) != _mask(n, loose))
+                problems.append(f"{where} ({kind}): the text changed beyond its numbers: "
+                                f"committed {changed[0]!r}, fresh {changed[1]!r}")
+                continue
+            if MACHINE_FACTS in tags:
+                continue
+            for old_line, new_line in zip(old_lines, new_lines):
+                for o, n in zip(_NUMBER.findall(old_line), _NUMBER.findall(new_line)):
+                    compared += 1
+                    if not _same_number(o, n, loose):
+                        problems.append(f"{where}: {o} became {n} in {old_line.strip()!r}")
+    return problems, compared
+
+
+def machine_facts_problems(name, nb):
+    """Cells tagged ``machine-facts`` that are not only machine facts: whose source asks the
+    machine nothing (no clock, platform, version or memory call), or whose outputs hold a number
+    that is not beside a unit (s, ms, steps/s, MB, ...) nor part of a version or a date."""
+    problems = []
+    for index, tags, outs in cell_outputs(nb):
+        if MACHINE_FACTS not in tags:
+            continue
+        if not _MACHINE_QUERY.search(nb.cells[index].source):
+            problems.append(f"{name}, cell {index}: tagged {MACHINE_FACTS} but asks the machine "
+                            "nothing (no clock, platform, version or memory call)")
+        for _, text in outs:
+            for line in text.splitlines():
+                left = _NUMBER.findall(_MACHINE_FACT.sub(" ", line))
+                if left:
+                    problems.append(f"{name}, cell {index}: tagged {MACHINE_FACTS}, but {left} in "
+                                    f"{line.strip()!r} is no timing, rate, memory, version or date")
+    return problems
+
+
+def _notebook(*cells):
+    """A small executed notebook: one code cell per ``(source, [stdout texts], tags)``."""
+    return nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
+        source, metadata={"tags": list(tags)}, execution_count=i + 1,
+        outputs=[nbformat.v4.new_output("stream", name="stdout", text=t) for t in texts])
+        for i, (source, texts, tags) in enumerate(cells)])
+
+
+def test_compare_outputs_names_the_cell_and_both_numbers():
+    def run(first, second="loss 0.25\n", tags=()):
+        return _notebook(("x", first, tags), ("y", [second], ()))
+
+    committed = run(["reached 200 in 2/3 seeds;", " final 159.9\n"])   # one print, split
+    assert compare_outputs("nb", committed, run(["reached 200 in 2/3 seeds; final 159.9\n"])) == ([], 5)
+    problems, _ = compare_outputs("nb", committed, run(["reached 200 in 3/3 seeds; final 159.9\n"],
+                                                       "loss 0.26\n"))
+    assert problems == ["nb, cell 0 (In [1]): 2 became 3 in 'reached 200 in 2/3 seeds; final 159.9'",
+                        "nb, cell 1 (In [2]): 0.25 became 0.26 in 'loss 0.25'"]
+    problems, _ = compare_outputs("nb", committed, run(["reached 200 in 2/3 runs; final 159.9\n"]))
+    assert len(problems) == 1 and "the text changed beyond its numbers" in problems[0]
+    # float-noise: the last digits may move, and the spaces with them; nothing more
+    noisy = run(["[ 0.1 -0.2]\n"], tags=[FLOAT_NOISE])
+    assert compare_outputs("nb", noisy, run(["[ 0.10000000001 -0.2]\n"], tags=[FLOAT_NOISE]))[0] == []
+    assert compare_outputs("nb", noisy, run(["[ 0.1001 -0.2]\n"], tags=[FLOAT_NOISE]))[0] != []
+    assert compare_outputs("nb", run(["[ 0.1 -0.2]\n"]), run(["[ 0.10000000001 -0.2]\n"]))[0] != []
+    # machine facts: the numbers are not compared, the words still are
+    timed = run(["1234 steps/s\n"], tags=[MACHINE_FACTS])
+    assert compare_outputs("nb", timed, run(["987 steps/s\n"], tags=[MACHINE_FACTS]))[0] == []
+    assert compare_outputs("nb", timed, run(["987 steps\n"], tags=[MACHINE_FACTS]))[0] != []
+
+
+def test_machine_facts_are_only_timings_rates_memory_versions_and_dates():
+    def cell(source, text):
+        return _notebook((source, [text], [MACHINE_FACTS]))
+
+    clock = "t0 = time.perf_counter()\n..."
+    assert machine_facts_problems("nb", cell(
+        clock, "1,234.5 steps/s, 0.8 s, 12 MB; numpy 1.26.4 on 2026-12-17\n")) == []
+    assert machine_facts_problems("nb", cell(clock, "0.8 s; final return 159.9\n")) == [
+        "nb, cell 0: tagged machine-facts, but ['159.9'] in '0.8 s; final return 159.9' is no "
+        "timing, rate, memory, version or date"]
+    assert "asks the machine nothing" in machine_facts_problems("nb", cell("print(run())", "0.8 s"))[0]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_machine_facts_tag_marks_only_machine_facts(path):
+    problems = machine_facts_problems(path.name, nbformat.read(path, as_version=4))
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_fresh_outputs_match_the_committed_ones_number_for_number(path, kernel_spec_manager,
+                                                                   fresh_runs):
+    """A fresh run reproduces every number of the committed outputs: exactly, but in cells tagged
+    ``float-noise`` (within ``FLOAT_NOISE_RTOL``) or ``machine-facts`` (not compared)."""
+    fresh = _fresh_run(path, kernel_spec_manager, fresh_runs)
+    problems, compared = compare_outputs(path.name, nbformat.read(path, as_version=4), fresh)
+    print(f"{path.name}: {compared} numbers compared")
+    assert not problems, (
+        f"{len(problems)} differences between {path.name}'s committed outputs and a fresh run (the "
+        "library changed since they were made, or something is not seeded):\n"
+        + "\n".join(problems[:20]) + "\n" + RERUN.format(stem=path.stem)
+        + ", then check that its prose still says what its outputs say")
 
 
 # ------------------------------------------------------------------------------ citations
