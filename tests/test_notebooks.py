@@ -33,6 +33,15 @@ The outputs are the reference machine's: another CPU's BLAS kernels or other lib
 can move digits, and the fix is then the same re-run. The fix for any failure of this or the
 previous paragraph is ``python notebooks/execute.py NAME`` and a commit of the result.
 
+Numbers in prose. A result the markdown gives as a decimal, a percentage or a count of steps in
+k or M (``prose_numbers``; displayed equations, code, headings and citations such as "Eq. 4.5"
+or "Sections 6.1-6.5" hold none) must be printed by a code cell of the same notebook or written
+in one of its ``assert`` statements, to the precision the prose gives it (``is_computed``: "0.58"
+needs a number printed to two decimals or more within 0.005 of it; "450k" one within 500 of
+450,000; a percentage a percentage), unless ``PROSE_ALLOWED`` lists it with the reason it may
+stand. So when a re-run changes an output that the prose quotes, the prose fails too. Plain
+integers (iterations, seeds) are not searched for: a notebook asserts those its prose quotes.
+
 Equation map. ``docs/equations.md``: every numbered equation of Chapters 2 and 4 (2.1-2.14,
 4.1-4.13), every algorithm (1-4) and every theorem must be cited both there and in the markdown
 of at least one notebook; every ``dylam_np.`` / ``envs.`` name it lists must exist; every
@@ -348,9 +357,9 @@ def compare_outputs(name, committed, fresh):
         for (kind, old_text), (_, new_text) in zip(old, new):
             old_lines, new_lines = old_text.splitlines(), new_text.splitlines()
             if _mask(old_text, loose) != _mask(new_text, loose):
-                changed = next((o, n) for o, n in itertools.zip_longest(old_lines, new_lines,
-                                                                         fillvalue="")
-                               if _mask(o, loose) != _mask(n, loose))
+                changed = next(((o, n) for o, n in itertools.zip_longest(old_lines, new_lines,
+                                                                          fillvalue="")
+                                if _mask(o, loose) != _mask(n, loose)), (old_text, new_text))
                 problems.append(f"{where} ({kind}): the text changed beyond its numbers: "
                                 f"committed {changed[0]!r}, fresh {changed[1]!r}")
                 continue
@@ -447,6 +456,148 @@ def test_fresh_outputs_match_the_committed_ones_number_for_number(path, kernel_s
         "library changed since they were made, or something is not seeded):\n"
         + "\n".join(problems[:20]) + "\n" + RERUN.format(stem=path.stem)
         + ", then check that its prose still says what its outputs say")
+
+
+# ------------------------------------------------------------------------------ numbers in prose
+
+#: A number of the prose that looks like a result: a decimal (0.58, 1,234.5), a percentage (80%,
+#: 68\%) or a count in thousands or millions (450k, 1M); not a piece of a dotted label (5.2.5).
+#: Group 1 is the number, group 2 its suffix.
+_PROSE_NUMBER = re.compile(r"(?<![\w.,])(\d{1,3}(?:,\d{3})+(?:\.\d+)?|\d+(?:\.\d+)?)"
+                           r"(\s?\\?%|[kM]\b)?(?![\w.]*\d)")
+_LABEL = r"\(?\d+(?:\.\d+)*[a-z]?\)?"
+#: A citation of the thesis's numbered things: "Eq. 4.5", "Eqs. (2.9), (2.10) and (2.11)",
+#: "Sections 6.1-6.5", "Figs. 10 and 11", "errata entries 37-39". Its numbers are labels.
+_CITATION = re.compile(rf"\b(?:Eqs?\.|Equations?|Sections?|Theorems?|Tables?|Figs?\.|Figures?"
+                       rf"|Algorithms?|Chapters?|entry|entries|items?)\s*{_LABEL}"
+                       rf"(?:\s*(?:,|-|–|and|or|to)\s*{_LABEL})*")
+#: A number of an output or of an assert: group 1 the integer part (maybe with thousands
+#: separators), 2 the decimals, 3 the exponent, 4 a suffix (%, k, M).
+_VALUE = re.compile(r"(?<![\w.])(\d{1,3}(?:,\d{3})+|\d+)(\.\d+)?(?:[eE]([-+]?\d+))?(\s?%|[kM]\b)?")
+_SCALE = {"": 1, "%": 1, "k": 1e3, "M": 1e6}
+
+#: Result-like numbers of a notebook's prose that none of its outputs or asserts holds, each with
+#: the reason it may stand: the thesis's own values, quoted, or what a question asks for (a value
+#: is allowed wherever the notebook writes it). Every other decimal, percentage or k/M count of the
+#: prose must be printed by a code cell of the same notebook, or asserted by one, to the precision
+#: the prose gives it.
+PROSE_ALLOWED = {
+    "ch2_background.ipynb": {
+        "1%": "exercise 5's target for the soft update, a question, not a result",
+    },
+    "ch5_experiments.ipynb": {
+        "8M": "the thesis's budget for Table 1, 3 seeds of 8M steps, as it reports it",
+    },
+    "ch6_final_considerations.ipynb": {
+        "80%": "Section 6.1's cut in the spread of DDPG's policy loss by smoothing, as the thesis "
+               "reports it",
+    },
+}
+
+#: Sections (by level-2 heading) whose prose is not checked. TODO(issue 18 item 1): ch5's Fig. 18
+#: and Fig. 19 sections are being rewritten (their figures are empty, a NaN bug); remove this
+#: skip once that work is merged, and check their numbers like the rest.
+PROSE_UNCHECKED_SECTIONS = {"ch5_experiments.ipynb": ("Fig. 18", "Fig. 19")}
+
+
+def _magnitude(integer, decimals, exponent, suffix):
+    """(kind, value, resolution) of a number split by ``_PROSE_NUMBER`` or ``_VALUE``: kind "%"
+    or "", the absolute value, and the unit of its last written digit."""
+    suffix = (suffix or "").strip().lstrip("\\")
+    digits = len(decimals) - 1 if decimals else 0
+    scale = _SCALE[suffix] * 10.0 ** int(exponent or 0)
+    value = float(integer.replace(",", "") + (decimals or ""))
+    return ("%" if suffix == "%" else ""), value * scale, 10.0 ** -digits * scale
+
+
+def prose_numbers(nb, unchecked_sections=()):
+    """``(cell index, number as written, its line)`` for every result-like number of ``nb``'s
+    markdown: decimals, percentages and k/M counts outside displayed equations, code, headings
+    and citations, and outside the sections whose level-2 heading starts with one of
+    ``unchecked_sections``."""
+    found, section = [], ""
+    for index, cell in enumerate(nb.cells):
+        if cell.cell_type != "markdown":
+            continue
+        text = re.sub(r"\$\$.*?\$\$|```.*?```", " ", cell.source, flags=re.S)
+        text = re.sub(r"`[^`\n]*`", " ", text)
+        for line in text.splitlines():
+            heading = re.match(r"(#+)\s+(.*)", line)
+            if heading:
+                if len(heading.group(1)) <= 2:
+                    section = heading.group(2)
+                continue
+            if section.startswith(tuple(unchecked_sections)):
+                continue
+            for m in _PROSE_NUMBER.finditer(_CITATION.sub(" ", line)):
+                if m.group(2) or "." in m.group(1):
+                    found.append((index, m.group(0).replace("\\", "").replace(" ", ""), line.strip()))
+    return found
+
+
+def computed_numbers(nb):
+    """``(kind, value, resolution)`` of every number the code of ``nb`` prints (any output's
+    text) or asserts (the source of any ``assert`` statement, its message included)."""
+    texts = [text for _, _, outs in cell_outputs(nb) for _, text in outs]
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            code = "\n".join("" if line.lstrip().startswith(("%", "!")) else line
+                             for line in cell.source.splitlines())      # IPython magics
+            code = re.sub(r"(?<=\d)_(?=\d)", "", code)                    # 450_000
+            texts += [ast.get_source_segment(code, node) for node in ast.walk(ast.parse(code))
+                      if isinstance(node, ast.Assert)]
+    return {_magnitude(*m.groups()) for text in texts for m in _VALUE.finditer(text)}
+
+
+def is_computed(number, computed):
+    """Whether the prose's ``number`` ("0.58", "-18%", "450k") is among ``computed`` to the
+    precision it is written with: same kind, a resolution at least as fine, and a value within
+    half a unit of its last digit. Signs are not compared (prose says "falls by 18%")."""
+    integer, decimals, suffix = re.fullmatch(r"[-+−]?(\d{1,3}(?:,\d{3})+|\d+)(\.\d+)?(%|[kM])?",
+                                             number).groups()
+    kind, value, resolution = _magnitude(integer, decimals, None, suffix)
+    slack = 1 + 1e-9
+    return any(k == kind and res <= resolution * slack and abs(v - value) <= resolution / 2 * slack
+               for k, v, res in computed)
+
+
+def test_prose_numbers_and_their_precision():
+    md = nbformat.v4.new_markdown_cell
+    nb = nbformat.v4.new_notebook(cells=[
+        md("## Results\nDyLam reached 200 in 2 of 3 seeds at about 450k steps (Section 5.2.3, Eqs. "
+           "4.5-4.7), final 159.9; smoothing cuts the loss's spread by 18%, or $-68\\%$, and "
+           "$\\tau = 0.995$ in `python -m x --tau 0.9`.\n$$x = 0.5 y \\tag{4.1}$$"),
+        md("### 6.1 A sub-heading\nTheorems 4.1.1 and 4.2.1, Sections 6.1-6.5, Figs. 10 and 11; "
+           "1,234.5"),
+        md("## Fig. 18: not checked yet\nthe goal score 0.79\n### 6.2 still Fig. 18's section: 0.68")])
+    found = [number for _, number, _ in prose_numbers(nb, ("Fig. 18",))]
+    assert found == ["450k", "159.9", "18%", "68%", "0.995", "1,234.5"]
+    computed = computed_numbers(_notebook(("assert f'{x:.0%}' == '-18%' and abs(y - 0.995) < 1e-12",
+                                           ["final 159.94; ~447,596 and 450k\n"], ())))
+    assert [is_computed(n, computed) for n in ("159.9", "18%", "0.995", "450k", "448k", "68%")] == [
+        True, True, True, True, True, False]
+    assert not is_computed("159.90", computed)      # finer than what is printed
+    assert not is_computed("0.18", computed)        # a percentage is not a fraction
+    assert not is_computed("447k", computed)        # 447,596 is 448k
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_prose_numbers_are_printed_or_asserted_by_the_code(path):
+    """A result the prose gives as a decimal, a percentage or a k/M count is one a code cell of the
+    same notebook prints or asserts (``is_computed``), or it is in ``PROSE_ALLOWED`` with a reason."""
+    nb = nbformat.read(path, as_version=4)
+    allowed = PROSE_ALLOWED.get(path.name, {})
+    computed = computed_numbers(nb)
+    found = prose_numbers(nb, PROSE_UNCHECKED_SECTIONS.get(path.name, ()))
+    print(f"{path.name}: {len(found)} prose numbers, {sum(n in allowed for _, n, _ in found)} allowed")
+    missing = [f"cell {index}: {number} in {line[:160]!r}" for index, number, line in found
+               if number not in allowed and not is_computed(number, computed)]
+    assert not missing, (f"{path.name}: {len(missing)} numbers of the prose are neither printed nor "
+                         "asserted by its code (print them, assert them, or correct the prose):\n"
+                         + "\n".join(missing))
+    unused = set(allowed) - {number for _, number, _ in found}
+    assert not unused, (f"PROSE_ALLOWED[{path.name!r}] lists what the prose no longer says: "
+                        f"{sorted(unused)}")
 
 
 # ------------------------------------------------------------------------------ citations
