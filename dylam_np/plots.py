@@ -3,7 +3,11 @@
 ``plot_run(dir)`` draws one run: return and success rate against steps (like Fig. 15) and
 the weights against steps (like Figs. 14 and 16). ``plot_groups`` draws several groups of
 runs (e.g. DyLam and scalar PPO over 3 seeds) as mean curves with the standard error
-shaded, the way the thesis shows every result.
+shaded, the way the thesis shows every result. Each takes ``out_path=None`` to return the
+figure instead of saving it, and ``check_drawn(fig)`` refuses a figure with an axes that
+shows nothing or a curve of fewer than two finite points. A NaN in a CSV column is a missing
+value: the running mean, the rolling standard deviation and the sampling on a grid leave it
+out (before a run's first value, after its last, and in gaps).
 """
 import os
 import warnings
@@ -14,14 +18,16 @@ from .run_dir import CONFIG, METRICS, WEIGHTS, load_csv, read_config
 
 
 def running_mean(x, window=100):
-    """Mean of the last ``window`` values at each index (fewer at the start)."""
+    """Mean of the finite values among the last ``window`` at each index (fewer at the
+    start); NaN where those ``window`` values hold none (a NaN marks a missing value)."""
     x = np.asarray(x, dtype=np.float64)
-    if x.size == 0:
-        return x
-    c = np.cumsum(np.insert(x, 0, 0.0))
+    ok = np.isfinite(x)
+    total = np.cumsum(np.insert(np.where(ok, x, 0.0), 0, 0.0))
+    count = np.cumsum(np.insert(ok, 0, False))
     idx = np.arange(1, x.size + 1)
     lo = np.maximum(idx - window, 0)
-    return (c[idx] - c[lo]) / (idx - lo)
+    n = count[idx] - count[lo]
+    return np.where(n > 0, (total[idx] - total[lo]) / np.maximum(n, 1), np.nan)
 
 
 def episode_return(metrics):
@@ -34,18 +40,20 @@ def episode_return(metrics):
 
 
 def rolling_std(x, window):
-    """Standard deviation (ddof=1) of each run of ``window`` consecutive values,
-    ``out[k] = std(x[k : k + window])``; empty if ``x`` is shorter than ``window``."""
+    """Standard deviation (ddof=1) of the finite values of each run of ``window`` consecutive
+    entries, ``out[k] = std(x[k : k + window])`` leaving NaN out (NaN where fewer than two
+    are finite); empty if ``x`` is shorter than ``window``."""
     x = np.asarray(x, dtype=np.float64)
     if window < 2 or x.size < window:
         return np.empty(0)
-    x = x - x.mean()  # a shift leaves the variance alone and keeps the sums small
-    c1 = np.cumsum(np.insert(x, 0, 0.0))
-    c2 = np.cumsum(np.insert(x * x, 0, 0.0))
-    s1 = c1[window:] - c1[:-window]
-    s2 = c2[window:] - c2[:-window]
-    var = (s2 - s1 * s1 / window) / (window - 1)  # sum (x - mean)^2 / (n - 1)
-    return np.sqrt(np.maximum(var, 0.0))
+    ok = np.isfinite(x)
+    # a shift leaves the variance alone and keeps the sums small
+    x = np.where(ok, x - (x[ok].mean() if ok.any() else 0.0), 0.0)
+    c0, c1, c2 = (np.cumsum(np.insert(v, 0, 0.0)) for v in (ok.astype(float), x, x * x))
+    n, s1, s2 = (c[window:] - c[:-window] for c in (c0, c1, c2))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        var = (s2 - s1 * s1 / n) / (n - 1)  # sum (x - mean)^2 / (n - 1)
+    return np.where(n >= 2, np.sqrt(np.maximum(var, 0.0)), np.nan)
 
 
 def success_column(metrics):
@@ -64,9 +72,59 @@ def _figure(figsize, ncols=1):
     return fig, axes
 
 
-def plot_run(run_dir, window=100):
-    """Draw ``return.png`` and ``weights.png`` in ``run_dir``; returns the paths written."""
-    written = []
+def finish(fig, out_path):
+    """Lay ``fig`` out; save it to ``out_path`` and return the path, or return the figure
+    itself if ``out_path`` is None (for a notebook or a test to look at what is drawn)."""
+    fig.tight_layout()
+    if out_path is None:
+        return fig
+    fig.savefig(out_path, dpi=110)
+    return out_path
+
+
+class EmptyFigure(ValueError):
+    """A figure with an axes that shows no data, or a curve of fewer than two points."""
+
+
+def _finite_points(xy):
+    xy = np.ma.filled(np.ma.asarray(xy, dtype=np.float64), np.nan).reshape(-1, 2)
+    return int(np.sum(np.all(np.isfinite(xy), axis=1)))
+
+
+def check_drawn(fig):
+    """``EmptyFigure`` (naming each axes and line) unless every visible axes of ``fig`` holds
+    at least one finite data point (of a line, a shaded band or an image in data
+    coordinates; a reference line such as ``axhline`` is not data) and every line drawn as a
+    curve (with a line style, not markers alone) has at least two finite points."""
+    problems = []
+    for k, ax in enumerate(fig.axes):
+        if not ax.get_visible():
+            continue
+        where = ax.get_title() or ax.get_ylabel() or f"axes {k}"
+        points = len(ax.images)
+        for line in ax.get_lines():
+            n = _finite_points(np.column_stack(line.get_data()))
+            if line.get_transform() == ax.transData:
+                points += n
+            if line.get_linestyle() not in ("None", "", " ") and n < 2:
+                problems.append(f"{where!r}: curve {line.get_label()!r} has {n} finite "
+                                "point(s)")
+        for collection in ax.collections:
+            if collection.get_transform() == ax.transData:
+                points += sum(_finite_points(p.vertices) for p in collection.get_paths())
+            else:  # a scatter: its points are its offsets, in data coordinates
+                points += _finite_points(collection.get_offsets())
+        if points == 0:
+            problems.append(f"{where!r}: no finite data point")
+    if problems:
+        raise EmptyFigure("; ".join(problems))
+    return fig
+
+
+def run_figures(run_dir, window=100):
+    """``{"return.png": Figure, "weights.png": Figure}`` of one run (those it has rows for):
+    return and success rate against steps, and the weights against steps."""
+    figures = {}
     metrics = load_csv(os.path.join(run_dir, METRICS))
     succ = success_column(metrics)
     if metrics["step"].size:
@@ -87,10 +145,7 @@ def plot_run(run_dir, window=100):
                           + f" (mean of last {window})")
             ax.grid(alpha=0.3)
         fig.suptitle(os.path.basename(os.path.normpath(run_dir)), fontsize=9)
-        fig.tight_layout()
-        path = os.path.join(run_dir, "return.png")
-        fig.savefig(path, dpi=110)
-        written.append(path)
+        figures["return.png"] = fig
     weights = load_csv(os.path.join(run_dir, WEIGHTS))
     if weights["step"].size:
         fig, ax = _figure((6.5, 3.8))
@@ -102,29 +157,44 @@ def plot_run(run_dir, window=100):
         ax.set_ylabel("lambda")
         ax.legend(fontsize=7, ncol=2)
         ax.grid(alpha=0.3)
-        fig.tight_layout()
-        path = os.path.join(run_dir, "weights.png")
-        fig.savefig(path, dpi=110)
-        written.append(path)
-    return written
+        figures["weights.png"] = fig
+    return figures
+
+
+def plot_run(run_dir, window=100):
+    """Draw ``run_figures`` into ``return.png`` and ``weights.png`` in ``run_dir``; returns
+    the paths written."""
+    return [finish(fig, os.path.join(run_dir, name))
+            for name, fig in run_figures(run_dir, window).items()]
+
+
+def on_grid(steps, y, grid):
+    """``y`` at ``steps`` sampled at ``grid``: linear between its finite points (across a gap
+    of NaN too), NaN before the first of them and after the last."""
+    steps, y, grid = (np.asarray(v, dtype=np.float64) for v in (steps, y, grid))
+    ok = np.isfinite(y)
+    if not ok.any():
+        return np.full(grid.shape, np.nan)
+    s, v = steps[ok], y[ok]
+    return np.where((grid < s[0]) | (grid > s[-1]), np.nan, np.interp(grid, s, v))
 
 
 def curve_on_grid(steps, values, grid, window=100):
-    """A run's running-mean curve, sampled at ``grid`` (NaN before its first point)."""
-    y = running_mean(values, window)
-    out = np.interp(grid, steps, y) if len(steps) else np.full(len(grid), np.nan)
-    if len(steps):
-        out[grid < steps[0]] = np.nan
-        out[grid > steps[-1]] = np.nan
-    return out
+    """A run's running-mean curve (``running_mean``), sampled at ``grid`` (``on_grid``)."""
+    return on_grid(steps, running_mean(values, window), grid)
 
 
 def rolling_std_on_grid(steps, values, grid, window):
-    """``rolling_std(values, window)`` sampled at ``grid``, each window's deviation placed at
-    the step of its last value (NaN before the first full window); ``values`` needs at
-    least ``window`` entries."""
-    return np.where(grid < steps[window - 1], np.nan,
-                    np.interp(grid, steps[window - 1:], rolling_std(values, window)))
+    """The rolling standard deviation of the finite ``values`` (``rolling_std`` of each
+    ``window`` consecutive ones; NaN rows are not iterations of the loss) sampled at
+    ``grid``, each window's deviation placed at the step of its last value: NaN before the
+    first full window, after the last value, and everywhere with fewer than ``window``."""
+    steps, values = np.asarray(steps, dtype=np.float64), np.asarray(values, dtype=np.float64)
+    ok = np.isfinite(values)
+    steps, values = steps[ok], values[ok]
+    if values.size < max(window, 2):
+        return np.full(np.shape(grid), np.nan)
+    return on_grid(steps[window - 1:], rolling_std(values, window), grid)
 
 
 def distinct_runs(dirs):
@@ -158,7 +228,8 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
     """Mean over seeds with the standard error shaded, one curve per group.
 
     ``groups`` maps a label to a list of run directories; ``column`` is a CSV column
-    (``"original_return"``, ``"landed"``, ``"lambda_X"``, ...) of ``source``.
+    (``"original_return"``, ``"landed"``, ``"lambda_X"``, ...) of ``source``. Returns
+    ``out_path``, or the figure if ``out_path`` is None (``finish``).
     """
     fig, ax = _figure((6.5, 4))
     ax = ax[0, 0]
@@ -183,14 +254,12 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
         ax.set_title(title, fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out_path, dpi=110)
-    return out_path
+    return finish(fig, out_path)
 
 
 def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     """Each lambda_i over steps, mean over the runs with the standard error shaded
-    (the thesis's Figs. 14 and 16)."""
+    (the thesis's Figs. 14 and 16); the path, or the figure (``finish``), or None without rows."""
     data = [load_csv(os.path.join(d, WEIGHTS)) for d in distinct_runs(dirs)]
     data = [d for d in data if d["step"].size]
     if not data:
@@ -208,14 +277,13 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
         ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, ncol=2)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out_path, dpi=110)
-    return out_path
+    return finish(fig, out_path)
 
 
 def plot_components(dirs, out_path, window=100, title=None, grid_points=200, ylabel=None):
     """Every component's episode return (the ``return_<name>`` columns of metrics.csv),
-    one panel each, mean over the runs with the standard error shaded (the thesis's Fig. 7)."""
+    one panel each, mean over the runs with the standard error shaded (the thesis's Fig. 7);
+    the path, or the figure (``finish``), or None without rows."""
     data = [load_csv(os.path.join(d, METRICS)) for d in distinct_runs(dirs)]
     data = [d for d in data if d["step"].size]
     if not data:
@@ -235,6 +303,4 @@ def plot_components(dirs, out_path, window=100, title=None, grid_points=200, yla
     axes[0, 0].legend(fontsize=8)
     if title:
         fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out_path, dpi=110)
-    return out_path
+    return finish(fig, out_path)

@@ -76,8 +76,7 @@ def summarise_losses(lo, points, loss_window):
         with np.errstate(invalid="ignore"):
             out[name] = np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
         if name in POLICY_LOSSES and ok.sum() >= loss_window:
-            out[f"{name}_rolling_std"] = rolling_std_on_grid(steps[ok], col[ok], grid,
-                                                             loss_window)
+            out[f"{name}_rolling_std"] = rolling_std_on_grid(steps, col, grid, loss_window)
     return out
 
 

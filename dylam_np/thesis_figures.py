@@ -29,8 +29,8 @@ from matplotlib.figure import Figure
 from .config import PRESETS, ArgumentParser, UsageError, report
 from .experiments import COMPONENTS, GOAL_WINDOW, SWEEPS
 from .locking import DirLock, refuse_shipped
-from .plots import (mean_and_stderr, plot_components, plot_groups, plot_weights_mean,
-                    rolling_std, rolling_std_on_grid)
+from .plots import (finish, mean_and_stderr, on_grid, plot_components, plot_groups,
+                    plot_weights_mean, rolling_std, rolling_std_on_grid)
 from .run_dir import (CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory, is_summary,
                       read_config, read_table)
 
@@ -143,7 +143,8 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
                      loss="actor loss, Eq. (4.11)"):
     """Figs. 18b and 19b: the policy loss (left) and its rolling standard deviation over
     ``window`` iterations (right) of each group, mean over seeds with the standard error
-    shaded. ``loss`` names it on the axes (PPO's is the clipped surrogate, Eq. 4.13)."""
+    shaded. ``loss`` names it on the axes (PPO's is the clipped surrogate, Eq. 4.13).
+    Returns ``out_path``, or the figure if it is None (``plots.finish``)."""
     fig = Figure(figsize=(11, 4))  # off-screen, without pyplot's global state
     axes = fig.subplots(1, 2, sharex=True)
     for label, dirs in groups.items():
@@ -155,7 +156,7 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
         bottom = max(s[0] for s, _ in series)
         grid = np.linspace(bottom, top, grid_points)
         for ax, curves in (
-                (axes[0], [np.interp(grid, s, y) for s, y in series]),
+                (axes[0], [on_grid(s, y, grid) for s, y in series]),
                 # the window's deviation is drawn at the window's last step
                 (axes[1], [rolling_std_on_grid(s, y, grid, window) for s, y in series])):
             mean, se = mean_and_stderr(curves)
@@ -168,9 +169,7 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(f"{title} (mean +- s.e. over seeds)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out_path, dpi=110)
-    return out_path
+    return finish(fig, out_path)
 
 
 def _goal_figures():

@@ -1,12 +1,71 @@
-"""Figures and the statistics drawn in them."""
+"""Figures and the statistics drawn in them: each statistic and each drawn line against a
+plain-Python computation on the same numbers, with NaN where a value is missing (before a
+run's first loss, after its last, and in gaps), as the run summaries of docs/data have it."""
+import math
 import os
 
 import numpy as np
+import pytest
 
-from dylam_np.plots import (curve_on_grid, mean_and_stderr, plot_groups, plot_run, rolling_std,
-                             running_mean)
+from dylam_np.plots import (EmptyFigure, _figure, check_drawn, curve_on_grid, mean_and_stderr,
+                            plot_components, plot_groups, plot_weights_mean, rolling_std,
+                            rolling_std_on_grid, run_figures, running_mean)
 from dylam_np.run_dir import RunWriter, load_csv
 
+NAN = float("nan")
+
+
+# ---------------------------------------------- plain-Python statistics, the references
+
+def finite(values):
+    return [v for v in values if not math.isnan(v)]
+
+
+def py_running_mean(x, window):
+    out = []
+    for i in range(len(x)):
+        vals = finite(x[max(0, i - window + 1): i + 1])
+        out.append(sum(vals) / len(vals) if vals else NAN)
+    return out
+
+
+def py_std(vals):
+    m = sum(vals) / len(vals)
+    return math.sqrt(sum((v - m) ** 2 for v in vals) / (len(vals) - 1))
+
+
+def py_interp(steps, ys, t):
+    """Linear between the finite points, NaN outside them."""
+    pts = [(s, y) for s, y in zip(steps, ys) if not math.isnan(y)]
+    if not pts or t < pts[0][0] or t > pts[-1][0]:
+        return NAN
+    for (s0, y0), (s1, y1) in zip(pts, pts[1:]):
+        if s0 <= t <= s1:
+            return y0 if s1 == s0 else y0 + (y1 - y0) * (t - s0) / (s1 - s0)
+    return pts[-1][1]
+
+
+def py_mean_over_runs(curves):
+    out = []
+    for column in zip(*curves):
+        vals = finite(column)
+        out.append(sum(vals) / len(vals) if vals else NAN)
+    return out
+
+
+def assert_same(got, expected):
+    """Equal where finite, NaN at the same places."""
+    got, expected = np.asarray(got, float), np.asarray(expected, float)
+    np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
+    np.testing.assert_allclose(got[~np.isnan(got)], expected[~np.isnan(expected)], rtol=1e-9,
+                               atol=1e-12)
+
+
+# With NaN where a summary has no value: leading (no loss yet), a gap, trailing.
+HOLEY = [NAN, NAN, NAN, 1.0, 4.0, NAN, 2.0, 8.0, 3.0, NAN, NAN, 5.0, 7.0, 6.0, NAN]
+
+
+# -------------------------------------------------------------------- the statistics
 
 def test_running_mean_matches_a_direct_window_average():
     x = np.random.default_rng(0).normal(size=37)
@@ -14,39 +73,10 @@ def test_running_mean_matches_a_direct_window_average():
     np.testing.assert_allclose(running_mean(x, 10), expected, rtol=1e-12)
 
 
-def test_mean_and_stderr_by_hand():
-    curves = np.array([[1.0, 2.0], [3.0, 2.0], [5.0, np.nan]])
-    mean, se = mean_and_stderr(curves)
-    np.testing.assert_allclose(mean, [3.0, 2.0])
-    np.testing.assert_allclose(se, [2.0 / np.sqrt(3), 0.0])  # std([1,3,5], ddof=1) = 2
-
-
-def test_curve_on_grid_is_nan_outside_the_run():
-    y = curve_on_grid(np.array([10.0, 20.0]), np.array([1.0, 3.0]), np.array([0.0, 15.0, 30.0]), 1)
-    assert np.isnan(y[0]) and y[1] == 2.0 and np.isnan(y[2])
-
-
-def _fake_run(path, seed):
-    rng = np.random.default_rng(seed)
-    run = RunWriter(str(path), {"seed": seed}, ["a", "b"], ["loss"], success_key="landed")
-    for k in range(1, 40):
-        run.log_episode({"step": 100 * k, "original_return": float(k + rng.normal()),
-                         "returns": rng.normal(size=2), "length": 10, "success": float(k > 20)})
-        run.log_weights(100 * k, [0.5, 0.4])
-        run.log_losses(100 * k, {"loss": 1.0 / k})
-    run.close()
-    return str(path)
-
-
-def test_plot_run_and_groups_write_figures(tmp_path):
-    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(3)]
-    assert sorted(os.path.basename(p) for p in plot_run(dirs[0])) == ["return.png", "weights.png"]
-    out = plot_groups({"x": dirs}, "original_return", str(tmp_path / "g.png"), "return")
-    assert os.path.getsize(out) > 1000
-    m = load_csv(os.path.join(dirs[0], "metrics.csv"))
-    assert m["landed"][-1] == 1.0 and len(m["step"]) == 39
-
-
+@pytest.mark.parametrize("window", [1, 2, 3, 100])
+def test_running_mean_leaves_missing_values_out(window):
+    assert_same(running_mean(HOLEY, window), py_running_mean(HOLEY, window))
+    assert np.isfinite(running_mean(HOLEY, 1)[3])  # not poisoned by the leading NaN
 
 
 def test_rolling_std_is_the_std_of_each_window():
@@ -56,9 +86,149 @@ def test_rolling_std_is_the_std_of_each_window():
     assert rolling_std(x[:5], 7).size == 0
 
 
-def test_plot_components_draws_one_panel_per_component(tmp_path):
-    from dylam_np.plots import plot_components
-    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(3)]
-    path = plot_components(dirs, str(tmp_path / "c.png"), window=10, title="Fig. 7")
-    assert os.path.getsize(path) > 1000
+@pytest.mark.parametrize("window", [2, 3, 4])
+def test_rolling_std_leaves_missing_values_out(window):
+    expected = []
+    for k in range(len(HOLEY) - window + 1):
+        vals = finite(HOLEY[k:k + window])
+        expected.append(py_std(vals) if len(vals) >= 2 else NAN)
+    assert_same(rolling_std(HOLEY, window), expected)
+
+
+def test_rolling_std_on_grid_counts_only_the_logged_values():
+    steps = [100.0 * (k + 1) for k in range(len(HOLEY))]
+    grid = np.arange(0.0, 1700.0, 50.0)
+    logged = [(s, v) for s, v in zip(steps, HOLEY) if not math.isnan(v)]
+    window = 3
+    # each window of 3 logged values, placed at the step of its last one
+    at = [logged[k + window - 1][0] for k in range(len(logged) - window + 1)]
+    stds = [py_std([v for _, v in logged[k:k + window]]) for k in range(len(at))]
+    assert_same(rolling_std_on_grid(steps, HOLEY, grid, window),
+                [py_interp(at, stds, t) for t in grid])
+    assert np.all(np.isnan(rolling_std_on_grid(steps, HOLEY, grid, 9)))  # 8 values: no window
+
+
+def test_curve_on_grid_is_nan_outside_the_run_and_bridges_gaps():
+    y = curve_on_grid(np.array([10.0, 20.0]), np.array([1.0, 3.0]), np.array([0.0, 15.0, 30.0]), 1)
+    assert np.isnan(y[0]) and y[1] == 2.0 and np.isnan(y[2])
+    steps = [100.0 * (k + 1) for k in range(len(HOLEY))]
+    grid = np.linspace(0, 1600, 33)
+    for window in (1, 2):
+        smooth = py_running_mean(HOLEY, window)
+        assert_same(curve_on_grid(steps, HOLEY, grid, window),
+                    [py_interp(steps, smooth, t) for t in grid])
+
+
+def test_mean_and_stderr_by_hand():
+    curves = np.array([[1.0, 2.0], [3.0, 2.0], [5.0, np.nan]])
+    mean, se = mean_and_stderr(curves)
+    np.testing.assert_allclose(mean, [3.0, 2.0])
+    np.testing.assert_allclose(se, [2.0 / np.sqrt(3), 0.0])  # std([1,3,5], ddof=1) = 2
+
+
+# ------------------------------------------------------------------------ check_drawn
+
+def test_check_drawn_refuses_an_axes_without_data_and_a_curve_of_one_point():
+    fig, axes = _figure((6, 3), 2)
+    axes[0, 0].plot([0, 1, 2], [1.0, 2.0, 0.5], label="fine")
+    axes[0, 0].plot([1], [1.0], ".", label="a marker is not a curve")
+    axes[0, 1].plot([0, 1, 2], [NAN, NAN, NAN], label="all NaN")
+    axes[0, 1].fill_between([0, 1, 2], [NAN] * 3, [NAN] * 3)
+    axes[0, 1].axhline(200)  # a reference line is not data
+    axes[0, 1].set_title("right")
+    with pytest.raises(EmptyFigure) as e:
+        check_drawn(fig)
+    assert "'right': curve 'all NaN' has 0 finite point(s)" in str(e.value)
+    assert "'right': no finite data point" in str(e.value)
+    assert "fine" not in str(e.value) and "marker" not in str(e.value)
+
+    fig, axes = _figure((6, 3), 2)
+    axes[0, 0].plot([0, 1, 2], [1.0, NAN, NAN], label="one point")
+    axes[0, 1].plot([0, 1], [0, 1])
+    with pytest.raises(EmptyFigure, match="curve 'one point' has 1 finite point"):
+        check_drawn(fig)
+    fig, axes = _figure((6, 3), 2)
+    axes[0, 0].plot([0, 1], [0, 1])  # the right-hand axes holds nothing at all
+    with pytest.raises(EmptyFigure, match="'axes 1': no finite data point"):
+        check_drawn(fig)
+    axes[0, 1].scatter([1.0], [2.0])
+    assert check_drawn(fig) is fig
+
+
+# ------------------------------------------------- the figures: what each line holds
+
+def _fake_run(path, seed, n=39):
+    rng = np.random.default_rng(seed)
+    run = RunWriter(str(path), {"seed": seed}, ["a", "b"], ["loss"], success_key="landed")
+    for k in range(1, n + 1):
+        run.log_episode({"step": 100 * k + seed, "original_return": float(k + rng.normal()),
+                         "returns": rng.normal(size=2), "length": 10, "success": float(k > 20)})
+        run.log_weights(100 * k + seed, rng.dirichlet([1.0, 1.0]))
+        # no loss before the first gradient step, and one iteration without one later
+        run.log_losses(100 * k, {"loss": NAN if k < 4 or k == 20 else 1.0 / k + rng.normal()})
+    run.close()
+    return str(path)
+
+
+def _lines(ax):
+    return {line.get_label(): line for line in ax.get_lines()}
+
+
+def test_run_figures_draw_the_running_means_and_the_weights(tmp_path):
+    d = _fake_run(tmp_path / "r1", 1)
+    figures = run_figures(d, window=10)
+    assert sorted(figures) == ["return.png", "weights.png"]
+    m, w = (load_csv(os.path.join(d, f)) for f in ("metrics.csv", "weights.csv"))
+    ret, landed = (check_drawn(figures["return.png"]).axes[k].get_lines()[0] for k in (0, 1))
+    assert_same(ret.get_ydata(), py_running_mean(list(m["original_return"]), 10))
+    assert_same(landed.get_ydata(), py_running_mean(list(m["landed"]), 10))
+    lines = _lines(check_drawn(figures["weights.png"]).axes[0])
+    for name in ("a", "b"):
+        assert_same(lines[name].get_ydata(), w[f"lambda_{name}"])
+        assert_same(lines[name].get_xdata(), w["step"])
+
+
+def test_plot_groups_draws_the_mean_over_runs_of_each_curve(tmp_path):
+    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(1, 4)]
+    tables = [load_csv(os.path.join(d, "losses.csv")) for d in dirs]
+    # a summary's losses.csv: leading NaN and a gap, drawn with window 1
+    fig = plot_groups({"x": dirs}, "loss", None, "loss", source="losses.csv", grid_points=50)
+    line = _lines(check_drawn(fig).axes[0])["x (n=3)"]
+    grid = line.get_xdata()
+    assert grid[0] == 0 and grid[-1] == min(t["step"][-1] for t in tables) and len(grid) == 50
+    expected = py_mean_over_runs([[py_interp(list(t["step"]), list(t["loss"]), g) for g in grid]
+                                  for t in tables])
+    assert_same(line.get_ydata(), expected)
+    assert np.isfinite(line.get_ydata()).sum() > 40  # drawn from the first loss on
+    # metrics.csv, with the running mean of 10 episodes
+    ms = [load_csv(os.path.join(d, "metrics.csv")) for d in dirs]
+    fig = plot_groups({"x": dirs}, "original_return", None, "return", window=10, hline=0)
+    line = _lines(check_drawn(fig).axes[0])["x (n=3)"]
+    expected = py_mean_over_runs([
+        [py_interp(list(m["step"]), py_running_mean(list(m["original_return"]), 10), g)
+         for g in line.get_xdata()] for m in ms])
+    assert_same(line.get_ydata(), expected)
+
+
+def test_plot_weights_mean_and_plot_components_draw_the_mean_over_runs(tmp_path):
+    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(1, 4)]
+    ws = [load_csv(os.path.join(d, "weights.csv")) for d in dirs]
+    lines = _lines(check_drawn(plot_weights_mean(dirs, None)).axes[0])
+    for name in ("a", "b"):
+        grid = lines[name].get_xdata()
+        expected = py_mean_over_runs([[py_interp(list(w["step"]), list(w[f"lambda_{name}"]), g)
+                                       for g in grid] for w in ws])
+        assert_same(lines[name].get_ydata(), expected)
+    ms = [load_csv(os.path.join(d, "metrics.csv")) for d in dirs]
+    fig = check_drawn(plot_components(dirs, None, window=10, title="Fig. 7"))
+    assert [ax.get_title() for ax in fig.axes] == ["a", "b"]
+    for ax in fig.axes:
+        line = ax.get_lines()[0]
+        column = f"return_{ax.get_title()}"
+        expected = py_mean_over_runs([
+            [py_interp(list(m["step"]), py_running_mean(list(m[column]), 10), g)
+             for g in line.get_xdata()] for m in ms])
+        assert_same(line.get_ydata(), expected)
     assert plot_components([], str(tmp_path / "none.png")) is None
+    path = plot_components(dirs, str(tmp_path / "c.png"), window=10)  # saving still works
+    assert path == str(tmp_path / "c.png") and os.path.isfile(path)

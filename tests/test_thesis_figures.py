@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from dylam_np import thesis_figures
+from dylam_np.plots import check_drawn
 from dylam_np.experiments import COMPONENTS, SWEEPS
 from dylam_np.run_dir import RunWriter
 from tests.test_sweep import ROOT, run_sweep
@@ -126,9 +127,40 @@ def test_fig_19_policy_loss_from_tiny_real_ppo_runs(tmp_path):
     expected = load_csv(os.path.join(groups["tau=0"][0], "losses.csv"))
     np.testing.assert_array_equal(loss, expected["policy_loss"])
     np.testing.assert_array_equal(steps, expected["step"])
-    path = thesis_figures.plot_policy_loss(groups, str(tmp_path / "fig19b.png"), window=2,
-                                           title="Fig. 19b", loss="policy loss, Eq. (4.13)")
-    assert os.path.getsize(path) > 1000
+    fig = check_drawn(thesis_figures.plot_policy_loss(groups, None, window=2, title="Fig. 19b",
+                                                      loss="policy loss, Eq. (4.13)"))
+    assert [line.get_label() for line in fig.axes[0].get_lines()] == ["tau=0.995 (n=2)",
+                                                                     "tau=0 (n=2)"]
     v = thesis_figures.policy_loss_variance(groups["tau=0"], 2)
     assert v.shape == (2, 2)
     np.testing.assert_allclose(v[0, 0], np.var(expected["policy_loss"], ddof=1), rtol=1e-12)
+
+
+def test_fig_18b_draws_the_mean_loss_and_its_rolling_std_over_seeds(tmp_path):
+    """Each line of Fig. 18b against a direct computation from the losses written, which
+    start with NaN (iterations of the warm-up, before any gradient step)."""
+    sweep_dir = str(tmp_path / "sweep")
+    losses = _fake_runs(sweep_dir, ["DyLam_tau0", "DyLam_smooth"])
+    runs = thesis_figures.discover([sweep_dir])
+    groups = {name: runs[name] for name in ("DyLam_tau0", "DyLam_smooth")}
+    window = 20
+    fig = check_drawn(thesis_figures.plot_policy_loss(groups, None, window, grid_points=40))
+    steps = 200.0 * np.arange(4, 84)  # the steps of the finite losses (rows 4-83)
+    for name in groups:
+        mean_line, std_line = (next(line for line in ax.get_lines()
+                                    if line.get_label() == f"{name} (n=2)") for ax in fig.axes)
+        grid = mean_line.get_xdata()
+        np.testing.assert_allclose(grid, np.linspace(steps[0], steps[-1], 40))
+        loss = [losses[(name, s)] for s in (1, 2)]
+        # the mean over seeds of each run's loss, linear between iterations
+        direct = [np.mean([np.interp(t, steps, y) for y in loss]) for t in grid]
+        np.testing.assert_allclose(mean_line.get_ydata(), direct, rtol=1e-9)
+        # each window of 20 losses ends at steps[k + 19]; before the first, nothing is drawn
+        ends = steps[window - 1:]
+        stds = [[np.std(y[k:k + window], ddof=1) for k in range(len(ends))] for y in loss]
+        expected = [np.nan if t < ends[0] else np.mean([np.interp(t, ends, s) for s in stds])
+                    for t in grid]
+        got = std_line.get_ydata()
+        np.testing.assert_array_equal(np.isnan(got), np.isnan(expected))
+        np.testing.assert_allclose(got[np.isfinite(got)], np.array(expected)[np.isfinite(got)],
+                                   rtol=1e-9)
