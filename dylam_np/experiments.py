@@ -40,6 +40,30 @@ TABLE_1 = {
 SMOOTH_TAU = 0.99999
 """DyLam's smoothing factor with smoothing (Table 2; once per DDPG gradient step)."""
 
+THESIS_SOCCER_RUN = {"total_steps": 8_000_000, "learning_starts": 100_000,
+                     "env_steps_per_update": 20}
+"""The thesis's soccer runs: Fig. 13's ~8M steps, Table 2's warm-up and update rate."""
+
+ABLATION_STEPS = 300_000
+"""Environment steps of each run of the smoothing ablation (2 seeds, ``docs/results.md``)."""
+
+
+def gradient_steps(total_steps, learning_starts, env_steps_per_update, **_):
+    """DDPG's gradient steps in a run, each one update of DyLam's weights (errata item 6)."""
+    return (total_steps - learning_starts) // env_steps_per_update
+
+
+def tau_for_run(tau, updates, run_updates):
+    """The smoothing factor whose time constant ``1 / (1 - tau)`` is the same fraction of
+    ``run_updates`` weight updates as ``tau``'s is of ``updates`` (docs/experiments.md)."""
+    return 1.0 - (1.0 - tau) * updates / run_updates
+
+
+SMOOTH_TAU_SCALED = round(tau_for_run(
+    SMOOTH_TAU, gradient_steps(**THESIS_SOCCER_RUN),
+    gradient_steps(ABLATION_STEPS, **preset_algo_config("soccer"))), 7)
+"""Table 2's smoothing rescaled to the ablation's 300k-step run: 0.9999455."""
+
 GOAL_WINDOW = 100
 """Episodes averaged by the goal score and the Move return (the thesis's running mean)."""
 
@@ -93,7 +117,8 @@ SWEEPS = {
                    + [Experiment("DyLam", "dylam")],
     # the smoothing ablation of Section 5.2.5 (Fig. 18)
     "soccer-tau": [Experiment("DyLam_tau0", "dylam", tau=0.0),
-                   Experiment("DyLam_smooth", "dylam", tau=SMOOTH_TAU)],
+                   Experiment("DyLam_smooth", "dylam", tau=SMOOTH_TAU),
+                   Experiment("DyLam_smooth_scaled", "dylam", tau=SMOOTH_TAU_SCALED)],
 }
 DEFAULT_OUT = {"soccer-grid": os.path.join("runs", "sweep_soccer_grid"),
                "soccer-tau": os.path.join("runs", "sweep_soccer_tau")}

@@ -1,5 +1,7 @@
 """The experiments of Chapter 5 as data (dylam_np/experiments.py): Table 1 as printed, and
 the options each experiment passes to the real command line."""
+import pytest
+
 from dylam_np import experiments
 
 
@@ -54,4 +56,19 @@ def test_the_sweeps_pass_table_1_and_the_taus_to_the_command_line():
     assert grid["DyLam"].train_args() == ["--weighting", "dylam"]
     tau = {e.name: e.train_args() for e in experiments.SWEEPS["soccer-tau"]}
     assert tau == {"DyLam_tau0": ["--weighting", "dylam", "--tau", "0.0"],
-                   "DyLam_smooth": ["--weighting", "dylam", "--tau", "0.99999"]}
+                   "DyLam_smooth": ["--weighting", "dylam", "--tau", "0.99999"],
+                   "DyLam_smooth_scaled": ["--weighting", "dylam", "--tau", "0.9999455"]}
+
+
+def test_the_scaled_tau_forgets_over_the_same_share_of_the_run_as_table_2s():
+    """Table 2's 0.99999 per gradient step over the thesis's ~8M steps (100k warm-up, 20
+    steps per update) against the scaled tau over 300k steps of the soccer preset (10k
+    warm-up, 4 steps per update): the time constants 1 / (1 - tau), in weight updates, are
+    the same share of each run's updates, and so is what Rbar keeps of its first value."""
+    thesis_updates = (8_000_000 - 100_000) / 20          # 395,000
+    our_updates = (300_000 - 10_000) / 4                 # 72,500
+    share = (1 / (1 - 0.99999)) / thesis_updates          # 100,000 / 395,000 = 0.253
+    tau = experiments.SMOOTH_TAU_SCALED
+    assert (1 / (1 - tau)) / our_updates == pytest.approx(share, rel=1e-3)
+    assert tau ** our_updates == pytest.approx(0.99999 ** thesis_updates, rel=2e-3)  # ~1.9%
+    assert 0.99999 ** our_updates > 0.48  # the unscaled arm still keeps about half
