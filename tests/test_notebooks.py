@@ -377,3 +377,30 @@ def test_equation_map_sections_exist():
            for heading in [h.strip().strip("*").strip()]
            if heading not in headings.get(nb, [])]
     assert not bad, f"docs/equations.md points to missing notebook sections: {bad}"
+
+
+def test_chapter_5_draws_no_empty_figure(kernel_spec_manager):
+    """Every figure ch5 draws, inline or saved (matplotlib renders each through
+    ``FigureCanvasBase.print_figure``), passes ``dylam_np.plots.check_drawn``: no axes
+    without data and no curve of fewer than two finite points (issue 18: three empty
+    figures once passed as agreement). Runs a copy with a first cell that checks each one."""
+    path = NOTEBOOK_DIR / "ch5_experiments.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    hook = nbformat.v4.new_code_cell(
+        "from matplotlib.backend_bases import FigureCanvasBase as _Canvas\n"
+        "from dylam_np.plots import check_drawn as _check_drawn\n"
+        "_checked, _print_figure = [], _Canvas.print_figure\n"
+        "def _print_checked(self, *args, **kwargs):\n"
+        "    _checked.append(_check_drawn(self.figure))\n"
+        "    return _print_figure(self, *args, **kwargs)\n"
+        "_Canvas.print_figure = _print_checked")
+    count = nbformat.v4.new_code_cell("print('figures checked:', len(_checked))")
+    nb.cells = [hook, *nb.cells, count]
+    try:
+        execute_script.run(nb, kernel_spec_manager, DEADLINE[path.name])
+    except nbclient.exceptions.CellExecutionError as err:
+        pytest.fail(f"{path.name}:\n{_cell_error_report(err)}", pytrace=False)
+    shown = sum("image/png" in out.get("data", {}) for cell in nb.cells
+                for out in cell.get("outputs", []))
+    checked = int(re.search(r"figures checked: (\d+)", nb.cells[-1].outputs[0]["text"])[1])
+    assert shown > 20 and checked >= shown, (shown, checked)
