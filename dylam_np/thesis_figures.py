@@ -39,6 +39,8 @@ GOAL_LABEL = f"goal score (mean of last {GOAL_WINDOW} episodes)"
 #: Every experiment a figure draws, by name (the sweeps' experiments).
 EXPERIMENTS = {e.name: e for experiments in SWEEPS.values() for e in experiments}
 SOCCER_ENV = PRESETS["soccer"]["env"]
+#: Fig. 18's smoothed arms: Table 2's tau, and Table 2's rescaled to the run (docs/experiments.md).
+SMOOTHED = ("DyLam_smooth", "DyLam_smooth_scaled")
 
 
 def discover(sweep_dirs):
@@ -247,27 +249,27 @@ def draw_all(runs, out_dir, loss_window=50):
         _skip("fig14_dylam_weights.png", ["DyLam"], "weights.csv")
 
     path = _draw_goal_figure(runs, out_dir, "fig18a_smoothing_goal.png", None,
-                             ["DyLam_tau0", "DyLam_smooth"], "goal", GOAL_LABEL,
+                             ["DyLam_tau0", *SMOOTHED], "goal", GOAL_LABEL,
                              "Fig. 18a: DyLam with and without smoothing of lambda")
     written += [path] if path else []
 
     filename = "fig18b_smoothing_policy_loss.png"
     groups = {}
-    for name in ("DyLam_tau0", "DyLam_smooth"):
+    for name in ("DyLam_tau0", *SMOOTHED):
         dirs = [d for d in runs.get(name, []) if actor_loss_series(d)[1].size >= loss_window]
         if dirs:
             groups[name] = dirs
-    if len(groups) < 2:
-        print(f"skipped {filename}: needs runs of both DyLam_tau0 and DyLam_smooth with at "
-              f"least {loss_window} iterations of actor loss (have: "
-              f"{', '.join(groups) or 'neither'})")
+    if "DyLam_tau0" not in groups or len(groups) < 2:
+        print(f"skipped {filename}: needs runs of DyLam_tau0 and of {' or '.join(SMOOTHED)} "
+              f"with at least {loss_window} iterations of actor loss (have: "
+              f"{', '.join(groups) or 'none'})")
         return written
     path = plot_policy_loss(groups, os.path.join(out_dir, filename), loss_window)
     _report(path, [])
     written.append(path)
     print("actor (policy) loss after the warm-up, mean over seeds +- s.e.:")
     windows = f"variance in {loss_window}-iteration windows"
-    print(f"{'experiment':<14}{'seeds':>6}{'variance':>24}{windows:>40}")
+    print(f"{'experiment':<20}{'seeds':>6}{'variance':>24}{windows:>40}")
     stats = {}
     for name, dirs in groups.items():
         v = policy_loss_variance(dirs, loss_window)
@@ -276,13 +278,14 @@ def draw_all(runs, out_dir, loss_window=50):
         for col in range(2):
             mean, se = mean_and_stderr(v[:, col:col + 1])
             cells.append(f"{mean[0]:.4g} +- {se[0]:.2g}" if len(dirs) > 1 else f"{mean[0]:.4g}")
-        print(f"{name:<14}{len(dirs):>6}{cells[0]:>24}{cells[1]:>40}")
-    tau0, smooth = stats["DyLam_tau0"], stats["DyLam_smooth"]
-    for col, what in ((0, "whole run"), (1, f"{loss_window}-iteration windows")):
-        ratio = smooth[col] / tau0[col]
-        print(f"smoothing changes the policy-loss variance by {100 * (ratio - 1):+.0f}% "
-              f"and its standard deviation by {100 * (np.sqrt(ratio) - 1):+.0f}% "
-              f"({what}; Section 6.1 reports about -80% in the standard deviation)")
+        print(f"{name:<20}{len(dirs):>6}{cells[0]:>24}{cells[1]:>40}")
+    for name in [n for n in SMOOTHED if n in stats]:
+        for col, what in ((0, "whole run"), (1, f"{loss_window}-iteration windows")):
+            ratio = stats[name][col] / stats["DyLam_tau0"][col]
+            print(f"{name}: smoothing changes the policy-loss variance by "
+                  f"{100 * (ratio - 1):+.0f}% and its standard deviation by "
+                  f"{100 * (np.sqrt(ratio) - 1):+.0f}% ({what}; Section 6.1 reports about -80% "
+                  "in the standard deviation)")
     return written
 
 

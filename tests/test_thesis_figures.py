@@ -77,7 +77,7 @@ def _fake_runs(sweep_dir, experiments, seeds=(1, 2)):
 def test_plot_draws_what_the_runs_allow_and_prints_the_policy_loss_variance(tmp_path, capsys):
     sweep_dir = str(tmp_path / "sweep")
     losses = _fake_runs(sweep_dir, ["Balanced", "DyLam", "Move_null", "Move_half",
-                                    "DyLam_tau0", "DyLam_smooth"])
+                                    "DyLam_tau0", "DyLam_smooth", "DyLam_smooth_scaled"])
     assert thesis_figures.main([sweep_dir, "--loss-window", "20"]) == 0
     stdout = capsys.readouterr().out
     figures = os.path.join(sweep_dir, "figures")
@@ -91,7 +91,7 @@ def test_plot_draws_what_the_runs_allow_and_prints_the_policy_loss_variance(tmp_
         assert f"skipped {name}" in stdout
     # the variances, against a direct computation on the losses written
     table = {}
-    for exp in ("DyLam_tau0", "DyLam_smooth"):
+    for exp in ("DyLam_tau0", "DyLam_smooth", "DyLam_smooth_scaled"):
         whole = [np.var(losses[(exp, s)], ddof=1) for s in (1, 2)]
         windows = [np.mean([np.var(losses[(exp, s)][k:k + 20], ddof=1) for k in range(61)])
                    for s in (1, 2)]
@@ -102,8 +102,9 @@ def test_plot_draws_what_the_runs_allow_and_prints_the_policy_loss_variance(tmp_
         assert numbers[1] == pytest.approx(np.mean(whole), rel=1e-3)
         assert numbers[3] == pytest.approx(np.mean(windows), rel=1e-3)
         table[exp] = np.mean(whole)
-    change = 100 * (table["DyLam_smooth"] / table["DyLam_tau0"] - 1)
-    assert f"variance by {change:+.0f}%" in stdout
+    for exp in ("DyLam_smooth", "DyLam_smooth_scaled"):
+        change = 100 * (table[exp] / table["DyLam_tau0"] - 1)
+        assert f"{exp}: smoothing changes the policy-loss variance by {change:+.0f}%" in stdout
 
 
 def test_plot_with_a_missing_directory_is_bad_input(tmp_path):
