@@ -6,8 +6,9 @@ import os
 
 import numpy as np
 import pytest
+from matplotlib.figure import Figure
 
-from dylam_np.plots import (EmptyFigure, _figure, check_drawn, curve_on_grid, mean_and_stderr,
+from dylam_np.plots import (EmptyFigure, check_drawn, curve_on_grid, mean_and_stderr,
                             plot_components, plot_groups, plot_weights_mean, rolling_std,
                             rolling_std_on_grid, run_figures, running_mean)
 from dylam_np.run_dir import RunWriter, load_csv
@@ -127,6 +128,11 @@ def test_mean_and_stderr_by_hand():
 
 
 # ------------------------------------------------------------------------ check_drawn
+
+def _figure(figsize, ncols):
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(1, ncols, squeeze=False)
+
 
 def test_check_drawn_refuses_an_axes_without_data_and_a_curve_of_one_point():
     fig, axes = _figure((6, 3), 2)
