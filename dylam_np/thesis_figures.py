@@ -29,8 +29,8 @@ from matplotlib.figure import Figure
 from .config import PRESETS, ArgumentParser, UsageError, nonblank, report
 from .experiments import COMPONENTS, GOAL_WINDOW, SWEEPS
 from .locking import DirLock, refuse_shipped
-from .plots import (mean_and_stderr, plot_components, plot_groups, plot_weights_mean,
-                    rolling_std, rolling_std_on_grid)
+from .plots import (finish, mean_and_stderr, on_grid, plot_components, plot_groups,
+                    plot_weights_mean, rolling_std, rolling_std_on_grid)
 from .run_dir import (CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory, is_summary,
                       read_config, read_table, read_tables)
 
@@ -39,6 +39,8 @@ GOAL_LABEL = f"goal score (mean of last {GOAL_WINDOW} episodes)"
 #: Every experiment a figure draws, by name (the sweeps' experiments).
 EXPERIMENTS = {e.name: e for experiments in SWEEPS.values() for e in experiments}
 SOCCER_ENV = PRESETS["soccer"]["env"]
+#: Fig. 18's smoothed arms: Table 2's tau, and Table 2's rescaled to the run (docs/experiments.md).
+SMOOTHED = ("DyLam_smooth", "DyLam_smooth_scaled")
 
 
 def discover(sweep_dirs):
@@ -142,7 +144,8 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
                      loss="actor loss, Eq. (4.11)"):
     """Figs. 18b and 19b: the policy loss (left) and its rolling standard deviation over
     ``window`` iterations (right) of each group, mean over seeds with the standard error
-    shaded. ``loss`` names it on the axes (PPO's is the clipped surrogate, Eq. 4.13)."""
+    shaded. ``loss`` names it on the axes (PPO's is the clipped surrogate, Eq. 4.13).
+    Returns ``out_path``, or the figure if it is None (``plots.finish``)."""
     fig = Figure(figsize=(11, 4))  # off-screen, without pyplot's global state
     axes = fig.subplots(1, 2, sharex=True)
     for label, dirs in groups.items():
@@ -154,7 +157,7 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
         bottom = max(s[0] for s, _ in series)
         grid = np.linspace(bottom, top, grid_points)
         for ax, curves in (
-                (axes[0], [np.interp(grid, s, y) for s, y in series]),
+                (axes[0], [on_grid(s, y, grid) for s, y in series]),
                 # the window's deviation is drawn at the window's last step
                 (axes[1], [rolling_std_on_grid(s, y, grid, window) for s, y in series])):
             mean, se = mean_and_stderr(curves)
@@ -167,9 +170,7 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(f"{title} (mean +- s.e. over seeds)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(out_path, dpi=110)
-    return out_path
+    return finish(fig, out_path)
 
 
 def _goal_figures():
@@ -247,27 +248,27 @@ def draw_all(runs, out_dir, loss_window=50):
         _skip("fig14_dylam_weights.png", ["DyLam"], "weights.csv")
 
     path = _draw_goal_figure(runs, out_dir, "fig18a_smoothing_goal.png", None,
-                             ["DyLam_tau0", "DyLam_smooth"], "goal", GOAL_LABEL,
+                             ["DyLam_tau0", *SMOOTHED], "goal", GOAL_LABEL,
                              "Fig. 18a: DyLam with and without smoothing of lambda")
     written += [path] if path else []
 
     filename = "fig18b_smoothing_policy_loss.png"
     groups = {}
-    for name in ("DyLam_tau0", "DyLam_smooth"):
+    for name in ("DyLam_tau0", *SMOOTHED):
         dirs = [d for d in runs.get(name, []) if actor_loss_series(d)[1].size >= loss_window]
         if dirs:
             groups[name] = dirs
-    if len(groups) < 2:
-        print(f"skipped {filename}: needs runs of both DyLam_tau0 and DyLam_smooth with at "
-              f"least {loss_window} iterations of actor loss (have: "
-              f"{', '.join(groups) or 'neither'})")
+    if "DyLam_tau0" not in groups or len(groups) < 2:
+        print(f"skipped {filename}: needs runs of DyLam_tau0 and of {' or '.join(SMOOTHED)} "
+              f"with at least {loss_window} iterations of actor loss (have: "
+              f"{', '.join(groups) or 'none'})")
         return written
     path = plot_policy_loss(groups, os.path.join(out_dir, filename), loss_window)
     _report(path, [])
     written.append(path)
     print("actor (policy) loss after the warm-up, mean over seeds +- s.e.:")
     windows = f"variance in {loss_window}-iteration windows"
-    print(f"{'experiment':<14}{'seeds':>6}{'variance':>24}{windows:>40}")
+    print(f"{'experiment':<20}{'seeds':>6}{'variance':>24}{windows:>40}")
     stats = {}
     for name, dirs in groups.items():
         v = policy_loss_variance(dirs, loss_window)
@@ -276,13 +277,14 @@ def draw_all(runs, out_dir, loss_window=50):
         for col in range(2):
             mean, se = mean_and_stderr(v[:, col:col + 1])
             cells.append(f"{mean[0]:.4g} +- {se[0]:.2g}" if len(dirs) > 1 else f"{mean[0]:.4g}")
-        print(f"{name:<14}{len(dirs):>6}{cells[0]:>24}{cells[1]:>40}")
-    tau0, smooth = stats["DyLam_tau0"], stats["DyLam_smooth"]
-    for col, what in ((0, "whole run"), (1, f"{loss_window}-iteration windows")):
-        ratio = smooth[col] / tau0[col]
-        print(f"smoothing changes the policy-loss variance by {100 * (ratio - 1):+.0f}% "
-              f"and its standard deviation by {100 * (np.sqrt(ratio) - 1):+.0f}% "
-              f"({what}; Section 6.1 reports about -80% in the standard deviation)")
+        print(f"{name:<20}{len(dirs):>6}{cells[0]:>24}{cells[1]:>40}")
+    for name in [n for n in SMOOTHED if n in stats]:
+        for col, what in ((0, "whole run"), (1, f"{loss_window}-iteration windows")):
+            ratio = stats[name][col] / stats["DyLam_tau0"][col]
+            print(f"{name}: smoothing changes the policy-loss variance by "
+                  f"{100 * (ratio - 1):+.0f}% and its standard deviation by "
+                  f"{100 * (np.sqrt(ratio) - 1):+.0f}% ({what}; Section 6.1 reports about -80% "
+                  "in the standard deviation)")
     return written
 
 

@@ -463,7 +463,7 @@ def test_fresh_outputs_match_the_committed_ones_number_for_number(path, kernel_s
 #: A number of the prose that looks like a result: a decimal (0.58, 1,234.5), a percentage (80%,
 #: 68\%) or a count in thousands or millions (450k, 1M); not a piece of a dotted label (5.2.5).
 #: Group 1 is the number, group 2 its suffix.
-_PROSE_NUMBER = re.compile(r"(?<![\w.,])(\d{1,3}(?:,\d{3})+(?:\.\d+)?|\d+(?:\.\d+)?)"
+_PROSE_NUMBER = re.compile(r"(?<![\w.,])(\d{1,3}(?:,\d{3})+(?:\.\d+)?|\d+(?:\.\d+)?(?:[eE][-+]?\d+)?)"
                            r"(\s?\\?%|[kM]\b)?(?![\w.]*\d)")
 _LABEL = r"\(?\d+(?:\.\d+)*[a-z]?\)?"
 #: A citation of the thesis's numbered things: "Eq. 4.5", "Eqs. (2.9), (2.10) and (2.11)",
@@ -487,6 +487,8 @@ PROSE_ALLOWED = {
     },
     "ch5_experiments.ipynb": {
         "8M": "the thesis's budget for Table 1, 3 seeds of 8M steps, as it reports it",
+        "80%": "Section 6.1's cut in the spread of DDPG's policy loss by smoothing, as the thesis "
+               "reports it",
     },
     "ch6_final_considerations.ipynb": {
         "80%": "Section 6.1's cut in the spread of DDPG's policy loss by smoothing, as the thesis "
@@ -494,10 +496,8 @@ PROSE_ALLOWED = {
     },
 }
 
-#: Sections (by level-2 heading) whose prose is not checked. TODO(issue 18 item 1): ch5's Fig. 18
-#: and Fig. 19 sections are being rewritten (their figures are empty, a NaN bug); remove this
-#: skip once that work is merged, and check their numbers like the rest.
-PROSE_UNCHECKED_SECTIONS = {"ch5_experiments.ipynb": ("Fig. 18", "Fig. 19")}
+#: Sections (by level-2 heading) whose prose is not checked: none.
+PROSE_UNCHECKED_SECTIONS = {}
 
 
 def _magnitude(integer, decimals, exponent, suffix):
@@ -553,9 +553,9 @@ def is_computed(number, computed):
     """Whether the prose's ``number`` ("0.58", "-18%", "450k") is among ``computed`` to the
     precision it is written with: same kind, a resolution at least as fine, and a value within
     half a unit of its last digit. Signs are not compared (prose says "falls by 18%")."""
-    integer, decimals, suffix = re.fullmatch(r"[-+−]?(\d{1,3}(?:,\d{3})+|\d+)(\.\d+)?(%|[kM])?",
-                                             number).groups()
-    kind, value, resolution = _magnitude(integer, decimals, None, suffix)
+    integer, decimals, exponent, suffix = re.fullmatch(
+        r"[-+−]?(\d{1,3}(?:,\d{3})+|\d+)(\.\d+)?(?:[eE]([-+]?\d+))?(%|[kM])?", number).groups()
+    kind, value, resolution = _magnitude(integer, decimals, exponent, suffix)
     slack = 1 + 1e-9
     return any(k == kind and res <= resolution * slack and abs(v - value) <= resolution / 2 * slack
                for k, v, res in computed)
@@ -682,3 +682,30 @@ def test_equation_map_sections_exist():
            for heading in [h.strip().strip("*").strip()]
            if heading not in headings.get(nb, [])]
     assert not bad, f"docs/equations.md points to missing notebook sections: {bad}"
+
+
+def test_chapter_5_draws_no_empty_figure(kernel_spec_manager):
+    """Every figure ch5 draws, inline or saved (matplotlib renders each through
+    ``FigureCanvasBase.print_figure``), passes ``dylam_np.plots.check_drawn``: no axes
+    without data and no curve of fewer than two finite points (issue 18: three empty
+    figures once passed as agreement). Runs a copy with a first cell that checks each one."""
+    path = NOTEBOOK_DIR / "ch5_experiments.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    hook = nbformat.v4.new_code_cell(
+        "from matplotlib.backend_bases import FigureCanvasBase as _Canvas\n"
+        "from dylam_np.plots import check_drawn as _check_drawn\n"
+        "_checked, _print_figure = [], _Canvas.print_figure\n"
+        "def _print_checked(self, *args, **kwargs):\n"
+        "    _checked.append(_check_drawn(self.figure))\n"
+        "    return _print_figure(self, *args, **kwargs)\n"
+        "_Canvas.print_figure = _print_checked")
+    count = nbformat.v4.new_code_cell("print('figures checked:', len(_checked))")
+    nb.cells = [hook, *nb.cells, count]
+    try:
+        execute_script.run(nb, kernel_spec_manager, DEADLINE[path.name])
+    except nbclient.exceptions.CellExecutionError as err:
+        pytest.fail(f"{path.name}:\n{_cell_error_report(err)}", pytrace=False)
+    shown = sum("image/png" in out.get("data", {}) for cell in nb.cells
+                for out in cell.get("outputs", []))
+    checked = int(re.search(r"figures checked: (\d+)", nb.cells[-1].outputs[0]["text"])[1])
+    assert shown > 20 and checked >= shown, (shown, checked)
