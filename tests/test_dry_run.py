@@ -163,6 +163,9 @@ def test_dry_run_refuses_a_locked_directory_and_leaves_the_lock_alone(tmp_path, 
 
 def _finished(run_dir, steps, total, **config):
     _config(run_dir, total, seed=int(run_dir[-1]), env="dylam/VSSStrat-v0", **config)
+    for name in ("metrics.csv", "weights.csv", "losses.csv"):  # every run has its tables
+        with open(os.path.join(run_dir, name), "w") as f:
+            f.write(f"step,x\r\n{steps},0.5\r\n")
     save_state(os.path.join(run_dir, "checkpoint.npz"), {"global_step": steps})
 
 
