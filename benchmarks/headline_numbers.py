@@ -14,6 +14,7 @@ import os
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
 GROUP = os.path.join(ROOT, "docs", "data", "ppo_lunar_main_2M")
 THESIS = os.path.join(ROOT, "docs", "data", "ppo_lunar_thesis_2M")  # lunar-thesis, seeds 1-2
 SEEDS = (1, 2, 3, 4, 5)
@@ -52,8 +53,28 @@ def headline_lines(group=GROUP, thesis=THESIS):
     ]
 
 
+SOCCER = os.path.join(ROOT, "docs", "data", "soccer")  # the soccer preset, 3 seeds x 1M
+
+
+def soccer_lines(group=SOCCER, arms=("DyLam", "Balanced", "Move_null")):
+    """``benchmarks/ddpg_soccer.py``'s table as the README quotes it (without the machine's
+    steps per second): each arm's goal score and Move return at the end, the last 100
+    episodes' means, mean +- s.e. over its 3 seeds, from the summaries' last row."""
+    import numpy as np
+    from dylam_np.experiments import mean_stderr
+    from dylam_np.run_dir import load_csv
+    lines = []
+    for arm in arms:
+        last = [load_csv(os.path.join(group, f"{arm}__{s}", "metrics.csv")) for s in (1, 2, 3)]
+        goal = mean_stderr([m["goal"][-1] for m in last])
+        move = mean_stderr([m["return_Move"][-1] for m in last])
+        lines.append(f"{arm:<11} goal score {goal[0]:.3f} +- {goal[1]:.3f}, Move return "
+                     f"{move[0]:.3f} +- {move[1]:.3f} (mean +- s.e. over 3 seeds)")
+    return lines
+
+
 def main():
-    for line in headline_lines():
+    for line in headline_lines() + soccer_lines():
         print(line)
     return 0
 

@@ -34,3 +34,12 @@ def test_the_headline_numbers_come_from_the_files(tmp_path):
     facts["final_return"] += 0.1
     path.write_text(json.dumps(facts))
     assert headline_numbers.headline_lines(str(group)) != headline_numbers.headline_lines()
+
+
+def test_the_soccer_table_is_in_the_readme():
+    """benchmarks/ddpg_soccer.py's three rows (DyLam, Balanced, Move_null) as the README quotes
+    them, from docs/data/soccer's summaries (the steps per second that follow are machine facts)."""
+    with open(os.path.join(ROOT, "README.md")) as f:
+        readme = f.read()
+    for line in headline_numbers.soccer_lines():
+        assert line in readme, line
