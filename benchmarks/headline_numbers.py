@@ -17,6 +17,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 GROUP = os.path.join(ROOT, "docs", "data", "ppo_lunar_main_2M")
 THESIS = os.path.join(ROOT, "docs", "data", "ppo_lunar_thesis_2M")  # lunar-thesis, seeds 1-2
+MAIN_1M = os.path.join(ROOT, "docs", "data", "ppo_lunar_main")  # the lunar preset at 1M steps
 SEEDS = (1, 2, 3, 4, 5)
 
 
@@ -50,7 +51,20 @@ def headline_lines(group=GROUP, thesis=THESIS):
         f"over seeds 1-5 the final greedy policy scores {scores} "
         f"({'four' if above == 4 else above} of five above 200; the thesis's configuration: "
         f"{printed[0]:.0f} for seed 1, {printed[1]:.0f} for seed 2)",
+        f"At the main job's 2M steps {'four' if above == 4 else above} of five final greedy "
+        f"policies score above 200 ({', '.join(f'{g:.0f}' for g in greedy)} over 100 episodes)",
     ]
+
+
+def main_1m_line(group=MAIN_1M):
+    """The README's 1M-step sentence about the lunar preset, from ``group``'s facts."""
+    import numpy as np
+    firsts = [load(s, group)["first_reach"]["200"] for s in SEEDS]
+    reached = [f for f in firsts if f is not None]
+    median = np.median([f if f is not None else np.inf for f in firsts])
+    return (f"DyLam reaches 200 in {len(reached)} of {len(firsts)} seeds (at "
+            + ", ".join(_k(f) if f is not None else "never" for f in firsts)
+            + f"; median {_k(median)};")
 
 
 SOCCER = os.path.join(ROOT, "docs", "data", "soccer")  # the soccer preset, 3 seeds x 1M
@@ -74,7 +88,7 @@ def soccer_lines(group=SOCCER, arms=("DyLam", "Balanced", "Move_null")):
 
 
 def main():
-    for line in headline_lines() + soccer_lines():
+    for line in headline_lines() + [main_1m_line()] + soccer_lines():
         print(line)
     return 0
 

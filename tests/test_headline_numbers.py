@@ -43,3 +43,11 @@ def test_the_soccer_table_is_in_the_readme():
         readme = f.read()
     for line in headline_numbers.soccer_lines():
         assert line in readme, line
+
+
+def test_the_main_jobs_1m_result_is_in_the_readme():
+    """The lunar preset at 1M steps, seeds 1-5: every first step at 200 and their median, from
+    docs/data/ppo_lunar_main's facts (exact, from every episode)."""
+    with open(os.path.join(ROOT, "README.md")) as f:
+        readme = _flat(f.read())
+    assert _flat(headline_numbers.main_1m_line()) in readme
