@@ -337,10 +337,7 @@ def resolve_config(args):
     except ValueError as e:
         raise UsageError(str(e))
     config["algo_config"] = cfg.to_dict()
-    if run_dir.has_checkpoint(config["out"]):
-        raise UsageError(f"{config['out']!r} already holds a run; continue it with --resume "
-                         f"{config['out']} or choose another --out")
-    return config
+    return config  # whether config["out"] may be written is train.check's to say
 
 
 def check_out_dir(out):

@@ -114,13 +114,10 @@ class DirLock:
         The descriptor is checked to be the lock file of ``directory``, and to hold its lock
         (``flock`` on a descriptor of the open file that holds the lock succeeds at once).
         """
-        value = os.environ.get(ENV, "")
-        fd_text, _, path = value.partition(":")
-        directory = os.path.abspath(directory)
-        if not fd_text.isdigit() or os.path.abspath(path) != directory:
+        fd = _handed(directory)
+        if fd is None:
             return None
         lock = cls(directory)
-        fd = int(fd_text)
         try:
             same = os.path.samestat(os.fstat(fd), os.stat(lock.path))
             if same:
@@ -134,6 +131,15 @@ class DirLock:
         lock.fd = fd
         lock.stamp()
         return lock
+
+
+def _handed(directory):
+    """The descriptor ``ENV`` says this process's parent handed it for ``directory``'s
+    lock, or None (no ``ENV``, or one naming another directory)."""
+    fd_text, _, path = os.environ.get(ENV, "").partition(":")
+    if not fd_text.isdigit() or os.path.abspath(path) != os.path.abspath(directory):
+        return None
+    return int(fd_text)
 
 
 def _locked(directory, fd):
@@ -156,8 +162,7 @@ def refuse_if_locked(directory):
     """``DirLocked`` if a process holds ``directory``'s lock now; creates nothing. (A
     refusal that names the writer says more than one about the files it is writing.) A
     directory whose lock this process was handed (``ENV``) is left to ``lock_dir``."""
-    if os.path.abspath(os.environ.get(ENV, ":").partition(":")[2] or ".") == \
-            os.path.abspath(directory) and os.environ.get(ENV):
+    if _handed(directory) is not None:
         return
     try:
         fd = os.open(os.path.join(directory, LOCK), os.O_RDWR)

@@ -94,8 +94,9 @@ def _resume_rows(path, header, resume_step):
         raise DamagedRunFile(path, "is missing: a resumed run needs every file it wrote "
                                    "(restore it, or start the run again in a new directory)")
     load_csv(path, header)  # the checks every reader makes
-    complete = read_text(path, complete_lines=True)
-    torn = len(complete) < len(read_text(path))
+    text = read_text(path)
+    complete = text[:text.rfind("\n") + 1]  # read_text(complete_lines=True), from one read
+    torn = len(complete) < len(text)
     rows = list(csv.reader(io.StringIO(complete, newline="")))[1:]
     return [r for r in rows if float(r[0]) <= resume_step], torn
 
@@ -113,6 +114,25 @@ def _trim_torn(path):
                 f.truncate(size - len(tail) + tail.rfind(b"\n") + 1)
     except OSError:
         pass
+
+
+def csv_headers(reward_names, weight_names=None, success_key=None, loss_names=None,
+                ranges=False):
+    """The header of each CSV of a run, ``{name: columns}``: what ``RunWriter`` writes and
+    what the readers check (``table_columns``). ``weight_names`` default to
+    ``reward_names``; ``losses.csv`` is there with ``loss_names``, ``ranges.csv`` with
+    ``ranges``."""
+    names = weight_names or reward_names
+    headers = {
+        METRICS: ["step", "original_return", *[f"return_{n}" for n in reward_names], "length",
+                  *([success_key] if success_key else [])],
+        WEIGHTS: ["step", *[f"lambda_{n}" for n in names]],
+    }
+    if loss_names is not None:
+        headers[LOSSES] = ["step", *loss_names]
+    if ranges:
+        headers[RANGES] = ["step", *[f"rmin_{n}" for n in names], *[f"rmax_{n}" for n in names]]
+    return headers
 
 
 class _Csv:
@@ -163,17 +183,8 @@ class RunWriter:
         os.makedirs(out_dir, exist_ok=True)
         self.success_key = success_key
         self.loss_names = list(loss_names)
-        names = weight_names or reward_names
-        success_cols = [success_key] if success_key else []
-        headers = {
-            METRICS: ["step", "original_return"] + [f"return_{n}" for n in reward_names]
-            + ["length"] + success_cols,
-            WEIGHTS: ["step"] + [f"lambda_{n}" for n in names],
-            LOSSES: ["step"] + self.loss_names,
-        }
-        if log_ranges:
-            headers[RANGES] = (["step"] + [f"rmin_{n}" for n in names]
-                               + [f"rmax_{n}" for n in names])
+        headers = csv_headers(reward_names, weight_names, success_key, self.loss_names,
+                              log_ranges)
         kept, self.notices = {}, []
         if resume_step is not None:  # read and check everything before writing anything
             for name, header in headers.items():
@@ -231,14 +242,9 @@ def table_columns(config, name):
     the agent's losses; a summary adds columns)."""
     rewards = config.get("reward_names")
     trained = config.get("train_reward_names") or rewards
-    if name == METRICS and rewards is not None:
-        key = config.get("success_key")
-        return (["step", "original_return", *[f"return_{n}" for n in rewards], "length",
-                 *([key] if key else [])], ())
-    if name == WEIGHTS and trained is not None:
-        return ["step", *[f"lambda_{n}" for n in trained]], ()
-    if name == RANGES and trained is not None:
-        return ["step", *[f"rmin_{n}" for n in trained], *[f"rmax_{n}" for n in trained]], ()
+    if name in (METRICS, WEIGHTS, RANGES) and (rewards if name == METRICS else trained):
+        return csv_headers(rewards or trained, trained, config.get("success_key"),
+                           ranges=True)[name], ()
     if name == LOSSES and config.get("algo") in ("ppo", "ddpg"):
         from .ddpg import DDPG
         from .ppo import PPO
@@ -368,7 +374,8 @@ def history(run_dir, resume_step=None):
         metrics = {k: v[metrics["step"] <= resume_step] for k, v in metrics.items()}
     steps = metrics["step"]
     comps = np.stack([metrics[c] for c in metrics if c.startswith("return_")], axis=1)
-    key = next((c for c in list(metrics)[-1:] if c in ("landed", "goal")), None)
+    from .plots import success_column  # plots imports this module: here, not at the top
+    key = success_column(metrics)
     episodes = [{"step": int(steps[j]), "original_return": float(metrics["original_return"][j]),
                  "returns": comps[j], "length": int(metrics["length"][j]),
                  **({"success": float(metrics[key][j])} if key else {})}
@@ -382,7 +389,7 @@ def history(run_dir, resume_step=None):
     for end in ends:
         n = int(np.searchsorted(steps, end, side="right"))
         if n >= 100:
-            mean = float(np.mean(list(per_episode[n - 100:n])))
+            mean = float(np.mean(per_episode[n - 100:n]))
             if best is None or mean > best[0]:
                 best = (mean, int(end))
     return episodes[-100:], best

@@ -180,8 +180,25 @@ def train(config, resume=False, quiet=False, stop=None):
 
     Returns True if it ran to the end, False if it was interrupted (a checkpoint is written
     either way). A non-finite reward or loss raises ``NonFiniteError`` after the CSVs are
-    flushed; the checkpoint on disk is then the last good one.
+    flushed; the checkpoint on disk is then the last good one. ``stop`` (default a new
+    ``_Stop``) hears SIGINT and SIGTERM from the start, while the agent is built too, when
+    it is callable and this is the main thread.
     """
+    stop = stop or _Stop()
+    in_main = threading.current_thread() is threading.main_thread()
+    old_handlers = ({sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+                    if callable(stop) and in_main else {})
+    if isinstance(stop, _Stop) and os.environ.get(PARENT_ENV, "").isdigit():
+        _watch_parent(stop, int(os.environ[PARENT_ENV]))
+    try:
+        return _train(config, resume, quiet, stop)
+    finally:
+        for sig, handler in old_handlers.items():
+            signal.signal(sig, handler)
+
+
+def _train(config, resume, quiet, stop):
+    """``train``'s work, with ``stop`` in place."""
     from .plots import plot_run
 
     agent = cli.build_agent(config)
@@ -213,12 +230,6 @@ def train(config, resume=False, quiet=False, stop=None):
     total = int(config["total_steps"])
     every = int(config["checkpoint_every"])
     next_ckpt = (agent.global_step // every + 1) * every
-    stop = stop or _Stop()
-    in_main = threading.current_thread() is threading.main_thread()
-    old_handlers = ({sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-                    if callable(stop) and in_main else {})
-    if isinstance(stop, _Stop) and os.environ.get(PARENT_ENV, "").isdigit():
-        _watch_parent(stop, int(os.environ[PARENT_ENV]))
     last_print, healthy, io_error = 0.0, False, False
     try:
         while agent.global_step < total and not stop.requested:
@@ -265,8 +276,6 @@ def train(config, resume=False, quiet=False, stop=None):
         finally:
             run.close()  # cuts off a row a failed write left half-written
             agent.envs.close()
-            for sig, handler in old_handlers.items():
-                signal.signal(sig, handler)
     if stop.requested:
         print(f"{getattr(stop, 'why', 'stopped')}: stopped at step {agent.global_step:,}, "
               f"checkpoint written, CSVs flushed; continue with: python -m dylam_np.train "
@@ -371,15 +380,12 @@ def main(argv=None):
         if lock is not None:
             lock.release()
         return cli.report(parser.prog, e)
-    handlers = {}
+    stop = _Stop()
     try:
         if not args.quiet:
             what = "resuming" if args.resume else "training"
             print(f"{what} {config['algo']} + {config['weighting']} on {config['env']} for "
                   f"{config['total_steps']:,} steps -> {config['out']}", flush=True)
-        stop = _Stop()  # heard from here on, so a signal while the agent is built counts
-        if threading.current_thread() is threading.main_thread():
-            handlers = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
         finished = train(config, resume=bool(args.resume), quiet=args.quiet, stop=stop)
     except cli.UsageError as e:
         return cli.report(parser.prog, e)
@@ -395,8 +401,6 @@ def main(argv=None):
         return stop.exit_code
     finally:
         lock.release()
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
     return 0 if finished else stop.exit_code
 
 
