@@ -20,26 +20,17 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.plots import running_mean  # noqa: E402
 from dylam_np.run_dir import load_csv  # noqa: E402
+from dylam_np.run_summary import episode_facts  # noqa: E402
 
 SHORT = ["X", "Y", "SpX", "SpY", "Ang", "PwX", "PwY", "LgL", "LgR", "Land"]
 
 
 def summarise(run_dir, target=200.0, window=100):
-    m = load_csv(os.path.join(run_dir, "metrics.csv"))
-    ret = running_mean(m["original_return"], window)
-    landed = running_mean(m["landed"], window)
-    ok = np.arange(len(ret)) >= window - 1
-    hit = np.flatnonzero((ret >= target) & ok)
-    return {
-        "first_200": int(m["step"][hit[0]]) if hit.size else None,
-        "peak": float(ret[ok].max()) if ok.any() else float("nan"),
-        "peak_step": int(m["step"][ok][np.argmax(ret[ok])]) if ok.any() else None,
-        "final": float(ret[-1]),
-        "landed": float(landed[-1]),
-        "steps": int(m["step"][-1]),
-    }
+    f = episode_facts(load_csv(os.path.join(run_dir, "metrics.csv")), window, (target,))
+    return {"first_200": f["first_reach"][f"{target:g}"], "peak": f["peak_return"],
+            "peak_step": f["peak_step"], "final": f["final_return"],
+            "landed": f["final_success"], "steps": f["last_step"]}
 
 
 def table(dirs):

@@ -25,9 +25,9 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.plots import (episode_return, plot_groups, plot_weights_mean,  # noqa: E402
-                            running_mean, success_column)
+from dylam_np.plots import plot_groups, plot_weights_mean  # noqa: E402
 from dylam_np.run_dir import load_csv  # noqa: E402
+from dylam_np.run_summary import episode_facts  # noqa: E402
 
 
 def run_cli(out_dir, argv, seed, total_steps):
@@ -52,18 +52,12 @@ def run_one(out_dir, weighting, seed, total_steps, extra, preset="lunar-thesis")
 
 def summarise(run_dir, target=200.0, window=100):
     """First step at which the 100-episode mean return reaches ``target``, its peak and final
-    value (the original return, or the sum of the components), and the final success rate."""
-    m = load_csv(os.path.join(run_dir, "metrics.csv"))
-    ret = running_mean(episode_return(m), window)
-    key = success_column(m)
-    success = running_mean(m[key], window) if key else np.full(len(ret), np.nan)
-    hit = np.flatnonzero((ret >= target) & (np.arange(len(ret)) >= window - 1))
-    return {
-        "first_200": int(m["step"][hit[0]]) if hit.size else None,
-        "final_return": float(ret[-1]),
-        "final_landed": float(success[-1]),
-        "peak_return": float(ret[window - 1:].max()) if len(ret) >= window else float("nan"),
-    }
+    value (the original return, or the sum of the components), and the final success rate
+    (``run_summary.episode_facts``, what ``facts.json`` ships)."""
+    f = episode_facts(load_csv(os.path.join(run_dir, "metrics.csv")), window, (target,))
+    return {"first_200": f["first_reach"][f"{target:g}"], "final_return": f["final_return"],
+            "final_landed": f.get("final_success", float("nan")),
+            "peak_return": f["peak_return"]}
 
 
 def main():

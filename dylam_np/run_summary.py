@@ -40,7 +40,7 @@ from .locking import DirLock
 from .plots import curve_on_grid, episode_return, rolling_std_on_grid, running_mean, success_column
 from .run_dir import (CHECKPOINT, CONFIG, LOSSES, METRICS, WEIGHTS, NotARunDirectory,
                       atomic_write, best_so_far, config_text, is_summary, read_config,
-                      read_table, read_tables)
+                      read_tables)
 
 POLICY_LOSSES = ("actor_loss", "policy_loss")
 FACTS = "facts.json"
@@ -99,36 +99,50 @@ def summarise_losses(lo, points, loss_window):
     return out
 
 
-def facts(run_dir, window=100, targets=(), evaluate_episodes=0):
-    """The numbers of ``facts.json`` (see the module docstring), exact: means over the last
-    ``window`` episodes at each episode, as ``benchmarks/ppo_lunar.py`` reads them, and
-    ``best.npz``'s mean, which the training loop tracks once per iteration."""
-    m = read_table(run_dir, METRICS)
-    if m is None or m["step"].size < window:
-        raise UsageError(f"{run_dir!r} has fewer than {window} episodes: no facts to summarise")
-    ret = running_mean(episode_return(m), window)[window - 1:]
-    steps = m["step"][window - 1:]
-    key = success_column(m)
-    peak = int(np.argmax(ret))
-    out = {"window": window, "episodes": int(m["step"].size), "last_step": int(m["step"][-1]),
-           "final_return": float(ret[-1]), "peak_return": float(ret[peak]),
-           "peak_step": int(steps[peak]),
-           "first_reach": {f"{t:g}": (int(steps[np.argmax(ret >= t)]) if (ret >= t).any()
-                                      else None) for t in targets}}
+def episode_facts(metrics, window=100, targets=()):
+    """What a text quotes about a run, from its per-episode ``metrics`` (``load_csv``), exact:
+    the ``window``-episode mean return (``plots.episode_return``) at its last episode and at
+    its peak, the first step at which it reaches each of ``targets`` (``first_reach``), and
+    the final success rate. The peak and the first steps count from the first full window
+    (NaN and None before one); the benchmarks read their tables from here too."""
+    steps = metrics["step"]
+    ret = running_mean(episode_return(metrics), window)
+    full = np.arange(len(ret)) >= window - 1
+    peak = int(np.argmax(np.where(full, ret, -np.inf))) if full.any() else None
+    out = {"window": window, "episodes": int(steps.size),
+           "last_step": int(steps[-1]) if steps.size else 0,
+           "final_return": float(ret[-1]) if ret.size else float("nan"),
+           "peak_return": float(ret[peak]) if peak is not None else float("nan"),
+           "peak_step": int(steps[peak]) if peak is not None else None,
+           "first_reach": {}}
+    for t in targets:
+        hit = np.flatnonzero(full & (ret >= t))
+        out["first_reach"][f"{t:g}"] = int(steps[hit[0]]) if hit.size else None
+    key = success_column(metrics)
     if key:
         out["success_key"] = key
-        out["final_success"] = float(running_mean(m[key], window)[-1])
+        out["final_success"] = float(running_mean(metrics[key], window)[-1])
+    return out
+
+
+def facts(run_dir, metrics, window=100, targets=(), evaluate_episodes=0):
+    """The numbers of ``facts.json`` (see the module docstring): ``episode_facts`` of the
+    run's ``metrics``, ``best.npz``'s mean, which the training loop tracks once per
+    iteration, and with ``evaluate_episodes`` what ``evaluate`` reports for each policy."""
+    if metrics["step"].size < window:
+        raise UsageError(f"{run_dir!r} has fewer than {window} episodes: no facts to summarise")
+    out = episode_facts(metrics, window, targets)
     best = best_so_far(run_dir)
     if best is not None:
         out["best_npz"] = {"mean_return": best[0], "step": best[1]}
     if evaluate_episodes:
-        from .evaluate import evaluate
-        algo = read_config(run_dir)["algo"]
+        from .evaluate import evaluate, load_policy
+        loaded = load_policy(run_dir)  # one agent for both policies, as evaluate's CLI
         out["evaluation"] = {
             r["policy"]: {k: r[k] for k in ("episodes", "mean_return", "stderr",
                                             "success_rate")}
-            for r in (evaluate(run_dir, evaluate_episodes, greedy=g)
-                      for g in ((True, False) if algo == "ppo" else (True,)))}
+            for r in (evaluate(run_dir, evaluate_episodes, greedy=g, loaded=loaded)
+                      for g in ((True, False) if loaded[0]["algo"] == "ppo" else (True,)))}
     return out
 
 
@@ -151,8 +165,8 @@ def summarise(run_dir, points=200, window=100, loss_window=50, targets=(),
         if table["step"].size:
             files[name] = _csv_text(summarise_table(table))
     if targets or evaluate_episodes:
-        files[FACTS] = json.dumps(facts(run_dir, window, targets, evaluate_episodes),
-                                  indent=2, sort_keys=True) + "\n"
+        files[FACTS] = json.dumps(facts(run_dir, tables[METRICS], window, targets,
+                                        evaluate_episodes), indent=2, sort_keys=True) + "\n"
     return files
 
 
