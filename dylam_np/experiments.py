@@ -281,6 +281,12 @@ SWEEPS = {
                           Experiment("lagrangian", "lagrangian")),
                          ("soccer",), os.path.join("runs", "sweep_vss_compare"),
                          seeds=REPORT_SEEDS[:5], total_steps=ABLATION_STEPS),
+    # issue 21's question in the thesis's own setting (3 against 3, rSoccer's VSS-v0):
+    # DyLam against Table 1's Balanced weights, on report seeds at the preset's 2M steps
+    "vss3v3-compare": Sweep((Experiment("Balanced", "static", TABLE_1["Balanced"]),
+                             Experiment("DyLam", "dylam")),
+                            ("soccer-vss",), os.path.join("runs", "sweep_vss3v3_compare"),
+                            seeds=REPORT_SEEDS[:3]),
     # Section 6.3's limitation on the soccer task: VSSStrat's ranges shifted
     "vss-ranges": Sweep(tuple(Experiment(f"dylam_shift{int(100 * k):+d}", "dylam",
                                          ranges=shifted_ranges(k, VSS_STRAT))
