@@ -832,3 +832,56 @@ def weighted_policy_ascent(mdp: FiniteMDP, weighting, n_iterations, step_size, n
     expected = np.array([expected_episode_return(mdp, softmax_policy(th)) for th in thetas])
     return AscentHistory(thetas, np.array(lams).reshape(-1, mdp.n_components),
                          np.array(sampled).reshape(len(lams), int(n_episodes), -1), J_i, expected)
+
+
+# ---------------------------------------------------------------------------------------------
+# Potential-based shaping and greedy paths, for Chapter 3's notebook (Section 2.7)
+# ---------------------------------------------------------------------------------------------
+
+
+def potential_shaping(mdp: FiniteMDP, potential) -> np.ndarray:
+    """Ng et al.'s shaping term F(s, a, s') = gamma Phi(s') - Phi(s), Section 2.7; any MDP.
+
+    ``potential`` is Phi, one number per state (S,). ``gamma`` is ``mdp.gamma``, and F is 0
+    out of a terminal state (terminal states are absorbing with zero reward, ``FiniteMDP``),
+    so ``np.stack([R, potential_shaping(mdp, Phi)])`` is a valid reward of the same MDP. Ng et
+    al.'s theorem: Q* of R + F is Q* of R minus Phi(s), so the optimal actions are the same.
+    Returns shape (S, A, S).
+    """
+    potential = np.asarray(potential, dtype=np.float64)
+    if potential.shape != (mdp.n_states,):
+        raise ValueError(f"potential must have shape ({mdp.n_states},), got {potential.shape}")
+    F = mdp.gamma * potential[None, None, :] - potential[:, None, None]  # [s, 1, s']
+    F = np.broadcast_to(F, mdp.P.shape).copy()
+    if mdp.terminal is not None:
+        F[mdp.terminal] = 0.0
+    return F
+
+
+def optimal_actions(Q, tol=1e-9) -> np.ndarray:
+    """The actions that attain max_a Q(s, a), ties within ``tol`` included (Eq. 2.5); any Q.
+
+    ``Q`` is (S, A); returns a boolean (S, A) table, True where the action is optimal.
+    """
+    Q = np.asarray(Q, dtype=np.float64)
+    return Q >= Q.max(axis=1, keepdims=True) - tol
+
+
+def greedy_path(mdp: FiniteMDP, Q, start=None, max_len=100) -> list[int]:
+    """The states visited by the greedy policy argmax_a Q(s, a) from ``start``; a deterministic MDP.
+
+    From ``start`` (default: the most likely start state of ``mu0``) take ``argmax_a Q(s, a)``
+    (the first action among ties, as ``np.argmax``), move to its most likely next state
+    ``argmax_s' P[s, a, s']`` (the only one on a deterministic MDP such as the grid world), and
+    stop on entering a terminal state or after ``max_len`` moves. A move that bumps into a wall
+    stays put and still counts. Returns the list of states, ``start`` first: at most
+    ``max_len + 1`` of them.
+    """
+    Q = np.asarray(Q, dtype=np.float64)
+    s = int(np.argmax(mdp.mu0)) if start is None else int(start)
+    terminal = np.zeros(mdp.n_states, bool) if mdp.terminal is None else mdp.terminal
+    path = [s]
+    while not terminal[s] and len(path) <= max_len:
+        s = int(np.argmax(mdp.P[s, int(np.argmax(Q[s]))]))
+        path.append(s)
+    return path

@@ -339,3 +339,49 @@ def test_weighted_policy_ascent_moves_lambda_with_dylam_on_the_sampled_returns()
         np.testing.assert_allclose(hist.expected_returns[k],
                                    T.expected_episode_return(mdp, T.softmax_policy(hist.theta[k])),
                                    rtol=1e-12)
+
+
+# ---- potential-based shaping and greedy paths (Section 2.7, Chapter 3) ---------------------
+
+
+@pytest.mark.parametrize("gamma, slip", [(0.95, 0.0), (0.5, 0.2)])
+def test_potential_shaping_keeps_the_optimal_actions_ng_et_al(gamma, slip):
+    """Ng et al.'s theorem, checked on the grid world: Q* of R + F is Q* of R minus Phi(s)."""
+    mdp = T.grid_world_fig5(gamma=gamma, slip=slip)
+    _, _, goal = T.grid_cells()
+    potential = np.random.default_rng(0).normal(size=mdp.n_states)
+    potential[goal] = 0.0
+    F = T.potential_shaping(mdp, potential)
+    for s, a, s2 in [(0, 1, 3), (5, 0, 5), (goal, 2, 0)]:  # against the formula, entry by entry
+        assert F[s, a, s2] == (0.0 if s == goal else gamma * potential[s2] - potential[s])
+    shaped = T.FiniteMDP(mdp.P, np.stack([*mdp.R, F]), mdp.mu0, gamma, mdp.terminal)
+    _, Q = T.value_iteration(mdp)
+    _, Q_shaped = T.value_iteration(shaped)
+    np.testing.assert_allclose(Q_shaped, Q - potential[:, None], atol=1e-9)
+    live = ~mdp.terminal
+    assert np.array_equal(T.optimal_actions(Q_shaped)[live], T.optimal_actions(Q)[live])
+
+
+def test_potential_shaping_refuses_a_potential_of_the_wrong_length():
+    with pytest.raises(ValueError, match=r"potential must have shape \(21,\), got \(20,\)"):
+        T.potential_shaping(T.grid_world_fig5(), np.zeros(20))
+
+
+def test_optimal_actions_keeps_ties():
+    Q = np.array([[1.0, 1.0, 0.5], [0.0, 2.0, 2.0 - 1e-12]])
+    assert T.optimal_actions(Q).tolist() == [[True, True, False], [False, True, True]]
+
+
+def test_greedy_path_walks_the_shortest_path_and_stops_at_the_goal_or_max_len():
+    mdp = T.grid_world_fig5()
+    cells, start, goal = T.grid_cells()
+    _, Q = T.value_iteration(mdp)
+    path = T.greedy_path(mdp, Q)
+    assert path[0] == start and path[-1] == goal and len(path) == 9  # 8 moves, as in ch3
+    for s1, s2 in zip(path, path[1:]):  # each move is one cell up or right
+        (x1, y1), (x2, y2) = cells[s1], cells[s2]
+        assert (x2 - x1, y2 - y1) in [(0, 1), (1, 0)]
+    # Q = 0: every tie goes to "up"; at the top the agent bumps into the border, which counts
+    stuck = T.greedy_path(mdp, np.zeros_like(Q), max_len=6)
+    assert [cells[s] for s in stuck] == [(0, y) for y in range(5)] + [(0, 4)] * 2
+    assert T.greedy_path(mdp, Q, start=goal) == [goal] and T.greedy_path(mdp, Q, max_len=0) == [start]
