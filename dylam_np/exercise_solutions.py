@@ -134,3 +134,65 @@ SOLUTIONS = {
 def source(check):
     """The source text of the solution to ``check`` (a checker's name), for a notebook."""
     return inspect.getsource(SOLUTIONS[check])
+
+
+# ---- ch1 exercises
+
+def skill_gradient_norms(lengths, n_actions, gamma):
+    """``|grad J_i|`` at the uniform policy: ``J_i = gamma^t_i prod_j pi(0|s_ij)``, so at each of
+    skill i's L_i "on" states ``dJ_i / d theta[s, b] = J_i (1[b = 0] - 1/A)``, whose squares sum
+    to ``J_i^2 (A - 1) / A``; no other state moves J_i."""
+    lengths = np.array(lengths)
+    A = n_actions
+    t = np.cumsum(lengths) - 1  # the step at which skill i pays
+    J = gamma ** t * (1.0 / A) ** lengths  # every decision right, with probability 1/A each
+    return J * np.sqrt(lengths * (A - 1) / A)
+
+
+def simplex_grid(n, n_components):
+    """Every ``(k_1, ..., k_N) / n`` with integers ``k_i >= 0`` summing to ``n``: choose the
+    first count k, then share the ``n - k`` left among the other ``N - 1``, recursively."""
+    def counts(total, N):
+        if N == 1:
+            return [[total]]
+        return [[k] + rest for k in range(total + 1) for rest in counts(total - k, N - 1)]
+    return np.array(counts(n, n_components), dtype=float) / n
+
+
+SOLUTIONS.update({
+    "check_skill_gradient_norms": skill_gradient_norms,
+    "check_simplex_grid": simplex_grid,
+})
+
+
+# ---- ch3 exercises
+
+def potential_shaping(mdp, potential):
+    """``F[s, a, s'] = gamma Phi(s') - Phi(s)`` for every action; 0 out of a terminal state."""
+    S, A = mdp.n_states, mdp.n_actions
+    F = np.zeros((S, A, S))
+    for s in range(S):
+        for a in range(A):
+            F[s, a] = mdp.gamma * potential - potential[s]
+    if mdp.terminal is not None:
+        F[mdp.terminal] = 0.0
+    return F
+
+
+def greedy_path(mdp, Q, start, max_len):
+    """Follow argmax_a Q(s, a) to its one successor; stop at a terminal state or after max_len."""
+    path = [start]
+    s = start
+    for _ in range(max_len):
+        if mdp.terminal is not None and mdp.terminal[s]:
+            break
+        a = np.argmax(Q[s])
+        s = int(np.argmax(mdp.P[s, a]))  # the successor: P[s, a] is 1 there, 0 elsewhere
+        path.append(s)
+    return path
+
+
+SOLUTIONS.update({
+    "check_potential_shaping": potential_shaping,
+    "check_greedy_path": greedy_path,
+})

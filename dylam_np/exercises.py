@@ -325,6 +325,211 @@ def check_dylam_update(cls, seed=0):
     return f"check_dylam_update: passed on {len(cases)} random cases"
 
 
+# ---- ch1 exercises
+# Chapter 1's exercises 1 and 2: the gradient of each skill at the uniform policy (why the
+# hard skill learns slowly), and the grid of weight vectors a hand search must try.
+
+
+def _ref_skill_gradient_norms(lengths, n_actions, gamma):
+    mdp = theory.skills_mdp(lengths, n_actions, gamma)
+    grad = theory.policy_gradient(mdp, np.zeros((mdp.n_states, mdp.n_actions)))
+    return np.linalg.norm(grad.reshape(len(grad), -1), axis=1)
+
+
+def _ref_simplex_grid(n, n_components):
+    points = np.indices((n + 1,) * n_components).reshape(n_components, -1).T  # every k in 0..n
+    return points[points.sum(axis=1) == n].astype(np.float64) / n
+
+
+REFERENCES.update({
+    "check_skill_gradient_norms": _ref_skill_gradient_norms,
+    "check_simplex_grid": _ref_simplex_grid,
+})
+
+
+def check_skill_gradient_norms(fn, seed=0):
+    """``fn(lengths, n_actions, gamma) -> norms``: ``|grad J_i|`` of each skill of
+    ``theory.skills_mdp(lengths, n_actions, gamma)`` at the uniform policy (theta = 0), in
+    closed form.
+
+    ``lengths`` is a tuple of N chain lengths; returns ``(N,)``, compared with the norm of
+    ``theory.policy_gradient`` (Eq. 2.8 summed exactly) to 1e-8 relative. With ``J_i = gamma^t_i
+    prod_j pi(0 | s_ij)`` (``t_i = lengths[0] + ... + lengths[i] - 1``, the step of skill i's
+    reward) and ``d log pi(0|s) / d theta[s, b] = 1[b = 0] - pi(b|s)``, only the L_i states of
+    skill i's "on" track carry a gradient.
+    """
+    rng = np.random.default_rng(seed)
+    cases = [("lengths (1, 5), 3 actions, gamma=0.99: the chapter's problem", (1, 5), 3, 0.99),
+             ("lengths (1, 7), 3 actions, gamma=0.99: exercise 1", (1, 7), 3, 0.99),
+             ("lengths (4,): one skill, 2 actions, gamma=0.9", (4,), 2, 0.9),
+             ("lengths (2, 3, 6), 2 actions, gamma=0.9", (2, 3, 6), 2, 0.9),
+             ("lengths (1, 3), gamma=0: only the first step counts", (1, 3), 3, 0.0),
+             ("lengths (3, 1, 12), 4 actions, gamma=0.95: a tiny gradient", (3, 1, 12), 4, 0.95)]
+    lengths = tuple(int(L) for L in rng.integers(1, 8, size=rng.integers(1, 4)))
+    n_actions, gamma = int(rng.integers(2, 6)), round(float(rng.uniform(0.5, 0.999)), 3)
+    cases.append((f"lengths {lengths}, {n_actions} actions, gamma={gamma}", lengths, n_actions,
+                  gamma))
+    cases = [(label, {"lengths": L, "n_actions": A, "gamma": g}) for label, L, A, g in cases]
+    return run_cases("check_skill_gradient_norms", fn, cases,
+                     REFERENCES["check_skill_gradient_norms"], ("norms",), atol=1e-14)
+
+
+def _grid_points(weights, n):
+    """The rows of ``weights`` as tuples of integers ``k`` (the weight ``k / n``)."""
+    return [tuple(int(k) for k in row) for row in np.rint(np.asarray(weights) * n)]
+
+
+def _as_weights(point, n):
+    return "(" + ", ".join(f"{k / n:g}" for k in point) + ")"
+
+
+def check_simplex_grid(fn, seed=0):
+    """``fn(n, n_components) -> weights``: every weight vector of step ``1 / n`` on the simplex.
+
+    Returns ``weights[M, n_components]``: each row has entries in ``{0, 1/n, ..., 1}`` that sum
+    to 1, and every such vector is a row, once, in any order (the checker sorts the rows).
+    Exercise 2 of Chapter 1 counts them: ``M`` is the number of runs a grid search needs.
+    """
+    rng = np.random.default_rng(seed)
+    cases = [("n=20, N=3: exercise 2's triangle", 20, 3), ("n=1, N=1", 1, 1),
+             ("n=4, N=2", 4, 2), ("n=1, N=4: the corners only", 1, 4), ("n=5, N=4", 5, 4)]
+    n, N = int(rng.integers(2, 8)), int(rng.integers(2, 5))
+    cases.append((f"n={n}, N={N}", n, N))
+    for k, (label, n, N) in enumerate(cases, 1):
+        where = f"check_simplex_grid failed on case {k} of {len(cases)} ({label})"
+        expected = REFERENCES["check_simplex_grid"](n, N)
+        got = call_checked(where, fn, {"n": n, "n_components": N})
+        expected = expected[np.lexsort(np.rint(expected * n).T[::-1])]
+        if (isinstance(got, np.ndarray) and got.ndim == 2 and got.shape[1] == N
+                and got.dtype.kind in "fiu" and np.all(np.isfinite(got))):
+            points, wanted = _grid_points(got, n), _grid_points(expected, n)
+            missing = [p for p in wanted if p not in set(points)]
+            extra = [p for p in points if p not in set(wanted)]
+            twice = [p for p in wanted if points.count(p) > 1]
+            problems = [f"{_as_weights(missing[0], n)} is missing"] if missing else []
+            problems += [f"{_as_weights(extra[0], n)} is not a weight vector of step 1/{n}"
+                         ] if extra else []
+            problems += [f"{_as_weights(twice[0], n)} appears {points.count(twice[0])} times"
+                         ] if twice else []
+            if problems:
+                count = (f"your grid has {len(got)} points, expected {len(expected)}; "
+                         if len(got) != len(expected) else "")
+                raise ExerciseError(f"{where}: {count}{' and '.join(problems)}")
+            got = got[np.lexsort(np.rint(got * n).T[::-1])]
+        compare_outputs(where, ("weights",), expected, got)
+    return f"check_simplex_grid: passed on {len(cases)} random cases"
+
+
+# ---- ch3 exercises
+# Chapter 3's: Ng et al.'s shaping term F = gamma Phi(s') - Phi(s) (Section 2.7), and the
+# greedy path that the chapter draws on the grid world.
+
+def _shaping_cases(rng):
+    grid = theory.grid_world_fig5(gamma=0.95)
+    phi = theory.grid_potentials()
+    door = np.zeros(grid.n_states)
+    door[theory.grid_cells()[0].index((2, 0))] = 0.5
+    return [("the grid world of Fig. 5, Phi = phi_X", grid, phi[:, 0]),
+            ("the grid world with gamma=0.5, Phi = phi_X + phi_Y",
+             theory.grid_world_fig5(gamma=0.5), phi.sum(axis=1)),
+            ("the grid world, Phi = 0.5 at the door (2, 0), 0 elsewhere", grid, door),
+            ("a random MDP, S=6, A=3, no terminal state",
+             theory.random_mdp(rng, 6, 3, 1, 0.9), rng.standard_normal(6)),
+            ("a random MDP, S=7, A=2, two terminal states where Phi != 0",
+             theory.random_mdp(rng, 7, 2, 1, 0.8, n_terminal=2), rng.standard_normal(7)),
+            ("S=1, A=1, gamma=0", theory.random_mdp(rng, 1, 1, 1, 0.0), rng.standard_normal(1))]
+
+
+def _deterministic_mdp(rng, S, A, n_terminal):
+    """A random MDP whose every action has one successor; the last ``n_terminal`` states end it."""
+    P = np.eye(S)[rng.integers(0, S, (S, A))]
+    terminal = np.arange(S) >= S - n_terminal
+    P[terminal] = np.eye(S)[terminal][:, None, :]
+    return theory.FiniteMDP(P, np.zeros((1, S, A, S)), np.eye(S)[0], 0.9,
+                            terminal if n_terminal else None)
+
+
+def _ref_greedy_path(mdp, Q, start, max_len):
+    return np.array(theory.greedy_path(mdp, Q, start, max_len))
+
+
+REFERENCES.update({
+    "check_potential_shaping": theory.potential_shaping,
+    "check_greedy_path": _ref_greedy_path,
+})
+
+
+def check_potential_shaping(fn, seed=0):
+    """``fn(mdp, potential) -> F``: Ng et al.'s ``F[s, a, s'] = gamma Phi(s') - Phi(s)``.
+
+    ``mdp`` is a ``theory.FiniteMDP`` (use ``mdp.gamma``, ``mdp.n_states``, ``mdp.n_actions``
+    and ``mdp.terminal``, a boolean ``(S,)`` or None), ``potential`` is Phi ``(S,)``. Returns
+    ``(S, A, S)``, with ``F = 0`` out of a terminal state (it is absorbing and earns nothing);
+    compared with ``theory.potential_shaping``.
+    """
+    cases = [(label, {"mdp": mdp, "potential": potential})
+             for label, mdp, potential in _shaping_cases(np.random.default_rng(seed))]
+    return _run("check_potential_shaping", fn, cases, ("F",))
+
+
+def _compare_path(where, expected, got, mdp, max_len):
+    """ExerciseError unless path ``got`` is ``expected``: its first wrong state, or its length."""
+    if not isinstance(got, (list, tuple, np.ndarray)):
+        raise ExerciseError(f"{where}: path is a {type(got).__name__}, expected a list of states")
+    path = np.asarray(got)
+    if path.ndim != 1 or (path.size and path.dtype.kind not in "iuf"):
+        raise ExerciseError(f"{where}: path should be a flat list of state numbers, got an array "
+                            f"of shape {path.shape} holding {path.dtype}")
+    n = min(len(path), len(expected))
+    compare_outputs(where, ("path",), expected[:n], path[:n])
+    if len(path) != len(expected):
+        end = ("a terminal state" if mdp.terminal is not None and mdp.terminal[int(expected[-1])]
+               else f"max_len = {max_len}")
+        moves = f"{len(expected) - 1} move" + "s" * (len(expected) != 2)
+        if len(path) > len(expected):
+            raise ExerciseError(f"{where}: your path has {len(path)} states, expected "
+                                f"{len(expected)}: it should stop at state {int(expected[-1])} "
+                                f"after {moves} ({end})")
+        stop = (f"stops after {len(path) - 1} move" + "s" * (len(path) != 2)
+                + f", at state {int(path[-1])}") if len(path) else "is empty"
+        raise ExerciseError(f"{where}: your path {stop}; expected {moves}, to state "
+                            f"{int(expected[-1])} ({end})")
+
+
+def check_greedy_path(fn, seed=0):
+    """``fn(mdp, Q, start, max_len) -> path``: the states the greedy policy visits from ``start``.
+
+    ``Q[S, A]``; in state s take ``argmax_a Q(s, a)`` (``np.argmax``: the first among ties), go
+    to its successor ``argmax_s' mdp.P[s, a, s']`` (the MDPs are deterministic), and stop on
+    entering a terminal state (``mdp.terminal``, or None: no terminal state) or after
+    ``max_len`` moves. Returns the states, ``start`` first (a list or an integer array); a move
+    into a wall stays put and still counts. Compared with ``theory.greedy_path``.
+    """
+    rng = np.random.default_rng(seed)
+    grid = theory.grid_world_fig5(gamma=0.95)
+    _, start, goal = theory.grid_cells()
+    _, Q_star = theory.value_iteration(grid, lam=[1.0, 1.0])
+    S, A = grid.n_states, grid.n_actions
+    other = _deterministic_mdp(rng, 9, 3, n_terminal=2)
+    loop = _deterministic_mdp(rng, 6, 2, n_terminal=0)
+    cases = [("the grid world, Q* of r_X + r_Y: to the goal in 8 moves", grid, Q_star, start, 12),
+             ("the grid world, a random Q", grid, rng.standard_normal((S, A)), start, 12),
+             ("the grid world, Q = 0: every tie goes to action 0 (up), into the top wall", grid,
+              np.zeros((S, A)), start, 10),
+             ("the grid world, starting in the goal", grid, Q_star, goal, 12),
+             ("the grid world, max_len = 0", grid, Q_star, start, 0),
+             ("a random deterministic MDP, 9 states, two terminal", other,
+              rng.standard_normal((9, 3)), int(rng.integers(0, 7)), 15),
+             ("a random deterministic MDP without terminal states: max_len moves", loop,
+              rng.standard_normal((6, 2)), 0, 7)]
+    for k, (label, mdp, Q, s0, max_len) in enumerate(cases, 1):
+        where = f"check_greedy_path failed on case {k} of {len(cases)} ({label})"
+        args = {"mdp": mdp, "Q": Q, "start": s0, "max_len": max_len}
+        expected = REFERENCES["check_greedy_path"](*copy.deepcopy(list(args.values())))
+        _compare_path(where, expected, call_checked(where, fn, args), mdp, max_len)
+    return f"check_greedy_path: passed on {len(cases)} random cases"
+
+
 CHECKS = {name: globals()[name] for name in REFERENCES}
 
 

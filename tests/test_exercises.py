@@ -383,3 +383,186 @@ def test_attempt_says_not_written_wrong_or_passed_in_one_line(capsys):
     assert lines[0].startswith("check_smooth_returns: not written yet")
     assert lines[1].startswith("check_smooth_returns: check_smooth_returns failed on case 1")
     assert lines[2].startswith("check_smooth_returns: passed on")
+
+
+# ---- ch1 exercises, ch3 exercises
+# Chapter 1: the skills' gradient norms at the uniform policy, the grid of weight vectors;
+# Chapter 3: Ng et al.'s shaping term, the greedy path.
+
+def norms_without_discount(lengths, n_actions, gamma):
+    return sol.skill_gradient_norms(lengths, n_actions, 1.0)
+
+def norms_one_state(lengths, n_actions, gamma):  # forgets that L_i states carry the gradient
+    return sol.skill_gradient_norms(lengths, n_actions, gamma) / np.sqrt(lengths)
+
+def norms_are_success_probabilities(lengths, n_actions, gamma):
+    return (1.0 / n_actions) ** np.array(lengths, dtype=float)
+
+def norms_reward_one_step_late(lengths, n_actions, gamma):
+    lengths = np.array(lengths)
+    J = gamma ** np.cumsum(lengths) * (1.0 / n_actions) ** lengths
+    return J * np.sqrt(lengths * (n_actions - 1) / n_actions)
+
+def grid_without_zeros(n, N):
+    full = sol.simplex_grid(n, N)
+    return full[np.all(full > 0, axis=1)]
+
+def grid_without_corners(n, N):
+    full = sol.simplex_grid(n, N)
+    return full[np.all(full < 1, axis=1)] if N > 1 else full
+
+def grid_last_weight_unchecked(n, N):
+    free = np.indices((n + 1,) * (N - 1)).reshape(N - 1, -1).T / n
+    return np.column_stack([free, 1.0 - free.sum(axis=1)])
+
+def grid_as_list(n, N):
+    return [tuple(row) for row in sol.simplex_grid(n, N)]
+
+def grid_duplicated_corner(n, N):
+    full = sol.simplex_grid(n, N)
+    return np.concatenate([full[:-1], full[:1]])
+
+def shaping_without_gamma(mdp, potential):
+    F = potential[None, None, :] - potential[:, None, None]
+    F = np.broadcast_to(F, mdp.P.shape).copy()
+    if mdp.terminal is not None:
+        F[mdp.terminal] = 0.0
+    return F
+
+def shaping_gamma_on_the_wrong_state(mdp, potential):
+    F = potential[None, None, :] - mdp.gamma * potential[:, None, None]
+    F = np.broadcast_to(F, mdp.P.shape).copy()
+    if mdp.terminal is not None:
+        F[mdp.terminal] = 0.0
+    return F
+
+def shaping_terminal_not_zeroed(mdp, potential):
+    return np.broadcast_to(mdp.gamma * potential[None, None, :] - potential[:, None, None],
+                           mdp.P.shape).copy()
+
+def shaping_zeroed_into_the_terminal(mdp, potential):
+    F = shaping_terminal_not_zeroed(mdp, potential)
+    if mdp.terminal is not None:
+        F[:, :, mdp.terminal] = 0.0
+    return F
+
+def shaping_without_the_action_axis(mdp, potential):
+    return sol.potential_shaping(mdp, potential)[:, 0]
+
+def shaping_in_place(mdp, potential):
+    potential *= mdp.gamma  # gamma Phi, in the caller's array
+    F = potential[None, None, :] - potential[:, None, None] / mdp.gamma
+    F = np.broadcast_to(F, mdp.P.shape).copy()
+    if mdp.terminal is not None:
+        F[mdp.terminal] = 0.0
+    return F
+
+def path_ignores_terminal(mdp, Q, start, max_len):
+    path, s = [start], start
+    for _ in range(max_len):
+        s = int(np.argmax(mdp.P[s, np.argmax(Q[s])]))
+        path.append(s)
+    return path
+
+def path_without_start(mdp, Q, start, max_len):
+    return sol.greedy_path(mdp, Q, start, max_len)[1:]
+
+def path_stops_when_a_state_repeats(mdp, Q, start, max_len):
+    path = []
+    for s in sol.greedy_path(mdp, Q, start, max_len):
+        if s in path:
+            break
+        path.append(s)
+    return path
+
+def path_action_as_state(mdp, Q, start, max_len):
+    path, s = [start], start
+    while len(path) <= max_len and not (mdp.terminal is not None and mdp.terminal[s]):
+        s = int(np.argmax(Q[s]))
+        path.append(s)
+    return path
+
+def path_one_move_short(mdp, Q, start, max_len):
+    return sol.greedy_path(mdp, Q, start, max(max_len - 1, 0))
+
+def path_greedy_on_the_wrong_axis(mdp, Q, start, max_len):
+    path, s = [start], start
+    for _ in range(max_len):
+        if mdp.terminal is not None and mdp.terminal[s]:
+            break
+        s = int(np.argmax(mdp.P[s, np.argmax(Q[:, s])]))
+        path.append(s)
+    return path
+
+
+CH1_CH3_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_skill_gradient_norms", norms_without_discount,
+     ["case 1 of 7 (lengths (1, 5), 3 actions, gamma=0.99: the chapter's problem)",
+      "norms[1] is wrong", "1 of 2 entries differ"]),
+    ("check_skill_gradient_norms", norms_one_state, ["case 1 of 7", "norms[1] is wrong"]),
+    ("check_skill_gradient_norms", norms_are_success_probabilities,
+     ["case 1 of 7", "norms[0] is wrong: expected 0.272165527, got 0.3333333333"]),
+    ("check_skill_gradient_norms", norms_reward_one_step_late, ["case 1 of 7", "rel error 0.01"]),
+    ("check_simplex_grid", grid_without_zeros,
+     ["case 1 of 6 (n=20, N=3: exercise 2's triangle)",
+      "your grid has 171 points, expected 231; (0, 0, 1) is missing"]),
+    ("check_simplex_grid", grid_without_corners, ["has 228 points, expected 231"]),
+    ("check_simplex_grid", grid_last_weight_unchecked,
+     ["has 441 points, expected 231; (0.05, 1, -0.05) is not a weight vector of step 1/20"]),
+    ("check_simplex_grid", grid_as_list,
+     ["weights is a list, expected a NumPy array of shape (231, 3)"]),
+    ("check_simplex_grid", grid_duplicated_corner,
+     ["(1, 0, 0) is missing and (0, 0, 1) appears 2 times"]),
+    ("check_potential_shaping", shaping_without_gamma,
+     ["case 1 of 6 (the grid world of Fig. 5, Phi = phi_X)",
+      "F[0, 0, 0] is wrong: expected 0.05, got 0"]),
+    ("check_potential_shaping", shaping_gamma_on_the_wrong_state,
+     ["F[0, 0, 0] is wrong: expected 0.05, got -0.05"]),
+    ("check_potential_shaping", shaping_terminal_not_zeroed,  # state 4 is the goal
+     ["F[4, 0, 0] is wrong: expected 0, got -0.95"]),
+    ("check_potential_shaping", shaping_zeroed_into_the_terminal,
+     ["F[0, 0, 4] is wrong: expected 1, got 0"]),
+    ("check_potential_shaping", shaping_without_the_action_axis,
+     ["F has shape (21, 21), expected (21, 4, 21)"]),
+    ("check_greedy_path", path_ignores_terminal,
+     ["case 1 of 7 (the grid world, Q* of r_X + r_Y: to the goal in 8 moves)",
+      "your path has 13 states, expected 9: it should stop at state 4 after 8 moves "
+      "(a terminal state)"]),
+    ("check_greedy_path", path_without_start, ["path[0] is wrong: expected 16, got 12"]),
+    ("check_greedy_path", path_stops_when_a_state_repeats,
+     ["case 2 of 7 (the grid world, a random Q)", "your path stops after 0 moves, at state 16; "
+      "expected 12 moves, to state 16 (max_len = 12)"]),
+    ("check_greedy_path", path_action_as_state, ["path[1] is wrong: expected 12, got 0"]),
+    ("check_greedy_path", path_one_move_short, ["stops after 11 moves", "expected 12 moves"]),
+    ("check_greedy_path", path_greedy_on_the_wrong_axis, ["your code raised IndexError"]),
+]
+BUGS = BUGS + CH1_CH3_BUGS  # a new list: the parametrize above keeps the old one
+
+
+@pytest.mark.parametrize("check, bug, parts", CH1_CH3_BUGS,
+                         ids=[b.__name__ for _, b, _ in CH1_CH3_BUGS])
+def test_a_planted_bug_of_ch1_or_ch3_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_shaping_that_changes_its_potential_is_caught():
+    message = failure("check_potential_shaping", shaping_in_place)
+    assert "changed its input potential (potential[0] was -1, is now -0.95)" in message
+    assert "case 1 of " in message and "work on a copy" in message
+
+
+def test_the_simplex_grid_counts_the_runs_of_a_hand_search():
+    """Chapter 1's exercise 2: C(n + N - 1, N - 1) points, 231 for three skills at step 0.05."""
+    from math import comb
+    for n, N in [(20, 3), (4, 2), (5, 4), (1, 1)]:
+        assert len(sol.simplex_grid(n, N)) == len(ex.REFERENCES["check_simplex_grid"](n, N)) \
+            == comb(n + N - 1, N - 1)
+    assert comb(22, 2) == 231
+
+
+def test_a_greedy_path_given_as_an_array_passes_too():
+    def as_array(mdp, Q, start, max_len):
+        return np.array(sol.greedy_path(mdp, Q, start, max_len))
+    assert ex.check_greedy_path(as_array).startswith("check_greedy_path: passed on ")
