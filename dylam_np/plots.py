@@ -317,15 +317,22 @@ def plot_groups(groups, column, out_path, ylabel, grid_points=200, window=100, h
     return finish(fig, out_path)
 
 
-def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
+def plot_weights_mean(dirs, out_path, title=None, grid_points=200, legend="outside"):
     """Each lambda_i over steps, mean over the runs with the standard error shaded
-    (the thesis's Figs. 14 and 16); the path, or the figure (``finish``), or None without rows."""
+    (the thesis's Figs. 14 and 16); the path, or the figure (``finish``), or None without rows.
+
+    ``legend`` "outside" (the default) puts the components' names in one column to the right
+    of the axes, where they hide no curve (the weights start together near 1/N, where a
+    legend inside would sit on them); "inside" lets matplotlib pick the emptiest corner.
+    """
+    if legend not in ("outside", "inside"):
+        raise ValueError(f"legend must be 'outside' or 'inside', got {legend!r}")
     data = [load_csv(os.path.join(d, WEIGHTS)) for d in distinct_runs(dirs)]
     data = [d for d in data if d["step"].size]
     if not data:
         return None
     grid = np.linspace(0, min(d["step"][-1] for d in data), grid_points)
-    fig, ax = _figure((7, 4))
+    fig, ax = _figure((8.2, 4) if legend == "outside" else (7, 4))
     ax = ax[0, 0]
     for name in [k for k in data[0] if k.startswith("lambda_")]:
         mean, se = mean_and_stderr([curve_on_grid(d["step"], d[name], grid, 1) for d in data])
@@ -335,7 +342,11 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200):
     ax.set_ylabel("lambda")
     if title:
         ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=7, ncol=2)
+    if legend == "outside":
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+                  frameon=False)
+    else:
+        ax.legend(fontsize=7, ncol=2, loc="best")
     ax.grid(alpha=0.3)
     return finish(fig, out_path)
 

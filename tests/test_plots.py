@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from dylam_np.plots import (EmptyFigure, check_drawn, full_window_step, plot_improvement,
@@ -328,6 +329,26 @@ def test_plot_weights_mean_and_plot_components_draw_the_mean_over_runs(tmp_path)
              for g in line.get_xdata()] for m in ms])
         assert_same(line.get_ydata(), expected)
     assert plot_components([], str(tmp_path / "none.png")) is None
+
+
+def test_plot_weights_mean_puts_its_legend_where_it_hides_no_curve(tmp_path):
+    """By default the legend stands to the right of the axes (Fig. 16's ten names once sat on
+    the curves' start); "inside" keeps it within the axes; anything else is refused."""
+    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(1, 4)]
+    for where in ("outside", "inside"):
+        fig = check_drawn(plot_weights_mean(dirs, None, legend=where))
+        canvas = FigureCanvasAgg(fig)
+        canvas.draw()
+        renderer = canvas.get_renderer()
+        ax = fig.axes[0]
+        box, frame = ax.get_legend().get_window_extent(renderer), ax.get_window_extent(renderer)
+        assert [t.get_text() for t in ax.get_legend().get_texts()] == ["a", "b"]
+        if where == "outside":
+            assert box.x0 >= frame.x1 and box.x1 <= fig.bbox.x1   # beside the axes, on the figure
+        else:
+            assert frame.contains(box.x0, box.y0) and frame.contains(box.x1, box.y1)
+    with pytest.raises(ValueError, match="legend must be 'outside' or 'inside'"):
+        plot_weights_mean(dirs, None, legend="top")
     path = plot_components(dirs, str(tmp_path / "c.png"), window=10)  # saving still works
     assert path == str(tmp_path / "c.png") and os.path.isfile(path)
 
