@@ -134,3 +134,40 @@ SOLUTIONS = {
 def source(check):
     """The source text of the solution to ``check`` (a checker's name), for a notebook."""
     return inspect.getsource(SOLUTIONS[check])
+
+
+# ---- ch7 exercises
+
+def interquartile_mean(scores):
+    """The mean of the middle half: sort, drop ``int(0.25 n)`` scores at each end, average."""
+    s = np.sort(scores)  # a sorted copy: the caller's array keeps its order
+    cut = int(0.25 * len(s))
+    return s[cut:len(s) - cut].mean()
+
+
+def iqm_bootstrap_ci(scores, reps, confidence, seed):
+    """The IQM of all tasks' runs pooled, with a percentile interval from ``reps``
+    stratified bootstrap replicates: each resamples every task's runs within the task."""
+    rng = np.random.default_rng(seed)
+    tasks = [np.asarray(runs, dtype=float) for runs in scores.values()]
+    # per task, in order: row r of `resampled` is that task's runs drawn for replicate r
+    resampled = [runs[rng.integers(0, len(runs), size=(reps, len(runs)))] for runs in tasks]
+    replicates = [interquartile_mean(np.concatenate([task[r] for task in resampled]))
+                  for r in range(reps)]
+    alpha = (1.0 - confidence) / 2.0
+    low, high = np.quantile(replicates, [alpha, 1.0 - alpha])
+    return interquartile_mean(np.concatenate(tasks)), low, high
+
+
+def probability_of_improvement(x, y):
+    """``P(X > Y) + P(X = Y) / 2`` over every pair of a run of X and a run of Y."""
+    higher = x[:, None] > y[None, :]  # [n_x, n_y]: every pair
+    tied = x[:, None] == y[None, :]
+    return higher.mean() + 0.5 * tied.mean()
+
+
+SOLUTIONS.update({
+    "check_iqm": interquartile_mean,
+    "check_iqm_bootstrap_ci": iqm_bootstrap_ci,
+    "check_probability_of_improvement": probability_of_improvement,
+})

@@ -325,6 +325,143 @@ def check_dylam_update(cls, seed=0):
     return f"check_dylam_update: passed on {len(cases)} random cases"
 
 
+# ---- ch7 exercises
+# The statistics of Chapter 7 (Agarwal et al., NeurIPS 2021), written by the student and
+# compared with dylam_np.stats: the interquartile mean, its stratified bootstrap interval and
+# the probability of improvement.
+from . import stats as _stats  # noqa: E402
+
+REFERENCES.update({
+    "check_iqm": lambda scores: _stats.iqm(scores),
+    "check_iqm_bootstrap_ci": lambda scores, reps, confidence, seed: _stats.stratified_bootstrap_ci(
+        scores, _stats.iqm, reps, confidence, seed),
+    "check_probability_of_improvement": lambda x, y: _stats.probability_of_improvement(
+        x[:, None], y[:, None]),
+})
+
+
+def check_iqm(fn, seed=0):
+    """``fn(scores) -> iqm``: the interquartile mean of a 1-D array of runs' scores.
+
+    Sort the ``n`` scores, drop ``int(0.25 n)`` of them at each end (none for ``n < 4``: no
+    fractional weights at the cuts), and return the mean of the rest (``stats.iqm``).
+    """
+    rng = np.random.default_rng(seed)
+    failed = rng.normal(225.0, 7.0, 10)
+    failed[rng.integers(10)] = 60.0  # one failed seed, as in Chapter 7's made-up arm A
+    cases = [("10 runs, one failed seed", failed)]
+    for n in (1, 2, 3, 4, 5, 7, 8, 11):
+        cases.append((f"{n} run{'s' * (n > 1)}, cut {int(0.25 * n)} at each end",
+                      rng.normal(0.0, 50.0, n)))
+    cases.append(("12 goal scores with ties", rng.integers(-2, 3, 12) / 2.0))
+    wild = rng.normal(0.0, 1.0, 9)
+    wild[[1, 6]] = -1e6, 1e6  # an outlier at each end, neither at the end of the array
+    cases.append(("9 runs, an outlier at each end", wild))
+    cases.append(("100 runs", rng.standard_normal(100)))
+    cases = [(label, {"scores": scores}) for label, scores in cases]
+    return run_cases("check_iqm", fn, cases, REFERENCES["check_iqm"], ("iqm",))
+
+
+def _pooled_bootstrap_iqm(scores, reps, confidence, seed):
+    """The non-stratified version of ``stratified_bootstrap_ci``'s IQM interval: resampling
+    all runs of all tasks pooled (what a student without the strata computes), to name it."""
+    runs = np.concatenate([np.asarray(v, dtype=np.float64) for v in scores.values()])
+    idx = np.random.default_rng(seed).integers(0, runs.size, size=(reps, runs.size))
+    replicates = [_stats.iqm(runs[row]) for row in idx]
+    alpha = (1.0 - confidence) / 2.0
+    return (_stats.iqm(runs), *np.quantile(replicates, [alpha, 1.0 - alpha]))
+
+
+def _bootstrap_hint(message, args, got):
+    """What a wrong interval most likely means, to add to the checker's message: the runs
+    resampled pooled rather than within each task, or the replicates drawn or cut otherwise."""
+    if len(args["scores"]) > 1:  # with one task, pooled and stratified are the same draws
+        try:
+            compare_outputs("", ("iqm", "low", "high"),
+                            _pooled_bootstrap_iqm(**copy.deepcopy(args)), got)
+            return (" (your replicates resample all tasks' runs pooled, so a replicate can miss "
+                    "a task: resample each task's runs within the task, stratified)")
+        except ExerciseError:
+            pass
+    if ": low " in message or ": high " in message:  # the point is right, the interval not
+        return (" (take the quantiles at a = (1 - confidence) / 2 and 1 - a, and draw the "
+                "replicates as the exercise says: one rng = np.random.default_rng(seed), then "
+                "for each task in order one rng.integers(0, n_task, size=(reps, n_task)))")
+    return ""
+
+
+def check_iqm_bootstrap_ci(fn, seed=0):
+    """``fn(scores, reps, confidence, seed) -> (iqm, low, high)``: the IQM of every task's
+    runs pooled, and its percentile interval from ``reps`` stratified bootstrap replicates.
+
+    ``scores``: a dict task -> 1-D array of runs' scores (run counts may differ). With
+    ``rng = np.random.default_rng(seed)``, for each task in the dict's order draw
+    ``idx = rng.integers(0, n_task, size=(reps, n_task))``: row ``r`` resamples that task's
+    runs with replacement, within the task (stratified). Replicate ``r`` is the IQM of all
+    tasks' row-``r`` resamples pooled; ``low, high = np.quantile(replicates, [a, 1 - a])``
+    with ``a = (1 - confidence) / 2``. Drawn this way the interval is
+    ``stats.stratified_bootstrap_ci(scores, stats.iqm, reps, confidence, seed)``'s, to the
+    last digits, so the check can be exact.
+    """
+    check = "check_iqm_bootstrap_ci"
+    if not callable(fn):
+        raise ExerciseError(f"{check} needs your function, got a {type(fn).__name__}")
+    rng = np.random.default_rng(seed)
+    arm_a = np.array([230, 225, 240, 218, 235, 228, 221, 60, 233, 226.0])  # Chapter 7's arm A
+    cases = [("one task, Chapter 7's arm A", {"lunar": arm_a}, 2000, 0.95, 0),
+             ("two tasks of 10 and 5 runs on different scales",
+              {"lunar": rng.normal(200.0, 30.0, 10), "soccer": rng.uniform(0.3, 0.8, 5)},
+              500, 0.95, 1),
+             ("three tasks of 4, 7 and 3 runs",
+              {f"task{k}": rng.normal(10.0 * k, 1.0 + k, n) for k, n in enumerate((4, 7, 3))},
+              400, 0.9, 2),
+             ("two tasks of one run each: every replicate is the data",
+              {"a": rng.normal(size=1), "b": rng.normal(size=1)}, 50, 0.95, 3),
+             ("one replicate", {"a": rng.normal(size=6), "b": rng.normal(size=4)}, 1, 0.95, 4),
+             ("confidence 0.5", {"a": rng.normal(size=8), "b": rng.normal(size=8)}, 300, 0.5, 5),
+             ("goal scores with ties", {"a": rng.integers(0, 3, 9) / 2.0,
+                                        "b": rng.integers(0, 3, 6) / 2.0}, 300, 0.95, 6)]
+    for k, (label, scores, reps, confidence, draw_seed) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases)} ({label})"
+        args = {"scores": scores, "reps": reps, "confidence": confidence, "seed": draw_seed}
+        kept = copy.deepcopy(args)
+        expected = REFERENCES[check](*copy.deepcopy(list(args.values())))
+        got = call_checked(where, fn, args)
+        for task, runs in scores.items():  # the arrays inside the dict, which call_checked skips
+            if not np.array_equal(runs, kept["scores"][task]):
+                raise ExerciseError(f"{where}: your code changed its input scores[{task!r}]; "
+                                    "work on a copy (x = x.copy()) or build new arrays")
+        try:
+            compare_outputs(where, ("iqm", "low", "high"), expected, got)
+        except ExerciseError as err:
+            raise ExerciseError(str(err) + _bootstrap_hint(str(err), kept, got)) from None
+    return f"{check}: passed on {len(cases)} random cases"
+
+
+def check_probability_of_improvement(fn, seed=0):
+    """``fn(x, y) -> p``: the probability that a run of arm X scores above a run of arm Y.
+
+    ``x (n_x,)`` and ``y (n_y,)`` are the runs' scores (the counts may differ). Over all
+    ``n_x n_y`` pairs of a run of X and a run of Y, ``p`` is the share in which X's run is
+    higher, a tie counting one half (the Mann-Whitney U over ``n_x n_y``,
+    ``stats.probability_of_improvement``).
+    """
+    rng = np.random.default_rng(seed)
+    cases = [("10 runs each, no ties", rng.normal(220.0, 20.0, 10), rng.normal(210.0, 10.0, 10)),
+             ("goal scores in steps of 0.25: ties", rng.integers(0, 5, 8) / 4.0,
+              rng.integers(0, 5, 8) / 4.0),
+             ("3 runs against 7", rng.normal(1.0, 1.0, 3), rng.normal(0.0, 1.0, 7)),
+             ("one run each", rng.normal(size=1), rng.normal(size=1)),
+             ("every run of X above every run of Y", rng.uniform(2.0, 3.0, 5),
+              rng.uniform(0.0, 1.0, 6)),
+             ("every run the same score: all ties", np.full(4, 0.98), np.full(5, 0.98)),
+             ("5 runs against 5, many ties", rng.integers(0, 3, 5) * 1.0,
+              rng.integers(0, 3, 5) * 1.0)]
+    cases = [(label, {"x": x, "y": y}) for label, x, y in cases]
+    return run_cases("check_probability_of_improvement", fn, cases,
+                     REFERENCES["check_probability_of_improvement"], ("p",))
+
+
 CHECKS = {name: globals()[name] for name in REFERENCES}
 
 

@@ -383,3 +383,146 @@ def test_attempt_says_not_written_wrong_or_passed_in_one_line(capsys):
     assert lines[0].startswith("check_smooth_returns: not written yet")
     assert lines[1].startswith("check_smooth_returns: check_smooth_returns failed on case 1")
     assert lines[2].startswith("check_smooth_returns: passed on")
+
+
+# ---- ch7 exercises
+# The statistics of Chapter 7: the interquartile mean, its stratified bootstrap interval and the
+# probability of improvement, with the bugs a student plausibly writes.
+
+def iqm_middle_half_by_slicing(scores):
+    s = np.sort(scores)
+    return s[len(s) // 4:3 * len(s) // 4].mean()  # for 10 runs 5 of them, not the middle 6
+
+
+def iqm_unsorted(scores):
+    cut = int(0.25 * len(scores))
+    return scores[cut:len(scores) - cut].mean()
+
+
+def iqm_rounds_the_cut(scores):
+    s = np.sort(scores)
+    cut = round(0.25 * len(s))  # 1 of 3 runs at each end: the median
+    return s[cut:len(s) - cut].mean()
+
+
+def iqm_between_the_quartiles(scores):
+    q1, q3 = np.percentile(scores, [25, 75])
+    return scores[(scores >= q1) & (scores <= q3)].mean()
+
+
+def iqm_sorts_in_place(scores):
+    scores.sort()
+    return sol.interquartile_mean(scores)
+
+
+def _replicates(resampled, reps, statistic=sol.interquartile_mean):
+    return [statistic(np.concatenate([task[r] for task in resampled])) for r in range(reps)]
+
+
+def bootstrap_not_stratified(scores, reps, confidence, seed):
+    runs = np.concatenate(list(scores.values()))
+    idx = np.random.default_rng(seed).integers(0, len(runs), size=(reps, len(runs)))
+    a = (1 - confidence) / 2
+    return (sol.interquartile_mean(runs),
+            *np.quantile([sol.interquartile_mean(runs[row]) for row in idx], [a, 1 - a]))
+
+
+def bootstrap_iqm_per_task_averaged(scores, reps, confidence, seed):
+    rng = np.random.default_rng(seed)
+    tasks = list(scores.values())
+    resampled = [t[rng.integers(0, len(t), size=(reps, len(t)))] for t in tasks]
+    replicates = [np.mean([sol.interquartile_mean(t[r]) for t in resampled]) for r in range(reps)]
+    a = (1 - confidence) / 2
+    return (np.mean([sol.interquartile_mean(t) for t in tasks]),
+            *np.quantile(replicates, [a, 1 - a]))
+
+
+def bootstrap_alpha_not_halved(scores, reps, confidence, seed):
+    rng = np.random.default_rng(seed)
+    resampled = [t[rng.integers(0, len(t), size=(reps, len(t)))] for t in scores.values()]
+    point = sol.interquartile_mean(np.concatenate(list(scores.values())))
+    return (point, *np.quantile(_replicates(resampled, reps), [1 - confidence, confidence]))
+
+
+def bootstrap_draws_replicate_by_replicate(scores, reps, confidence, seed):
+    """A fair bootstrap, drawn in another order than the exercise asks: not the same numbers."""
+    rng = np.random.default_rng(seed)
+    resampled = [[] for _ in scores]
+    for _ in range(reps):
+        for k, t in enumerate(scores.values()):
+            resampled[k].append(t[rng.integers(0, len(t), len(t))])
+    a = (1 - confidence) / 2
+    return (sol.interquartile_mean(np.concatenate(list(scores.values()))),
+            *np.quantile(_replicates(resampled, reps), [a, 1 - a]))
+
+
+def bootstrap_sorts_in_place(scores, reps, confidence, seed):
+    for runs in scores.values():
+        runs.sort()
+    return sol.iqm_bootstrap_ci(scores, reps, confidence, seed)
+
+
+def poi_ties_count_zero(x, y):
+    return (x[:, None] > y[None, :]).mean()
+
+
+def poi_ties_count_one(x, y):
+    return (x[:, None] >= y[None, :]).mean()
+
+
+def poi_paired(x, y):
+    return np.mean(x > y)  # run k of X against run k of Y only
+
+
+def poi_compares_the_means(x, y):
+    return x.mean() > y.mean()
+
+
+CH7_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_iqm", iqm_middle_half_by_slicing,
+     ["case 1 of 12 (10 runs, one failed seed)", "iqm is wrong"]),
+    ("check_iqm", iqm_unsorted, ["case 1 of 12", "iqm is wrong", "abs error 24"]),
+    ("check_iqm", iqm_rounds_the_cut, ["case 4 of 12 (3 runs, cut 0 at each end)", "iqm is wrong"]),
+    ("check_iqm", iqm_between_the_quartiles, ["case 1 of 12", "iqm is wrong"]),
+    ("check_iqm", iqm_sorts_in_place,
+     ["case 1 of 12", "your code changed its input scores (scores[0] was ", "work on a copy"]),
+    ("check_iqm_bootstrap_ci", bootstrap_not_stratified,
+     ["case 2 of 7 (two tasks of 10 and 5 runs on different scales)", "low is wrong",
+      "resample all tasks' runs pooled", "within the task, stratified"]),
+    ("check_iqm_bootstrap_ci", bootstrap_iqm_per_task_averaged, ["case 2 of 7", "iqm is wrong"]),
+    ("check_iqm_bootstrap_ci", bootstrap_alpha_not_halved,
+     ["case 1 of 7 (one task, Chapter 7's arm A)", "low is wrong: expected 196.5,",
+      "quantiles at a = (1 - confidence) / 2"]),
+    ("check_iqm_bootstrap_ci", bootstrap_draws_replicate_by_replicate,
+     ["case 2 of 7", "low is wrong", "for each task in order one rng.integers(0, n_task, "]),
+    ("check_iqm_bootstrap_ci", bootstrap_sorts_in_place,
+     ["case 1 of 7", "your code changed its input scores['lunar']", "work on a copy"]),
+    ("check_probability_of_improvement", poi_ties_count_zero,
+     ["case 2 of 7 (goal scores in steps of 0.25: ties)", "p is wrong"]),
+    ("check_probability_of_improvement", poi_ties_count_one, ["case 2 of 7", "p is wrong"]),
+    ("check_probability_of_improvement", poi_paired,
+     ["case 1 of 7 (10 runs each, no ties)", "p is wrong: expected 0.82, got 0.8 "]),
+    ("check_probability_of_improvement", poi_compares_the_means,
+     ["case 1 of 7", "p is a bool, expected a number"]),
+]
+# A new list under the old name: the planted-bug test above keeps the list it was parametrised
+# with, and the test that every checker has a planted bug reads this one.
+BUGS = BUGS + CH7_BUGS
+
+
+@pytest.mark.parametrize("check, bug, parts", CH7_BUGS, ids=[b.__name__ for _, b, _ in CH7_BUGS])
+def test_a_planted_statistics_bug_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_the_bootstrap_checker_is_exact_against_stats_on_chapter_7s_arm():
+    """The student's interval on Chapter 7's made-up arm A is the one the notebook prints from
+    stats.stratified_bootstrap_ci (the checker's case 1), to the last digit."""
+    from dylam_np import stats
+    arm_a = np.array([230, 225, 240, 218, 235, 228, 221, 60, 233, 226.0])
+    mine = sol.iqm_bootstrap_ci({"a": arm_a}, 2000, 0.95, 0)
+    assert np.allclose(mine, stats.stratified_bootstrap_ci(arm_a[:, None], stats.iqm, 2000, seed=0),
+                       rtol=1e-12, atol=0)
+    assert sol.probability_of_improvement(np.array([1.0, 2.0]), np.array([1.0, 0.0])) == 0.875
