@@ -418,10 +418,12 @@ def plot_dylam_run(run_dir, out_path=None, window=100, lambda_window=10, title=N
 
     One line per component in the first two panels (and a dotted ``R_max`` per component
     in the first), two per component in the third. With ``start`` (a step, e.g.
-    ``full_window_step(...)``) the first two panels leave out the rows before it, where a
-    running mean holds fewer than ``window`` episodes; the third shows every weight the run
-    used. ``ValueError`` unless ``run_dir`` is a DyLam run with ranges set by hand. The path,
-    or the figure (``finish``).
+    ``full_window_step(...)``) every panel leaves out what was logged before it: the returns
+    (and their ``zeta``) where a running mean holds fewer than ``window`` episodes, and the
+    weights of those steps (each running mean is still taken over everything logged). The
+    three panels share one x range, from the first step drawn in any of them to the last,
+    so a step is at the same place in each. ``ValueError`` unless ``run_dir`` is a DyLam run
+    with ranges set by hand. The path, or the figure (``finish``).
     """
     from .weighting import inverse_score
     config = read_config(run_dir)
@@ -431,7 +433,8 @@ def plot_dylam_run(run_dir, out_path=None, window=100, lambda_window=10, title=N
     weights = read_table(run_dir, WEIGHTS, config=config)
     w = 1 if is_summary(config) else window
     fig, axes = _figure((13, 3.4), 3)
-    shown = metrics["step"] >= (start if start is not None else -np.inf)
+    first = start if start is not None else -np.inf
+    shown, shown_w = metrics["step"] >= first, weights["step"] >= first
     for i, name in enumerate(names):
         color = f"C{i % 10}"
         ret = running_mean(metrics[f"return_{name}"], w)[shown]
@@ -440,16 +443,19 @@ def plot_dylam_run(run_dir, out_path=None, window=100, lambda_window=10, title=N
         axes[0, 1].plot(metrics["step"][shown], inverse_score(ret, r_min[i], r_max[i]),
                         color=color, lw=1.2, label=name)
         lam = weights[f"lambda_{name}"]
-        axes[0, 2].plot(weights["step"], lam, color=color, lw=0.6, alpha=0.35)
-        axes[0, 2].plot(weights["step"], running_mean(lam, lambda_window), color=color, lw=1.5,
-                        label=name)
+        axes[0, 2].plot(weights["step"][shown_w], lam[shown_w], color=color, lw=0.6, alpha=0.35)
+        axes[0, 2].plot(weights["step"][shown_w], running_mean(lam, lambda_window)[shown_w],
+                        color=color, lw=1.5, label=name)
     mean_of = "a 100-episode mean" if w == 1 else f"mean of last {w}"
     axes[0, 0].set_title(f"return ({mean_of}); dotted: its $R_{{max}}$", fontsize=9)
     axes[0, 1].set_title(r"Eq. 4.6: $\zeta$ of that return", fontsize=9)
     axes[0, 2].set_title(r"Eq. 4.7: the $\lambda$ the run used" + (
         f" (thick: mean of {lambda_window})" if lambda_window > 1 else ""), fontsize=9)
     axes[0, 1].set_ylim(-0.05, 1.05)
+    drawn = np.concatenate([metrics["step"][shown], weights["step"][shown_w]])
     for ax in axes[0]:
+        if drawn.size and drawn.max() > drawn.min():  # one x range for the three panels
+            ax.set_xlim(drawn.min(), drawn.max())
         ax.set_xlabel("environment steps")
         ax.grid(alpha=0.3)
     axes[0, 2].legend(fontsize=7, ncol=1 if len(names) <= 5 else 2, loc="upper left",

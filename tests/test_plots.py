@@ -408,21 +408,38 @@ def test_plot_dylam_run_draws_return_zeta_and_lambda_of_each_component(tmp_path,
 
 
 @pytest.mark.parametrize("summary", [True, False])
-def test_plot_dylam_run_from_a_start_step_leaves_out_the_first_returns_only(tmp_path, summary):
-    """``start``: the return and zeta panels begin at the first row at or after it (the
-    running mean is still taken over every episode), the weights panel keeps every weight."""
+def test_plot_dylam_run_from_a_start_step_leaves_out_the_same_steps_in_every_panel(tmp_path,
+                                                                                  summary):
+    """``start``: the return, zeta and weights panels all begin at the first row at or after
+    it (each running mean is still taken over every row before), and the three panels share
+    one x range, so Fig. 14's lambda does not begin at another step than its returns."""
     d = _fake_dylam_run(tmp_path / "r", summary)
     m, w = (load_csv(os.path.join(d, f)) for f in ("metrics.csv", "weights.csv"))
     window = 1 if summary else 4
     fig = check_drawn(plot_dylam_run(d, window=window, lambda_window=3, start=95))
     returns_ax, zeta_ax, lam_ax = fig.axes[:3]
-    kept = m["step"] >= 95
+    kept, kept_w = m["step"] >= 95, w["step"] >= 95
     for name in "abc":
         ret = np.asarray(py_running_mean(list(m[f"return_{name}"]), window))[kept]
         assert_same(_lines(returns_ax)[name].get_xdata(), m["step"][kept])
         assert_same(_lines(returns_ax)[name].get_ydata(), ret)
         assert _lines(zeta_ax)[name].get_xdata()[0] == 100
-        assert_same(_lines(lam_ax)[name].get_xdata(), w["step"])
+        lam = np.asarray(py_running_mean(list(w[f"lambda_{name}"]), 3))[kept_w]
+        assert_same(_lines(lam_ax)[name].get_xdata(), w["step"][kept_w])
+        assert_same(_lines(lam_ax)[name].get_ydata(), lam)
+    raw = [line for line in lam_ax.get_lines() if line.get_label().startswith("_")]
+    assert all(line.get_xdata()[0] == 95 for line in raw)      # the first weight at or after 95
+    # one x range: from the first step drawn (the weight at 95) to the last (the weight at 305)
+    assert [ax.get_xlim() for ax in (returns_ax, zeta_ax, lam_ax)] == [(95.0, 305.0)] * 3
+
+
+@pytest.mark.parametrize("summary", [True, False])
+def test_plot_dylam_run_panels_share_one_x_range(tmp_path, summary):
+    """Without ``start`` too: the weights are logged at other steps than the returns (here 5
+    steps later), and all three panels span the first to the last step of either."""
+    d = _fake_dylam_run(tmp_path / "r", summary)
+    fig = check_drawn(plot_dylam_run(d, window=1 if summary else 4, lambda_window=3))
+    assert [ax.get_xlim() for ax in fig.axes[:3]] == [(10.0, 305.0)] * 3
 
 
 def test_plot_dylam_run_refuses_a_run_that_is_not_dylam(tmp_path):
