@@ -24,10 +24,11 @@ Three layers, each usable without the next:
 episodes; a run directory's holds one row per episode. The explorer puts one row into the
 queue per weight update, so here ``E`` counts rows and ``tau`` acts once per row. On a
 summary one row already averages 100 episodes, ten times the run's own queue of 10, so the
-run's own settings are ``E = 1`` row and its ``tau`` per weight update raised to the number
-of updates between two rows (the same time constant, ``LoggedRun.defaults``). The weights
-recomputed from a summary are then close to those the run logged, not equal to them: the
-run saw its last 10 episodes at each of its own updates.
+settings nearest the run's are ``E = 1`` row and its ``tau`` per weight update raised to the
+number of updates between two rows (the same time constant, ``LoggedRun.defaults``), with its
+ranges. They are not the run's own: the weights recomputed from a summary are close to those
+the run logged, not equal to them, since the run saw its last 10 episodes at each of its own
+updates, and the explorer sees one 100-episode mean per row. The figures say so.
 """
 import dataclasses
 import io
@@ -78,10 +79,10 @@ class LoggedRun:
         return self.names.index(component)
 
     def defaults(self):
-        """The run's own settings, per row: its ranges and floor, ``E = 1`` row on a summary
-        (a row is a 100-episode mean already) or the run's ``E`` on a run directory (a row
-        is an episode), and ``tau ** updates_per_row``, the run's smoothing with the same
-        time constant counted in rows."""
+        """The settings nearest the run's own, per row: its ranges and floor, ``E = 1`` row
+        on a summary (a row is a 100-episode mean already) or the run's ``E`` on a run
+        directory (a row is an episode), and ``tau ** updates_per_row``, the run's smoothing
+        with the same time constant counted in rows."""
         return {"r_min": self.r_min.copy(), "r_max": self.r_max.copy(),
                 "tau": float(self.tau ** self.updates_per_row) if self.tau else 0.0,
                 "queue_len": 1 if self.summary else self.queue_len, "floor": self.floor}
@@ -227,8 +228,11 @@ def recompute_run(run, setting):
 
 
 def describe(run, setting, component):
-    """Two lines: ``component``'s range in ``setting``, then its queue length and smoothing,
-    and whether this is the run's own setting."""
+    """``component``'s range in ``setting``, then its queue length and smoothing; for the
+    setting nearest the run's own (``LoggedRun.defaults``), how it differs from what the run
+    did: on a summary a row is a 100-episode mean, where the run's queue held its last E
+    episodes; on a run directory the weights move once per episode (the run moved them once
+    per rollout or gradient step)."""
     i = run.index(component)
     own = run.defaults()
     same = all(np.array_equal(setting[k], own[k]) for k in ("r_min", "r_max")) and all(
@@ -237,7 +241,9 @@ def describe(run, setting, component):
     return (f"{component}: $R_{{min}}$ = {setting['r_min'][i]:g}, "
             f"$R_{{max}}$ = {setting['r_max'][i]:g} (dashed)\n"
             f"E = {setting['queue_len']} {rows}, tau = {setting['tau']:.3g} per row"
-            + (": the run's own" if same else ""))
+            + (f" (nearest the run's:\n100-episode means, not its queue of {run.queue_len} "
+               "episodes)" if same and run.summary else
+               " (nearest the run's:\nits E, but one update per episode)" if same else ""))
 
 
 def draw(run, settings, component, width=12.5, row_height=3.2, logged_window=10):
@@ -306,7 +312,8 @@ def png_bytes(fig, dpi=80):
 
 
 def static_settings(run, contrast=CONTRAST):
-    """The two settings of the static figure: the run's own, and ``contrast``'s one change."""
+    """The two settings of the static figure: the nearest to the run's own
+    (``LoggedRun.defaults``), and ``contrast``'s one change."""
     contrast = dict(contrast)
     component = contrast.pop("component")
     return [run.defaults(), run.setting(component, **contrast)]

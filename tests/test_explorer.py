@@ -100,8 +100,8 @@ def test_recompute_on_a_made_up_stream_by_hand():
 
 
 def test_at_the_runs_own_settings_the_weights_are_close_to_those_it_logged(lunar):
-    """The run's own settings per row (E = 1 row, its tau with the same time constant in
-    rows) give weights within 0.025 of the logged ones on average, for every component of
+    """The settings nearest the run's own, per row (E = 1 row, its tau with the same time
+    constant in rows), give weights within 0.025 of the logged ones on average, for every component of
     a smoothed run (tau 0.995 per rollout); its tau taken per row instead (the same number,
     about ten times the time constant) does not."""
     logged = np.column_stack([np.interp(lunar.steps, lunar.logged_steps, lunar.logged_lam[:, j])
@@ -189,7 +189,26 @@ def test_draw_shows_what_recompute_gives_one_row_per_setting(soccer):
         lines = lambda_lines(fig, row)
         for j, name in enumerate(soccer.names):
             np.testing.assert_array_equal(lines[name], expected[:, j])
-    assert "the run's own" in fig.axes[0].get_title() and "own" not in fig.axes[3].get_title()
+    # the top row is the setting nearest the run's, and its title says how it is not the run's
+    top, bottom = fig.axes[0].get_title(), fig.axes[3].get_title()
+    assert "(nearest the run's:\n100-episode means, not its queue of 10 episodes)" in top
+    assert "nearest" not in bottom and "the run's own" not in top + bottom
+
+
+def test_describe_says_how_the_nearest_setting_differs_from_the_runs(soccer):
+    """On a summary, a row is a 100-episode mean where the run's queue held E episodes; on a
+    run directory (a row per episode) the run's E is kept but the weights move per episode.
+    Any other setting has no such note."""
+    import dataclasses
+    own = explorer.describe(soccer, soccer.defaults(), "Move")
+    assert own.splitlines() == ["Move: $R_{min}$ = 0, $R_{max}$ = 0.5 (dashed)",
+                                "E = 1 row, tau = 0 per row (nearest the run's:",
+                                "100-episode means, not its queue of 10 episodes)"]
+    per_episode = dataclasses.replace(soccer, summary=False)
+    assert explorer.describe(per_episode, per_episode.defaults(), "Move").splitlines()[1:] == [
+        "E = 10 rows, tau = 0 per row (nearest the run's:", "its E, but one update per episode)"]
+    other = explorer.describe(soccer, soccer.setting("Move", r_max=1.0), "Move")
+    assert len(other.splitlines()) == 2 and "nearest" not in other
 
 
 def test_the_callback_redraws_with_each_slider_changed(soccer):
