@@ -134,3 +134,40 @@ SOLUTIONS = {
 def source(check):
     """The source text of the solution to ``check`` (a checker's name), for a notebook."""
     return inspect.getsource(SOLUTIONS[check])
+
+
+# ---- ch4 exercises ---------------------------------------------------------------------------
+# DyLam in the loop is exercise 5's class, MyDyLam, again; Eqs. 4.10-4.11 with the networks'
+# own forward and backward passes (dylam_np.nn.MLP), as the notebooks' stubs are written.
+
+def ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma):
+    """Eq. (4.10) for the N heads at once: targets from the target networks, no bootstrap from
+    a terminal state; the loss is the mean of the N losses ``L_j``; ``dL/dw`` in the critic."""
+    next_obs = batch["next_obs"]
+    q_next = critic_target.forward(np.concatenate([next_obs, actor_target.forward(next_obs)], 1))
+    y = batch["reward"] + gamma * (1.0 - batch["terminated"])[:, None] * q_next  # [B, N]
+    q = critic.forward(np.concatenate([batch["obs"], batch["action"]], axis=1))
+    diff = q - y
+    critic.zero_grad()  # the gradients of the last step are still there
+    critic.backward(2.0 * diff / diff.size)  # d/dQ_bj of mean_bj (Q_bj - y_bj)^2; y is fixed
+    return float(np.mean(diff ** 2))
+
+
+def ddpg_actor_loss_and_grad(actor, critic, obs, lam):
+    """Eq. (4.11): the actor climbs ``sum_j lam_j Q_j(s, mu(s))``, so its loss is minus the
+    batch mean; the chain rule goes back through the critic without training it."""
+    action = actor.forward(obs)
+    q = critic.forward(np.concatenate([obs, action], axis=1))  # [B, N]
+    B = len(obs)
+    grad_q = np.tile(-lam / B, (B, 1))  # dL/dQ_bj = -lam_j / B
+    grad_input = critic.backward(grad_q, param_grads=False)  # dL/d(s, a); the critic is left alone
+    actor.zero_grad()
+    actor.backward(grad_input[:, obs.shape[1]:])  # dL/da, through mu(s) to dL/dtheta
+    return float(-np.mean(q @ lam))
+
+
+SOLUTIONS.update({
+    "check_dylam_in_the_loop": MyDyLam,
+    "check_critic_loss_and_grad": ddpg_critic_loss_and_grad,
+    "check_actor_loss_and_grad": ddpg_actor_loss_and_grad,
+})

@@ -325,6 +325,253 @@ def check_dylam_update(cls, seed=0):
     return f"check_dylam_update: passed on {len(cases)} random cases"
 
 
+# ---- ch4 exercises ---------------------------------------------------------------------------
+# Chapter 4's build-it exercises beyond Eqs. 4.5-4.7: your DyLam steering the tiny training
+# loop of its section "DyLam in the loop" (theory.weighted_policy_ascent), and Eqs. 4.10-4.11,
+# DDPG's critic and actor losses for an N-head critic, against dylam_np.ddpg. Also
+# ``solution_source``, which prints a solution under the name of the notebook's stub (my_*).
+
+import re as _re  # noqa: E402
+
+from .ddpg import actor_loss_and_grad as _lib_actor_loss  # noqa: E402
+from .ddpg import critic_loss_and_grad as _lib_critic_loss  # noqa: E402
+from .exercise_compare import _unchanged  # noqa: E402
+from .nn import MLP as _MLP  # noqa: E402
+
+REFERENCES.update({
+    "check_dylam_in_the_loop": lambda *args: DyLam(*args, keep_history=False),
+    "check_critic_loss_and_grad": lambda *args: _lib_critic_loss(*args)[0],
+    "check_actor_loss_and_grad": _lib_actor_loss,
+})
+
+#: The loop of ch4's "DyLam in the loop": Eq. 2.7 ascent (step 3) on Theorem 4.1.1's exact
+#: gradient, 10 sampled episodes per iteration into the weighting, skills of 3 actions.
+_LOOP = {"step_size": 3.0, "n_episodes": 10}
+
+
+def _first_reaching(values, level=0.9):
+    """The first row at which each column of ``values`` reaches ``level`` (-1: never)."""
+    hit = values >= level
+    return np.where(hit.any(axis=0), hit.argmax(axis=0), -1)
+
+
+class _InTheLoop:
+    """The student's DyLam as ``weighted_policy_ascent`` sees it: each call checked (an
+    exception, a changed input), each ``update()`` compared with the reference fed the
+    same episodes, so a wrong weight is reported at the iteration where it first appears."""
+
+    def __init__(self, where, obj, shadow):
+        self.where, self.shadow, self.iteration = where, shadow, 0
+        self._add = method_of(where, obj, "add_episode")
+        self._update = method_of(where, obj, "update")
+
+    def add_episode(self, returns):
+        self.shadow.add_episode(returns.copy())
+        call_checked(f"{self.where}, iteration {self.iteration}", self._add, {"returns": returns})
+
+    def update(self):
+        step = f"{self.where}, iteration {self.iteration}"
+        got = call_checked(step, self._update, {})
+        compare_outputs(step, ("weights",), self.shadow.update(), got)
+        self.iteration += 1
+        return got
+
+
+def check_dylam_in_the_loop(cls, seed=0):
+    """``cls(r_min, r_max, queue_len, tau, eps)``: your DyLam (the class of
+    ``check_dylam_update``) steering the training loop of Chapter 4's "DyLam in the loop".
+
+    ``theory.weighted_policy_ascent`` on ``theory.skills_mdp`` (ranges [0, 1], 10 sampled
+    episodes per iteration into ``add_episode``, then ``update()``, then one ascent step
+    with your weights). Each update is compared with ``weighting.DyLam`` fed the same
+    episodes; at the end, the iteration at which each skill's success probability first
+    reaches 0.9 with those of the same loop run with ``weighting.DyLam``. With ``seed=0``
+    case 1 is the notebook's loop, whose skills reach 0.9 at iterations 26, 71 and 135.
+    """
+    check = "check_dylam_in_the_loop"
+    if not callable(cls):
+        raise ExerciseError(f"{check} needs your class, got a {type(cls).__name__}")
+    cases = [("the notebook's loop: skills (1, 3, 6), E=10, tau=0.9", (1, 3, 6), 10, 0.9, 1e-4,
+              400, seed),
+             ("skills (1, 3, 6), E=1, tau=0: the weights follow the last episode", (1, 3, 6),
+              1, 0.0, 1e-4, 150, seed + 1),
+             ("skills (1, 2), E=25, tau=0.5, eps=0.01: the queue is full from the third "
+              "iteration on", (1, 2), 25, 0.5, 1e-2, 100, seed + 2)]
+    for k, (label, lengths, E, tau, eps, n_iterations, loop_seed) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases)} ({label})"
+        mdp = theory.skills_mdp(lengths, n_actions=3, gamma=0.99)
+        n = len(lengths)
+        args = {"r_min": np.zeros(n), "r_max": np.ones(n), "queue_len": E, "tau": tau, "eps": eps}
+        loop = dict(_LOOP, n_iterations=n_iterations, seed=loop_seed)
+
+        def reference():
+            return REFERENCES[check](*copy.deepcopy(list(args.values())))
+
+        expected = _first_reaching(theory.weighted_policy_ascent(mdp, reference(), **loop)
+                                   .expected_returns)
+        yours = _InTheLoop(where, call_checked(where, cls, args), reference())
+        got = _first_reaching(theory.weighted_policy_ascent(mdp, yours, **loop).expected_returns)
+        if not np.array_equal(got, expected):
+            raise ExerciseError(f"{where}: with your class the skills first reach a success "
+                                f"probability of 0.9 at iterations {got.tolist()}, expected "
+                                f"{expected.tolist()} (-1: never)")
+    return f"{check}: passed on {len(cases)} random cases"
+
+
+def _ch4_networks(rng, obs_dim, act_dim, n_heads, hidden, activation):
+    """A DDPG actor ``mu(s)`` (tanh output) and an N-head critic ``Q(s, a)``, biases not 0."""
+    actor = _MLP([obs_dim, *hidden, act_dim], activation, output_activation="tanh", rng=rng)
+    critic = _MLP([obs_dim + act_dim, *hidden, n_heads], activation, rng=rng)
+    for net in (actor, critic):
+        for layer in net.linears:
+            layer.b += rng.normal(0.0, 0.3, layer.b.shape)
+    return actor, critic
+
+
+def _ch4_stale(rng, *nets):
+    """Fill every parameter gradient with noise: what an earlier step left behind."""
+    for net in nets:
+        for g in net.grads():
+            g[...] = rng.standard_normal(g.shape)
+
+
+def _ch4_grad_names(owner, net):
+    """``actor dW1``, ``actor db1``, ``actor dW2``, ...: ``net.grads()`` by layer."""
+    return [f"{owner} d{p}{k}" for k in range(1, len(net.linears) + 1) for p in ("W", "b")]
+
+
+def _ch4_check_net(where, owner, net, kept, ids, expected=None, why=""):
+    """The gradients of ``net`` after the student's call: the same arrays as before (an
+    optimiser holds them), equal to ``expected``'s if given, else unchanged (``kept``, a
+    copy from before the call); and its parameters unchanged."""
+    names = _ch4_grad_names(owner, net)
+    for name, g, before in zip(names, net.grads(), ids):
+        if id(g) != before:
+            raise ExerciseError(f"{where}: your code replaced the array of {name} with a new "
+                                "one, and an optimiser holds the old one; write into it "
+                                f"({owner}.zero_grad(), then {owner}.backward(...))")
+    for p, (g, g0, w, w0) in enumerate(zip(net.grads(), kept.grads(), net.params(),
+                                           kept.params())):
+        if not np.array_equal(w, w0):
+            raise ExerciseError(f"{where}: your code changed the {owner}'s parameters "
+                                f"({names[p][len(owner) + 2:]}); compute the gradient only, "
+                                "the optimiser takes the step")
+        if expected is None and not np.array_equal(g, g0):
+            raise ExerciseError(f"{where}: your code changed {names[p]}, the {owner}'s "
+                                f"gradient; {why}")
+    if expected is not None:
+        for name, e, g in zip(names, expected.grads(), net.grads()):
+            compare_outputs(where, (name,), e, g)
+
+
+def check_critic_loss_and_grad(fn, seed=0):
+    """``fn(critic, critic_target, actor_target, batch, gamma) -> loss``, Eq. (4.10) for an
+    N-head critic, as ``ddpg.critic_loss_and_grad`` computes it (its first output).
+
+    ``batch``: ``obs[B, obs_dim]``, ``action[B, act_dim]``, ``reward[B, N]``,
+    ``next_obs[B, obs_dim]``, ``terminated[B]`` (0.0 or 1.0). Targets from the target
+    networks, ``y[b, j] = r[b, j] + gamma (1 - terminated[b]) Q'_j(s'_b, mu'(s'_b))``; the
+    loss ``mean over b and j of (y - Q_j(s_b, a_b))^2`` (the mean of the N losses L_j), a
+    float; ``dloss/dw`` left in ``critic.grads()``, which hold an earlier step's gradients
+    when ``fn`` is called (``zero_grad`` first). The targets are constants: the target
+    networks get no gradient, and no network's parameters change.
+    """
+    check = "check_critic_loss_and_grad"
+    if not callable(fn):
+        raise ExerciseError(f"{check} needs your function, got a {type(fn).__name__}")
+    rng = np.random.default_rng(seed)
+    cases = [("B=8, N=3, some transitions terminal", 8, 3, 2, 3, (16,), "tanh", 0.99, 0.4),
+             ("B=1, N=1: one transition, one head", 1, 2, 1, 1, (4,), "tanh", 0.9, 0.0),
+             ("B=6, N=2, every transition terminal", 6, 2, 2, 2, (8,), "tanh", 0.99, 1.0),
+             ("B=5, N=4, gamma=0", 5, 3, 2, 4, (8,), "relu", 0.0, 0.4),
+             ("B=12, N=2, two hidden layers, ReLU", 12, 4, 2, 2, (16, 8), "relu", 0.95, 0.25)]
+    for k, (label, B, obs_dim, act_dim, n, hidden, act, gamma, p_end) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases)} ({label})"
+        actor, critic = _ch4_networks(rng, obs_dim, act_dim, n, hidden, act)
+        actor_target, critic_target = copy.deepcopy(actor), copy.deepcopy(critic)
+        for p in actor_target.params() + critic_target.params():  # targets lag the online nets
+            p += rng.normal(0.0, 0.2, p.shape)
+        _ch4_stale(rng, critic, critic_target, actor_target)
+        terminated = (rng.random(B) < p_end).astype(float)
+        if label.startswith("B=8"):
+            terminated[:2] = [1.0, 0.0]
+        batch = {"obs": rng.standard_normal((B, obs_dim)),
+                 "action": rng.uniform(-1, 1, (B, act_dim)),
+                 "reward": rng.standard_normal((B, n)),
+                 "next_obs": rng.standard_normal((B, obs_dim)), "terminated": terminated}
+        args = {"critic": critic, "critic_target": critic_target, "actor_target": actor_target,
+                "batch": batch, "gamma": gamma}
+        ref = copy.deepcopy(args)
+        expected = REFERENCES[check](*ref.values())
+        kept = copy.deepcopy(args)
+        ids = {name: [id(g) for g in args[name].grads()]
+               for name in ("critic", "critic_target", "actor_target")}
+        got = call_checked(where, fn, args)
+        _unchanged(where, {f'batch["{key}"]': v for key, v in batch.items()},
+                   {f'batch["{key}"]': v for key, v in kept["batch"].items()})
+        compare_outputs(where, ("loss",), expected, got)
+        _ch4_check_net(where, "critic", critic, kept["critic"], ids["critic"], ref["critic"])
+        for owner in ("critic_target", "actor_target"):
+            _ch4_check_net(where, owner, args[owner], kept[owner], ids[owner],
+                           why="the targets y are constants of the loss: the target networks "
+                               "get no gradient (forward passes only)")
+    return f"{check}: passed on {len(cases)} random cases"
+
+
+def check_actor_loss_and_grad(fn, seed=0):
+    """``fn(actor, critic, obs, lam) -> loss``, Eq. (4.11) for an N-head critic, as
+    ``ddpg.actor_loss_and_grad`` computes it.
+
+    ``obs[B, obs_dim]``, ``lam[N]``; the loss ``-mean over b of sum_j lam_j Q_j(s_b,
+    mu(s_b))`` (a float), and ``dloss/dtheta`` left in ``actor.grads()``, which hold an
+    earlier step's gradients when ``fn`` is called (``zero_grad`` first): the chain rule of
+    Eq. (2.11), ``dloss/dQ_bj = -lam_j / B`` back through the critic to its action inputs,
+    then through the actor. The critic's gradients are left as they are (Eq. 4.11 trains
+    the actor only: ``critic.backward(..., param_grads=False)``), and no parameter changes.
+    """
+    check = "check_actor_loss_and_grad"
+    if not callable(fn):
+        raise ExerciseError(f"{check} needs your function, got a {type(fn).__name__}")
+    rng = np.random.default_rng(seed)
+    cases = [("B=8, N=3", 8, 3, 2, 3, (16,), "tanh", None),
+             ("B=1, N=1: one state, one head", 1, 1, 1, 1, (4,), "tanh", [1.0]),
+             ("B=6, N=4, ReLU, a zero weight", 6, 4, 2, 4, (8,), "relu", [0.0, 0.5, 0.3, 0.2]),
+             ("B=5, N=2, weights off the simplex", 5, 2, 3, 2, (8,), "tanh", [0.7, -0.4]),
+             ("B=4, N=3, every weight 0: no gradient", 4, 3, 2, 3, (8,), "tanh", [0.0] * 3),
+             ("B=16, N=3, two hidden layers", 16, 5, 2, 3, (16, 8), "tanh", None)]
+    for k, (label, B, obs_dim, act_dim, n, hidden, act, lam) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases)} ({label})"
+        actor, critic = _ch4_networks(rng, obs_dim, act_dim, n, hidden, act)
+        _ch4_stale(rng, actor, critic)
+        lam = rng.dirichlet(np.ones(n)) if lam is None else np.array(lam, dtype=float)
+        args = {"actor": actor, "critic": critic, "obs": rng.standard_normal((B, obs_dim)),
+                "lam": lam}
+        ref = copy.deepcopy(args)
+        expected = REFERENCES[check](*ref.values())
+        kept = copy.deepcopy(args)
+        ids = {name: [id(g) for g in args[name].grads()] for name in ("actor", "critic")}
+        got = call_checked(where, fn, args)
+        compare_outputs(where, ("loss",), expected, got)
+        _ch4_check_net(where, "actor", actor, kept["actor"], ids["actor"], ref["actor"])
+        _ch4_check_net(where, "critic", critic, kept["critic"], ids["critic"],
+                       why="Eq. 4.11 trains the actor only: go back through the critic with "
+                           "critic.backward(..., param_grads=False)")
+    return f"{check}: passed on {len(cases)} random cases"
+
+
+def solution_source(check, renames=()):
+    """The written-out solution of ``check`` (``exercise_solutions.source``) with each name of
+    ``renames`` (``{"gae": "my_gae", ...}``) replaced as a whole word: the notebooks' stubs
+    are named ``my_*``, so a solution pasted into its stub's cell shadows no library
+    function, and a solution that calls another (``MyDyLam`` calls Eqs. 4.5-4.7) calls the
+    student's."""
+    from .exercise_solutions import source
+    text = source(check)
+    for old, new in dict(renames).items():
+        text = _re.sub(rf"\b{_re.escape(old)}\b", new, text)
+    return text
+
+
 CHECKS = {name: globals()[name] for name in REFERENCES}
 
 

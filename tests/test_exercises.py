@@ -383,3 +383,215 @@ def test_attempt_says_not_written_wrong_or_passed_in_one_line(capsys):
     assert lines[0].startswith("check_smooth_returns: not written yet")
     assert lines[1].startswith("check_smooth_returns: check_smooth_returns failed on case 1")
     assert lines[2].startswith("check_smooth_returns: passed on")
+
+
+# ---- ch4 exercises ---------------------------------------------------------------------------
+# DyLam steering the tiny training loop (check_dylam_in_the_loop) and Eqs. 4.10-4.11 on an
+# N-head critic (check_critic_loss_and_grad, check_actor_loss_and_grad): planted bugs, each
+# named by its message. BUGS is rebound (not changed in place), so the coverage test above
+# sees these checkers too while its parametrised neighbour keeps its own list.
+
+def _ddpg_input(obs, action):
+    return np.concatenate([obs, action], axis=1)
+
+
+class DyLamPrintedEps(sol.MyDyLam):
+    """Eq. 4.7 with the thesis's printed - eps."""
+
+    def update(self):
+        if len(self.queue) == self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_bar = r_t if self.r_bar is None else sol.smooth_returns(self.r_bar, r_t,
+                                                                           self.tau)
+            g = np.exp(sol.inverse_score(self.r_bar, self.r_min, self.r_max)) - 1.0
+            self.weights = g / (g.sum() - self.eps)
+        return self.weights.copy()
+
+
+class DyLamQueueOneShort(sol.MyDyLam):
+    def add_episode(self, returns):
+        if len(self.queue) >= self.queue_len - 1:
+            self.queue.pop(0)
+        self.queue.append(np.array(returns, dtype=float))
+
+
+class DyLamReturnsAList(sol.MyDyLam):
+    def update(self):
+        return list(super().update())
+
+
+def critic_bootstraps_terminal(critic, critic_target, actor_target, batch, gamma):
+    return _critic(critic, critic_target, actor_target, batch, gamma, mask=False)
+
+
+def _critic(critic, critic_target, actor_target, batch, gamma, mask=True, target=None,
+            per="BN", zero=True):
+    target = critic_target if target is None else target
+    nxt = batch["next_obs"]
+    q_next = target.forward(_ddpg_input(nxt, actor_target.forward(nxt)))
+    d = batch["terminated"][:, None] if mask else 0.0
+    y = batch["reward"] + gamma * (1.0 - d) * q_next
+    diff = critic.forward(_ddpg_input(batch["obs"], batch["action"])) - y
+    if zero:
+        critic.zero_grad()
+    critic.backward(2.0 * diff / (diff.size if per == "BN" else len(diff)))
+    return float(np.mean(diff ** 2) if per == "BN" else np.mean(np.sum(diff ** 2, axis=1)))
+
+
+def critic_online_target(critic, critic_target, actor_target, batch, gamma):
+    return _critic(critic, critic_target, actor_target, batch, gamma, target=critic)
+
+
+def critic_sums_the_heads(critic, critic_target, actor_target, batch, gamma):
+    return _critic(critic, critic_target, actor_target, batch, gamma, per="B")
+
+
+def critic_grad_over_batch_only(critic, critic_target, actor_target, batch, gamma):
+    loss = _critic(critic, critic_target, actor_target, batch, gamma, per="B")
+    return loss / batch["reward"].shape[1]      # the loss is right, its gradient N times too big
+
+
+def critic_forgets_zero_grad(critic, critic_target, actor_target, batch, gamma):
+    return _critic(critic, critic_target, actor_target, batch, gamma, zero=False)
+
+
+def critic_trains_the_target(critic, critic_target, actor_target, batch, gamma):
+    loss = sol.ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma)
+    critic_target.backward(np.ones((len(batch["obs"]), batch["reward"].shape[1])))
+    return loss
+
+
+def critic_new_gradient_arrays(critic, critic_target, actor_target, batch, gamma):
+    for layer in critic.linears:                # in place of critic.zero_grad()
+        layer.dW, layer.db = np.zeros_like(layer.dW), np.zeros_like(layer.db)
+    return _critic(critic, critic_target, actor_target, batch, gamma, zero=False)
+
+
+def critic_mask_in_place(critic, critic_target, actor_target, batch, gamma):
+    keep = batch["terminated"]                  # not a copy
+    keep -= 1.0
+    keep *= -1.0                                # 1 - terminated, in the batch's own memory
+    batch = dict(batch, terminated=1.0 - keep)
+    return sol.ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma)
+
+
+def _actor(actor, critic, obs, lam, weights=True, per_b=True, sign=-1.0, param_grads=False,
+           zero=True):
+    action = actor.forward(obs)
+    q = critic.forward(_ddpg_input(obs, action))
+    w = lam if weights else np.ones_like(lam)
+    grad_q = np.tile(sign * w / (len(obs) if per_b else 1.0), (len(obs), 1))
+    grad_input = critic.backward(grad_q, param_grads=param_grads)
+    if zero:
+        actor.zero_grad()
+    actor.backward(grad_input[:, obs.shape[1]:])
+    return float(-np.mean(q @ w))
+
+
+def actor_ignores_lam(actor, critic, obs, lam):
+    return _actor(actor, critic, obs, lam, weights=False)
+
+
+def actor_without_one_over_b(actor, critic, obs, lam):
+    return _actor(actor, critic, obs, lam, per_b=False)
+
+
+def actor_gradient_of_plus_q(actor, critic, obs, lam):
+    return _actor(actor, critic, obs, lam, sign=1.0)
+
+
+def actor_trains_the_critic(actor, critic, obs, lam):
+    return _actor(actor, critic, obs, lam, param_grads=True)
+
+
+def actor_forgets_zero_grad(actor, critic, obs, lam):
+    return _actor(actor, critic, obs, lam, zero=False)
+
+
+def actor_takes_the_step(actor, critic, obs, lam):
+    loss = sol.ddpg_actor_loss_and_grad(actor, critic, obs, lam)
+    for p, g in zip(actor.params(), actor.grads()):
+        p -= 1e-3 * g
+    return loss
+
+
+CH4_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_dylam_in_the_loop", DyLamOneMinusTau,
+     ["case 1 of 3 (the notebook's loop: skills (1, 3, 6), E=10, tau=0.9), iteration 1: "
+      "weights[0] is wrong"]),
+    ("check_dylam_in_the_loop", DyLamPartialQueue,
+     ["case 3 of 3 (skills (1, 2), E=25", "iteration 0: weights[0] is wrong: expected 0.5,"]),
+    ("check_dylam_in_the_loop", DyLamPrintedEps, ["case 1 of 3", "iteration 0: weights[0]",
+                                                  "rel error 4.7e-05"]),
+    ("check_dylam_in_the_loop", DyLamQueueOneShort,
+     ["case 1 of 3", "iteration 0: weights[0] is wrong", "got 0.3333333333"]),
+    ("check_dylam_in_the_loop", DyLamReturnsAList,
+     ["iteration 0: weights is a list, expected a NumPy array of shape (3,)"]),
+    ("check_dylam_in_the_loop", DyLamWithoutUpdate, ["your class has no method update()"]),
+    ("check_critic_loss_and_grad", critic_bootstraps_terminal,
+     ["case 1 of 5 (B=8, N=3, some transitions terminal): loss is wrong"]),
+    ("check_critic_loss_and_grad", critic_online_target, ["case 1 of 5", "loss is wrong"]),
+    ("check_critic_loss_and_grad", critic_sums_the_heads, ["loss is wrong", "rel error 2)"]),
+    ("check_critic_loss_and_grad", critic_grad_over_batch_only,
+     ["case 1 of 5", "critic dW1[0, 0] is wrong", "rel error 2)"]),
+    ("check_critic_loss_and_grad", critic_forgets_zero_grad, ["critic dW1[0, 0] is wrong"]),
+    ("check_critic_loss_and_grad", critic_trains_the_target,
+     ["your code changed critic_target dW1", "the target networks get no gradient"]),
+    ("check_critic_loss_and_grad", critic_new_gradient_arrays,
+     ["replaced the array of critic dW1 with a new one, and an optimiser holds the old one"]),
+    ("check_actor_loss_and_grad", actor_ignores_lam,
+     ["case 1 of 6 (B=8, N=3): loss is wrong"]),
+    ("check_actor_loss_and_grad", actor_without_one_over_b,
+     ["actor dW1[0, 0] is wrong", "rel error 7)"]),             # B = 8: 8 times the gradient
+    ("check_actor_loss_and_grad", actor_gradient_of_plus_q,
+     ["actor dW1[0, 0] is wrong", "rel error 2)"]),             # the sign: climbs -Q
+    ("check_actor_loss_and_grad", actor_trains_the_critic,
+     ["your code changed critic dW1, the critic's gradient; Eq. 4.11 trains the actor only",
+      "param_grads=False"]),
+    ("check_actor_loss_and_grad", actor_forgets_zero_grad, ["actor dW1[0, 0] is wrong"]),
+    ("check_actor_loss_and_grad", actor_takes_the_step,
+     ["your code changed the actor's parameters (W1)"]),
+]
+BUGS = BUGS + CH4_BUGS  # a new list: the parametrised test above keeps the one it was given
+
+
+@pytest.mark.parametrize("check, bug, parts", CH4_BUGS, ids=[b.__name__ for _, b, _ in CH4_BUGS])
+def test_a_ch4_planted_bug_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_a_batch_changed_in_place_is_caught():
+    message = failure("check_critic_loss_and_grad", critic_mask_in_place)
+    assert ('changed its input batch["terminated"] (batch["terminated"][0] was 1, is now -0)'
+            in message and "work on a copy" in message), message
+
+
+def test_the_loop_checker_compares_where_the_skills_are_mastered(monkeypatch):
+    """Wrong weights that slipped past the per-update comparison are still caught at the end:
+    the iterations at which the skills reach 0.9 differ from the reference loop's, which on
+    seed 0 are the notebook's 26, 71 and 135."""
+    monkeypatch.setattr(ex._InTheLoop, "update", lambda self: self._update())
+    message = failure("check_dylam_in_the_loop", DyLamOneMinusTau)
+    assert "case 1 of 3 (the notebook's loop" in message
+    assert "the skills first reach a success probability of 0.9 at iterations [" in message
+    assert message.endswith("expected [26, 71, 135] (-1: never)"), message
+
+
+def test_the_ch4_network_checkers_compare_with_dylam_np_ddpg():
+    from dylam_np import ddpg
+    assert ex.REFERENCES["check_actor_loss_and_grad"] is ddpg.actor_loss_and_grad
+    assert "_lib_critic_loss" in inspect.getsource(ex.REFERENCES["check_critic_loss_and_grad"])
+    assert ex._lib_critic_loss is ddpg.critic_loss_and_grad
+
+
+def test_solution_source_names_a_solution_after_its_stub():
+    assert ex.solution_source("check_gae") == sol.source("check_gae")
+    text = ex.solution_source("check_gae", {"gae": "my_gae"})
+    assert text.startswith("def my_gae(") and "GAE per component" in text
+    mine = {name: f"my_{name}" for name in ("smooth_returns", "inverse_score", "dynamic_weights")}
+    text = ex.solution_source("check_dylam_update", mine)
+    assert "else my_smooth_returns(self.r_bar, r_t, self.tau)" in text
+    assert "zeta = my_inverse_score(" in text and "my_dynamic_weights(zeta, self.eps)" in text
+    assert "class MyDyLam" in text and " smooth_returns(" not in text
