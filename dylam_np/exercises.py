@@ -407,10 +407,10 @@ def check_dylam_in_the_loop(cls, seed=0):
         def reference():
             return REFERENCES[check](*copy.deepcopy(list(args.values())))
 
-        expected = _first_reaching(theory.weighted_policy_ascent(mdp, reference(), **loop)
-                                   .expected_returns)
         yours = _InTheLoop(where, call_checked(where, cls, args), reference())
         got = _first_reaching(theory.weighted_policy_ascent(mdp, yours, **loop).expected_returns)
+        expected = _first_reaching(theory.weighted_policy_ascent(mdp, reference(), **loop)
+                                   .expected_returns)
         if not np.array_equal(got, expected):
             raise ExerciseError(f"{where}: with your class the skills first reach a success "
                                 f"probability of 0.9 at iterations {got.tolist()}, expected "
