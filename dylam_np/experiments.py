@@ -263,12 +263,15 @@ SWEEPS = {
     # the same arms on another project's vector-reward Lunar Lander (MO-Gymnasium), with the
     # ranges a designer reads off its reward definition (benchmarks/auto_ranges.py)
     "mo-lunar-compare": Sweep(tuple(
-        Experiment(name, weighting, env=MO_LUNAR,
+        Experiment(name, weighting, env=MO_LUNAR, preset=preset,
                    ranges=None if weighting in ("scalar", "uniform") else ranges)
-        for name, weighting, ranges in (
-            ("scalar", "scalar", None), ("uniform", "uniform", None),
-            ("dylam", "dylam", MO_LUNAR_RANGES), ("dylam_auto", "dylam", "auto"),
-            ("dwa", "dwa", MO_LUNAR_RANGES), ("lagrangian", "lagrangian", MO_LUNAR_RANGES))),
+        for name, weighting, ranges, preset in (
+            ("scalar", "scalar", None, None), ("uniform", "uniform", None, None),
+            ("dylam", "dylam", MO_LUNAR_RANGES, None),
+            ("dylam_thesis", "dylam", MO_LUNAR_RANGES, "lunar-thesis"),
+            ("dylam_auto", "dylam", "auto", None),
+            ("dwa", "dwa", MO_LUNAR_RANGES, None),
+            ("lagrangian", "lagrangian", MO_LUNAR_RANGES, None))),
         ("lunar",), os.path.join("runs", "sweep_mo_lunar_compare"), measure="lunar",
         seeds=REPORT_SEEDS[:5], total_steps=1_000_000),
     # DyLam against its rivals on the reduced robot soccer (DDPG), on report seeds
@@ -318,15 +321,17 @@ def summarise_lunar_run(run_dir, window=GOAL_WINDOW, target=200.0):
     """What a Lunar Lander sweep reports of a run, exact from its per-episode rows
     (``run_summary.episode_facts``): the first step at which the ``window``-episode mean
     original return reaches ``target`` (None if never), the final mean return and landing
-    rate, with the episode count and the last logged step. ``run_dir.DamagedRunFile`` if
-    its files are damaged."""
+    rate (NaN for an environment that reports no landing, as MO-Gymnasium's), with the
+    episode count and the last logged step. ``run_dir.DamagedRunFile`` if its files are
+    damaged."""
     from .run_summary import episode_facts
-    m = read_table(run_dir, METRICS, required=("original_return", "landed"))
+    m = read_table(run_dir, METRICS, required=("original_return",))
     if m is None or m["step"].size == 0:
         return {"first": None, "final": math.nan, "landed": math.nan, "episodes": 0, "step": 0}
     f = episode_facts(m, window, (target,))
     return {"first": f["first_reach"][f"{target:g}"], "final": f["final_return"],
-            "landed": f["final_success"], "episodes": f["episodes"], "step": f["last_step"]}
+            "landed": f.get("final_success", math.nan), "episodes": f["episodes"],
+            "step": f["last_step"]}
 
 
 def mean_stderr(values):

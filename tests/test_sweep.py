@@ -263,6 +263,27 @@ def test_lunar_summary_table_by_hand(tmp_path):
     assert float(cells[i + 2]) == pytest.approx(np.mean(landed), abs=5e-3)
 
 
+def test_a_lunar_run_without_a_landing_flag_is_summarised(tmp_path):
+    """MO-Gymnasium's Lunar Lander reports no landing: its runs' metrics.csv has no landed
+    column, and mo-lunar-compare's table gives their return with the landing rate n/a
+    (the first 30 runs of that sweep were left out of its table for want of the column)."""
+    arm = next(e for e in SWEEPS["mo-lunar-compare"] if e.name == "dylam")
+    jobs = sweep.make_jobs([arm], [1, 2], str(tmp_path), 1000, "lunar")
+    finals = []
+    for job in jobs:
+        ret = np.random.default_rng(job.seed).normal(100.0, 20.0, size=120)
+        run = RunWriter(job.run_dir, {}, ["r0", "r1"], ["loss"], success_key=None)
+        for k in range(120):
+            run.log_episode({"step": 10 * k, "original_return": ret[k], "returns": [0.0, 0.0],
+                             "length": 5})
+        run.close()
+        finals.append(ret[-100:].mean())
+    line = sweep.summary_table(jobs, measure="lunar")[-1]
+    assert "left out" not in line and line.rstrip().endswith("n/a")
+    cells = line.split()
+    assert float(cells[cells.index("+-") - 1]) == pytest.approx(np.mean(finals), abs=0.05)
+
+
 @pytest.mark.parametrize("text, seeds", [("3", [1, 2, 3]), ("1001-1003", [1001, 1002, 1003]),
                                          ("4,2,9", [4, 2, 9])])
 def test_seeds_are_a_count_a_range_or_a_list(text, seeds):
