@@ -368,6 +368,48 @@ def standing_line(group=COMPARE):
             f"arm is: " + ", ".join(parts))
 
 
+def _standing(arms, key, rivals, fmt):
+    """The IQM of ``key`` over DyLam's runs with its CI, and for each rival the probability
+    that a DyLam run ends higher, as the README writes them."""
+    import numpy as np
+    from dylam_np import stats
+    final = {a: np.array([f[key] for f in runs.values()])[:, None] for a, runs in arms.items()}
+    point, low, high = stats.stratified_bootstrap_ci(final["dylam"], stats.iqm, reps=2000, seed=0)
+    parts = []
+    for arm in rivals:
+        p, lo, hi = stats.probability_of_improvement_ci(final["dylam"], final[arm], reps=2000,
+                                                        seed=0)
+        parts.append(f"{arm} {p:.2f} [{lo:.2f}, {hi:.2f}]")
+    return (f"{fmt.format(point)} [95% CI {fmt.format(low)}, {fmt.format(high)}]",
+            len(arms["dylam"]), ", ".join(parts))
+
+
+VSS_RIVALS = ("scalar", "uniform", "static_tuned", "dylam_auto", "dwa", "lagrangian")
+
+
+def vss_standing_line(group=None):
+    """The README's sentence on DyLam against each arm on the reduced robot soccer."""
+    from dylam_np import compare
+    arms = compare.collect([group or VSS_COMPARE])
+    iqm, n, parts = _standing(arms, "final_success", VSS_RIVALS, "{:.2f}")
+    return (f"DyLam's final 100-episode goal score has an IQM of {iqm} over the {n} report "
+            f"seeds, and the probability that a DyLam run ends higher than a run of each other "
+            f"arm is: {parts}")
+
+
+MO_LUNAR_RIVALS = ("scalar", "uniform", "dylam_thesis", "dylam_auto", "dwa", "lagrangian")
+
+
+def mo_lunar_standing_line(group=None):
+    """The README's sentence on DyLam against each arm on MO-Gymnasium's Lunar Lander."""
+    from dylam_np import compare
+    arms = compare.collect([group or MO_LUNAR_COMPARE], 200.0)
+    iqm, n, parts = _standing(arms, "final_return", MO_LUNAR_RIVALS, "{:.1f}")
+    return (f"DyLam's final 100-episode return has an IQM of {iqm} over the {n} report seeds, "
+            f"and the probability that a DyLam run ends higher than a run of each other arm "
+            f"is: {parts}")
+
+
 RANGES = os.path.join(DATA, "lunar_ranges")
 
 
