@@ -267,6 +267,7 @@ SWEEPS = {
                    ranges=None if weighting in ("scalar", "uniform") else ranges)
         for name, weighting, ranges, preset in (
             ("scalar", "scalar", None, None), ("uniform", "uniform", None, None),
+            ("uniform_thesis", "uniform", None, "lunar-thesis"),
             ("dylam", "dylam", MO_LUNAR_RANGES, None),
             ("dylam_thesis", "dylam", MO_LUNAR_RANGES, "lunar-thesis"),
             ("dylam_auto", "dylam", "auto", None),
