@@ -9,7 +9,10 @@
   fuel, side-engine fuel. It declares no DyLam ranges; the hand-set ones below are a
   designer's reading of its reward definition (the terminal reward is +-100; the shaping
   return runs from about -100 for a crash far away to about +150 for a landing from the
-  start; each fuel component costs at most about 0.3 a step, so -100 bounds any episode).
+  start; each fuel component is -0.5 to -1 per firing step, unscaled (the scalar reward
+  weights them 0.3 and 0.03), and -100 is about what Gymnasium's scripted lander spends on
+  the main engine in an episode, -96 on average; a longer flight spends more, and its
+  inverse score is clipped at 1: ``benchmarks/mo_lunar_heuristic.py``).
 
 Each run is the real command line in its own process and run directory (finished runs are
 reused). Prints, per arm and seed, the step at which the 100-episode mean of Gymnasium's own

@@ -220,7 +220,10 @@ from envs.ranges import VSS_STRAT  # noqa: E402
 MO_LUNAR = "mo_gymnasium:mo-lunar-lander-v3"
 """MO-Gymnasium's Lunar Lander with a vector reward (landing, shaping, two fuels)."""
 MO_LUNAR_RANGES = "-100:100,-100:150,-100:0,-100:0"
-"""Its DyLam ranges, read off the reward's definition (``benchmarks/auto_ranges.py``)."""
+"""Its DyLam ranges, a designer's reading of the reward's definition (``benchmarks/auto_ranges.py``).
+Against Gymnasium's scripted lander (``benchmarks/mo_lunar_heuristic.py``, 20 episodes) they
+are rough: its shaping return, 193 on average, lies above R_max = 150, and its main-engine
+fuel, -96 on average (down to -311), at about R_min = -100."""
 
 SOCCER_TUNED_STATIC = "Ball_double"
 """The soccer task's tuned static arm: the row of Table 1 with the highest goal score over
