@@ -270,3 +270,35 @@ SOLUTIONS.update({
     "check_critic_loss_and_grad": ddpg_critic_loss_and_grad,
     "check_actor_loss_and_grad": ddpg_actor_loss_and_grad,
 })
+
+
+# ---- ch7 exercises (round 2)
+# Chapter 7's two rivals of DyLam: Dynamic Weight Average and one step of the Lagrange
+# multipliers, from what dylam_np/weighting/rivals.py's classes read.
+
+def dwa_weights(returns, r_min, r_max, temperature, delta):
+    """Dynamic Weight Average: the ratio of each component's loss (its inverse score, floored
+    at ``delta``) in the recent window to the earlier one, through a softmax at ``temperature``."""
+    E = len(returns) // 2
+    earlier, recent = returns[:E].mean(axis=0), returns[E:].mean(axis=0)
+    loss_earlier = np.maximum(np.clip((r_max - earlier) / (r_max - r_min), 0.0, 1.0), delta)
+    loss_recent = np.maximum(np.clip((r_max - recent) / (r_max - r_min), 0.0, 1.0), delta)
+    z = loss_recent / loss_earlier / temperature
+    e = np.exp(z - z.max())  # minus the largest: exp of 2000 would overflow
+    return e / e.sum()
+
+
+def lagrangian_update(mu, mean_return, r_min, r_max, lr):
+    """One step of projected gradient ascent on each component's shortfall from ``R_max``,
+    in units of its range; the weights are the multipliers normalised to sum 1."""
+    shortfall = (r_max - mean_return) / (r_max - r_min)
+    mu = np.maximum(0.0, mu + lr * shortfall)  # a new array: the caller's mu is left alone
+    total = mu.sum()
+    weights = mu / total if total > 0 else np.full(len(mu), 1.0 / len(mu))
+    return mu, weights
+
+
+SOLUTIONS.update({
+    "check_dwa_weights": dwa_weights,
+    "check_lagrangian_update": lagrangian_update,
+})

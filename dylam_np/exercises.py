@@ -914,6 +914,140 @@ def solution_source(check, renames=()):
     return text
 
 
+# ---- ch7 exercises (round 2)
+# Chapter 7's two rivals of DyLam, written by the student and compared with
+# dylam_np/weighting/rivals.py: Dynamic Weight Average's weights from the last two windows of
+# episodes (Liu et al., CVPR 2019, Eq. 7) and one step of the Lagrange multipliers (RCPO's
+# Eq. 10), each as a function of what the class reads.
+
+from .weighting import DynamicWeightAverage as _DWA, LagrangianWeights as _Lagrangian  # noqa: E402
+
+
+def _ref_dwa_weights(returns, r_min, r_max, temperature, delta):
+    """``DynamicWeightAverage.update()`` after the ``2 E`` episodes ``returns`` (oldest first)."""
+    dwa = _DWA(r_min, r_max, queue_len=len(returns) // 2, temperature=temperature, delta=delta)
+    for row in returns:
+        dwa.add_episode(row)
+    return dwa.update()
+
+
+def _ref_lagrangian_update(mu, mean_return, r_min, r_max, lr):
+    """One ``LagrangianWeights.update()`` from the multipliers ``mu``, on a queue of one
+    episode whose return is ``mean_return``: the new ``(mu, weights)``."""
+    lagrangian = _Lagrangian(r_min, r_max, queue_len=1, lr=lr)
+    lagrangian.mu = np.array(mu, dtype=np.float64)
+    lagrangian.add_episode(mean_return)
+    weights = lagrangian.update()
+    return lagrangian.mu.copy(), weights
+
+
+REFERENCES.update({
+    "check_dwa_weights": _ref_dwa_weights,
+    "check_lagrangian_update": _ref_lagrangian_update,
+})
+
+
+def _ch7_ranges(rng, n):
+    r_min = rng.uniform(-3.0, 0.0, n)
+    return r_min, r_min + rng.uniform(0.5, 4.0, n)
+
+
+def check_dwa_weights(fn, seed=0):
+    """``fn(returns, r_min, r_max, temperature, delta) -> weights``: Dynamic Weight Average.
+
+    ``returns[2E, N]``: the last ``2 E`` episodes' returns, oldest first. The earlier window
+    is the first ``E`` rows, the recent one the last ``E``; each window's mean return gives a
+    loss ``L_i = max(zeta_i, delta)`` (``zeta``: Eq. 4.6, clipped to [0, 1]), and
+    ``w_i = L_i(recent) / L_i(earlier)``, ``weights = softmax(w / temperature)``, summing to 1
+    (``weighting.DynamicWeightAverage.update``).
+    """
+    rng = np.random.default_rng(seed)
+    cases = []
+
+    def add(label, E, n, temperature, delta, level, r_min=None, r_max=None):
+        if r_min is None:
+            r_min, r_max = _ch7_ranges(rng, n)
+        returns = r_min + (r_max - r_min) * level(np.arange(2 * E)[:, None] / (2 * E), n)
+        cases.append((label, {"returns": returns, "r_min": r_min, "r_max": r_max,
+                              "temperature": temperature, "delta": delta}))
+
+    def drifting(t, n):  # each component learned at its own speed, noisily
+        return np.minimum(1.0, rng.uniform(0.2, 1.5, n) * t + rng.uniform(0.0, 0.3, n)) \
+            + 0.05 * rng.standard_normal((t.size, n))
+
+    add("N=3, E=5, T=2, three components learned at three speeds", 5, 3, 2.0, 1e-3, drifting)
+    add("N=1, E=1: one component", 1, 1, 2.0, 1e-3, drifting)
+    add("N=4, E=3, returns below R_min and above R_max", 3, 4, 2.0, 1e-3,
+        lambda t, n: rng.uniform(-0.5, 1.5, (t.size, n)))
+    add("N=3, E=2, component 1 at R_max in both windows: its losses floored at delta", 2, 3,
+        2.0, 1e-3, lambda t, n: np.where(np.arange(n) == 1, 1.0, rng.uniform(0.1, 0.9, (t.size, n))))
+    add("N=2, E=4, T=0.05: a sharp softmax", 4, 2, 0.05, 1e-3, drifting)
+    add("N=3, E=1, T=0.5, component 0 falls from R_max to R_min: a ratio of 1 / delta", 1, 3,
+        0.5, 1e-3, lambda t, n: np.where(np.arange(n) == 0, 1.0 - 2 * t, rng.uniform(0.2, 0.8, n)))
+    add("N=3, E=5, delta=0.1", 5, 3, 2.0, 0.1,
+        lambda t, n: np.where(np.arange(n) == 2, 0.97, drifting(t, n)))
+    lunar_min, lunar_max = -np.ones(10), np.ones(10)
+    add("N=10, E=10, T=2, a lander that always crashes: Land (the last) stays at R_min", 10, 10,
+        2.0, 1e-3, lambda t, n: np.where(np.arange(n) == n - 1, 0.0, drifting(t, n)),
+        lunar_min, lunar_max)
+    return run_cases("check_dwa_weights", fn, cases, REFERENCES["check_dwa_weights"],
+                     ("weights",))
+
+
+def check_lagrangian_update(fn, seed=0):
+    """``fn(mu, mean_return, r_min, r_max, lr) -> (mu, weights)``: one step of the multipliers.
+
+    ``mu (N,)``: the multipliers before the step; ``mean_return (N,)``: the mean return of
+    the last ``E`` episodes. Each multiplier takes a step of projected gradient ascent on its
+    component's shortfall, in units of its range: ``mu_i <- max(0, mu_i + lr (R_max_i - R_i) /
+    (R_max_i - R_min_i))``; ``weights = mu / sum(mu)``, or ``1/N`` each if every ``mu_i`` is 0
+    (``weighting.LagrangianWeights.update``). Returns new arrays; ``mu`` is not changed.
+    The last case chains 40 steps, each from the ``mu`` your previous step returned.
+    """
+    check = "check_lagrangian_update"
+    if not callable(fn):
+        raise ExerciseError(f"{check} needs your function, got a {type(fn).__name__}")
+    rng = np.random.default_rng(seed)
+    cases = []
+
+    def add(label, mu, level, lr):
+        r_min, r_max = _ch7_ranges(rng, len(mu))
+        cases.append((label, {"mu": np.asarray(mu, dtype=np.float64),
+                              "mean_return": r_min + (r_max - r_min) * np.asarray(level),
+                              "r_min": r_min, "r_max": r_max, "lr": lr}))
+
+    add("N=3, mu = 1: the first step, every component short of R_max", np.ones(3),
+        rng.uniform(0.0, 0.8, 3), 0.05)
+    add("N=4, grown multipliers, components 1 and 3 past R_max", rng.uniform(0.5, 3.0, 4),
+        [0.3, 1.4, 0.6, 1.2], 0.05)
+    add("N=3, a step below 0 for component 2: projected to 0", [1.0, 0.5, 0.02],
+        [0.2, 0.9, 1.5], 0.5)
+    add("N=2, every mu 0 and every return past R_max: uniform weights", np.zeros(2),
+        [1.3, 1.1], 0.05)
+    add("N=1: one component", [2.0], [0.4], 0.05)
+    add("N=10, lr=0.05, returns from below R_min to above R_max", rng.uniform(0.0, 2.0, 10),
+        rng.uniform(-0.5, 1.5, 10), 0.05)
+    add("N=3, lr=2: a large step", rng.uniform(0.0, 1.0, 3), rng.uniform(0.0, 1.0, 3), 2.0)
+    for k, (label, args) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases) + 1} ({label})"
+        expected = REFERENCES[check](*copy.deepcopy(list(args.values())))
+        compare_outputs(where, ("mu", "weights"), expected, call_checked(where, fn, args))
+    # the last case: 40 steps in a row, the shortfalls shrinking as the components are learned
+    label = "N=3, lr=0.05, 40 steps in a row from mu = 1, each from the mu your last step returned"
+    r_min, r_max = _ch7_ranges(rng, 3)
+    mine, ref, speed = np.ones(3), np.ones(3), rng.uniform(0.5, 2.0, 3)
+    for step in range(1, 41):
+        where = f"{check} failed on case {len(cases) + 1} of {len(cases) + 1} ({label}), step {step}"
+        level = np.minimum(1.2, (step / 30.0) ** speed) + 0.05 * rng.standard_normal(3)
+        args = {"mu": mine, "mean_return": r_min + (r_max - r_min) * level, "r_min": r_min,
+                "r_max": r_max, "lr": 0.05}
+        expected = REFERENCES[check](ref, *copy.deepcopy(list(args.values()))[1:])
+        got = call_checked(where, fn, args)
+        compare_outputs(where, ("mu", "weights"), expected, got)
+        ref, mine = expected[0], np.array(got[0], dtype=np.float64)
+    return f"{check}: passed on {len(cases) + 1} random cases"
+
+
 CHECKS = {name: globals()[name] for name in REFERENCES}
 
 

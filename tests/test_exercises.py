@@ -921,3 +921,166 @@ def test_solution_source_names_a_solution_after_its_stub():
     assert "else my_smooth_returns(self.r_bar, r_t, self.tau)" in text
     assert "zeta = my_inverse_score(" in text and "my_dynamic_weights(zeta, self.eps)" in text
     assert "class MyDyLam" in text and " smooth_returns(" not in text
+
+
+# ---- ch7 exercises (round 2)
+# Chapter 7's two rivals: Dynamic Weight Average and one step of the Lagrange multipliers,
+# with the bugs a student plausibly writes. BUGS is rebound, as above.
+
+def _dwa(returns, r_min, r_max, temperature, delta, inverted=False, times_n=False,
+         stable=True, floor=True, divide=True, clip=True, losses=True, mean=True):
+    E = len(returns) // 2
+    windows = (returns[:E].mean(axis=0), returns[E:].mean(axis=0)) if mean else \
+        (returns[E - 1], returns[-1])
+    loss = []
+    for r in windows:
+        zeta = (r_max - r) / (r_max - r_min) if losses else r
+        zeta = np.clip(zeta, 0.0, 1.0) if clip and losses else zeta
+        loss.append(np.maximum(zeta, delta) if floor else zeta)
+    w = loss[0] / loss[1] if inverted else loss[1] / loss[0]
+    z = w / temperature if divide else w * temperature
+    e = np.exp(z - z.max()) if stable else np.exp(z)
+    return e / e.sum() * (len(w) if times_n else 1)
+
+
+def dwa_ratio_inverted(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, inverted=True)
+
+
+def dwa_times_the_number_of_tasks(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, times_n=True)  # the paper's K softmax
+
+
+def dwa_softmax_without_the_max(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, stable=False)
+
+
+def dwa_losses_not_floored(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, floor=False)
+
+
+def dwa_times_the_temperature(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, divide=False)
+
+
+def dwa_score_not_clipped(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, clip=False)
+
+
+def dwa_returns_as_losses(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, losses=False)
+
+
+def dwa_last_episode_of_each_window(returns, r_min, r_max, temperature, delta):
+    return _dwa(returns, r_min, r_max, temperature, delta, mean=False)
+
+
+def dwa_clips_the_returns_in_place(returns, r_min, r_max, temperature, delta):
+    np.clip(returns, r_min, r_max, out=returns)
+    return sol.dwa_weights(returns, r_min, r_max, temperature, delta)
+
+
+def _lagrangian(mu, mean_return, r_min, r_max, lr, project=True, sign=1.0, width=True,
+                weights="share", project_first=False):
+    shortfall = sign * (r_max - mean_return) / ((r_max - r_min) if width else 1.0)
+    mu = np.maximum(0.0, mu) + lr * shortfall if project_first else mu + lr * shortfall
+    mu = np.maximum(0.0, mu) if project and not project_first else mu
+    if weights == "softmax":
+        return mu, np.exp(mu) / np.exp(mu).sum()
+    if weights == "no fallback":
+        return mu, mu / mu.sum()
+    total = mu.sum()
+    return mu, mu / total if total > 0 else np.full(len(mu), 1.0 / len(mu))
+
+
+def lagrangian_not_projected(mu, mean_return, r_min, r_max, lr):
+    return _lagrangian(mu, mean_return, r_min, r_max, lr, project=False)
+
+
+def lagrangian_sign_flipped(mu, mean_return, r_min, r_max, lr):
+    return _lagrangian(mu, mean_return, r_min, r_max, lr, sign=-1.0)
+
+
+def lagrangian_not_in_units_of_the_range(mu, mean_return, r_min, r_max, lr):
+    return _lagrangian(mu, mean_return, r_min, r_max, lr, width=False)
+
+
+def lagrangian_softmax_of_mu(mu, mean_return, r_min, r_max, lr):
+    return _lagrangian(mu, mean_return, r_min, r_max, lr, weights="softmax")
+
+
+def lagrangian_no_uniform_fallback(mu, mean_return, r_min, r_max, lr):
+    return _lagrangian(mu, mean_return, r_min, r_max, lr, weights="no fallback")
+
+
+def lagrangian_projects_before_the_step(mu, mean_return, r_min, r_max, lr):
+    return _lagrangian(mu, mean_return, r_min, r_max, lr, project_first=True)
+
+
+def lagrangian_steps_in_place(mu, mean_return, r_min, r_max, lr):
+    mu += lr * (r_max - mean_return) / (r_max - r_min)
+    np.maximum(mu, 0.0, out=mu)
+    return mu, mu / mu.sum() if mu.sum() > 0 else np.full(len(mu), 1.0 / len(mu))
+
+
+CH7_R2_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_dwa_weights", dwa_ratio_inverted,
+     ["case 1 of 8 (N=3, E=5, T=2, three components learned at three speeds)",
+      "weights[0] is wrong"]),
+    ("check_dwa_weights", dwa_times_the_number_of_tasks,
+     ["case 1 of 8", "weights[0] is wrong", "rel error 2)"]),
+    ("check_dwa_weights", dwa_softmax_without_the_max,
+     ["case 6 of 8 (N=3, E=1, T=0.5, component 0 falls from R_max to R_min: a ratio of 1 / delta)",
+      "weights[0] is nan, expected 1"]),
+    ("check_dwa_weights", dwa_losses_not_floored,
+     ["case 4 of 8 (N=3, E=2, component 1 at R_max in both windows: its losses floored at delta)",
+      "is nan"]),
+    ("check_dwa_weights", dwa_times_the_temperature, ["case 1 of 8", "weights[0] is wrong"]),
+    ("check_dwa_weights", dwa_score_not_clipped,
+     ["case 3 of 8 (N=4, E=3, returns below R_min and above R_max)", "weights[0] is wrong"]),
+    ("check_dwa_weights", dwa_returns_as_losses, ["case 1 of 8", "weights[0] is wrong"]),
+    ("check_dwa_weights", dwa_last_episode_of_each_window, ["case 1 of 8", "weights[0] is wrong"]),
+    ("check_dwa_weights", dwa_clips_the_returns_in_place,
+     ["case 1 of 8", "your code changed its input returns (returns[0, 2] was ", "work on a copy"]),
+    ("check_lagrangian_update", lagrangian_not_projected,
+     ["case 3 of 8 (N=3, a step below 0 for component 2: projected to 0)",
+      "mu[2] is wrong: expected 0, got -0.23"]),
+    ("check_lagrangian_update", lagrangian_sign_flipped,
+     ["case 1 of 8 (N=3, mu = 1: the first step, every component short of R_max)",
+      "mu[0] is wrong"]),
+    ("check_lagrangian_update", lagrangian_not_in_units_of_the_range,
+     ["case 1 of 8", "mu[0] is wrong"]),
+    ("check_lagrangian_update", lagrangian_softmax_of_mu, ["case 1 of 8", "weights[0] is wrong"]),
+    ("check_lagrangian_update", lagrangian_no_uniform_fallback,
+     ["case 4 of 8 (N=2, every mu 0 and every return past R_max: uniform weights)",
+      "weights[0] is nan, expected 0.5"]),
+    ("check_lagrangian_update", lagrangian_projects_before_the_step,
+     ["case 3 of 8", "mu[2] is wrong: expected 0"]),
+    ("check_lagrangian_update", lagrangian_steps_in_place,
+     ["case 1 of 8", "your code changed its input mu (mu[0] was 1, is now ", "work on a copy"]),
+]
+BUGS = BUGS + CH7_R2_BUGS  # a new list: the parametrised tests above keep the ones they were given
+
+
+@pytest.mark.parametrize("check, bug, parts", CH7_R2_BUGS,
+                         ids=[b.__name__ for _, b, _ in CH7_R2_BUGS])
+def test_a_planted_rival_bug_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_the_rivals_checkers_compare_with_the_classes_of_rivals_py():
+    """The references are dylam_np/weighting/rivals.py's classes, driven as the notebooks'
+    runs drive them; multipliers that restart from 1 at every step fail on the first case
+    whose mu has grown."""
+    from dylam_np.weighting import DynamicWeightAverage, LagrangianWeights
+    src = inspect.getsource(ex._ref_dwa_weights) + inspect.getsource(ex._ref_lagrangian_update)
+    assert ex._DWA is DynamicWeightAverage and ex._Lagrangian is LagrangianWeights
+    assert "_DWA(" in src and "_Lagrangian(" in src
+
+    def steps_from_one(mu, mean_return, r_min, r_max, lr):  # forgets every step but the last
+        return sol.lagrangian_update(np.ones_like(mu), mean_return, r_min, r_max, lr)
+    message = failure("check_lagrangian_update", steps_from_one)
+    assert "case 2 of 8 (N=4, grown multipliers" in message, message
+    assert ex.check_lagrangian_update(sol.lagrangian_update).endswith("passed on 8 random cases")
