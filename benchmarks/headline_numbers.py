@@ -397,7 +397,8 @@ def vss_standing_line(group=None):
             f"arm is: {parts}")
 
 
-MO_LUNAR_RIVALS = ("scalar", "uniform", "dylam_thesis", "dylam_auto", "dwa", "lagrangian")
+MO_LUNAR_RIVALS = ("scalar", "uniform", "uniform_thesis", "dylam_thesis", "dylam_auto", "dwa",
+                   "lagrangian")
 
 
 def mo_lunar_standing_line(group=None):
@@ -482,6 +483,40 @@ def mo_lunar_block(group=MO_LUNAR_COMPARE):
     return compare.table_lines(compare.collect([group], 200.0), reference="dylam")
 
 
+def mo_lunar_facts(group=MO_LUNAR_COMPARE):
+    """The numbers results.md's reading of the MO-Gymnasium comparison quotes, from the
+    summaries: each run's last 100-episode means of the episode length and of each component
+    (``r0`` landing, ``r1`` shaping, ``r2`` main fuel, ``r3`` side fuel), and DyLam as
+    printed's mean weights over the second half of its runs."""
+    import numpy as np
+    from dylam_np.experiments import SWEEPS
+    from dylam_np.run_dir import load_csv
+    seeds = SWEEPS["mo-lunar-compare"].seeds
+
+    def last(arm, column):
+        return np.array([load_csv(os.path.join(group, f"{arm}__{s}", "metrics.csv"))[column][-1]
+                         for s in seeds])
+
+    def span(x, fmt="{:.0f}"):
+        return f"{fmt.format(np.min(x))} to {fmt.format(np.max(x))}"
+
+    crashers = ("uniform", "dwa", "dylam_auto")
+    fuel = np.concatenate([last(a, c) for a in crashers for c in ("return_r2", "return_r3")])
+    length = np.concatenate([last(a, "length") for a in crashers])
+    w = [load_csv(os.path.join(group, f"dylam_thesis__{s}", "weights.csv")) for s in seeds]
+    half = {k: np.array([x[k][len(x[k]) // 2:].mean() for x in w]) for k in ("lambda_r0", "lambda_r2")}
+    return [f"fuel returns of {span(fuel, '{:.1f}')} and episodes of {span(length)} steps",
+            f"episodes of {span(last('scalar', 'length'))} steps, main fuel "
+            f"{span(last('scalar', 'return_r2'))}",
+            f"main-engine fuel {span(half['lambda_r2'], '{:.2f}')} of the weight and landing "
+            f"{span(half['lambda_r0'], '{:.2f}')}",
+            f"its fuel returns ({span(last('dylam_thesis', 'return_r2'))})",
+            f"({span(last('dylam_thesis', 'length'))} steps against "
+            f"{span(last('uniform_thesis', 'length'))})",
+            f"(mean landing return {span(last('dylam_thesis', 'return_r0'))} against "
+            f"{span(last('uniform_thesis', 'return_r0'))})"]
+
+
 def _optional(name, make, group):
     """``{name: make()}`` once ``group`` is shipped, else nothing."""
     return {name: make()} if os.path.isdir(group) else {}
@@ -498,7 +533,8 @@ def results_blocks():
             "static_search": static_search_block(),
             **_optional("vss_compare", vss_compare_block, VSS_COMPARE),
             **_optional("vss_ranges", vss_ranges_block, VSS_RANGES),
-            **_optional("mo_lunar", mo_lunar_block, MO_LUNAR_COMPARE)}
+            **_optional("mo_lunar", mo_lunar_block, MO_LUNAR_COMPARE),
+            **_optional("mo_lunar_text", mo_lunar_facts, MO_LUNAR_COMPARE)}
 
 
 def main():
