@@ -270,3 +270,37 @@ SOLUTIONS.update({
     "check_critic_loss_and_grad": ddpg_critic_loss_and_grad,
     "check_actor_loss_and_grad": ddpg_actor_loss_and_grad,
 })
+
+
+# ---- ch4 exercises (round 2) ---------------------------------------------------------------
+# The lunar preset's two departures from the thesis: Eq. 4.12 with each component's advantage
+# standardised first (adv_norm="component"), and a floor under DyLam's weights.
+
+def component_advantage(advantages, lam):
+    """Eq. (4.12) as the lunar preset trains on it: each ``A_i`` standardised over the batch
+    first, so that ``lam_i`` is component i's share of ``Rhat`` whatever the spread of its
+    advantage; then ``Rhat`` normalised over the batch, as PPO normalises its advantage."""
+    z = (advantages - advantages.mean(axis=0)) / (advantages.std(axis=0) + 1e-8)  # [B, N]
+    rhat = z @ lam
+    return (rhat - rhat.mean()) / (rhat.std() + 1e-8)
+
+
+class MyFlooredDyLam(MyDyLam):
+    """DyLam with a floor: once the queue is full, ``(1 - N floor) lam + floor``, so every
+    weight is at least ``floor`` and the weights keep their order."""
+
+    def __init__(self, r_min, r_max, queue_len, tau, eps, floor):
+        super().__init__(r_min, r_max, queue_len, tau, eps)
+        self.floor = floor
+
+    def update(self):
+        lam = super().update()  # Eq. 4.7's weights, or the uniform ones before the queue is full
+        if len(self.queue) < self.queue_len:
+            return lam
+        return (1.0 - len(lam) * self.floor) * lam + self.floor
+
+
+SOLUTIONS.update({
+    "check_component_advantage": component_advantage,
+    "check_dylam_floor": MyFlooredDyLam,
+})

@@ -914,6 +914,88 @@ def solution_source(check, renames=()):
     return text
 
 
+# ---- ch4 exercises (round 2) ----------------------------------------------------------------
+# Chapter 4's two departures of the lunar preset from the thesis, as build-it exercises: Eq.
+# 4.12 with each component's advantage standardised before the weighting
+# (adv_norm="component"), and DyLam with a floor under every weight (docs/errata.md 37).
+
+REFERENCES.update({
+    "check_component_advantage": lambda adv, lam: _lib_weighted(adv, lam, "component"),
+    "check_dylam_floor": lambda *args: DyLam(*args[:5], keep_history=False, floor=args[5]),
+})
+
+
+def check_component_advantage(fn, seed=0):
+    """``fn(advantages, lam) -> rhat``, Eq. (4.12) as the lunar preset trains on it
+    (``ppo.weighted_advantage(..., "component")``).
+
+    ``advantages[B, N]``, ``lam[N]``. First standardise each column over the batch,
+    ``z_i = (A_i - mean(A_i)) / (std(A_i) + 1e-8)``; then ``rhat = sum_i lam_i z_i``
+    (``[B]``), normalised over the batch as in ``check_weighted_advantage``:
+    ``(rhat - mean) / (std + 1e-8)``. NumPy's ``std`` (ddof = 0) throughout.
+    """
+    rng = np.random.default_rng(seed)
+    cases = [("B=8, N=3", rng.standard_normal((8, 3)), rng.dirichlet(np.ones(3))),
+             ("B=1, N=1: one row", rng.standard_normal((1, 1)), np.array([1.0])),
+             ("B=16, N=4, columns whose spreads differ by 10^5",
+              rng.standard_normal((16, 4)) * np.array([1e-3, 1.0, 10.0, 100.0]),
+              rng.dirichlet(np.ones(4))),
+             ("B=6, N=2, a zero weight", rng.standard_normal((6, 2)), np.array([0.0, 1.0])),
+             ("B=5, N=3, a column that never varies (std 0)",
+              np.column_stack([rng.standard_normal(5), np.full(5, 1.5), rng.standard_normal(5)]),
+              np.array([0.5, 0.3, 0.2])),
+             ("B=32, N=10, Lunar Lander's shape, a floor of 0.02 under the weights",
+              rng.standard_normal((32, 10)) * rng.uniform(0.05, 0.6, 10),
+              0.8 * rng.dirichlet(np.ones(10)) + 0.02)]
+    cases = [(label, {"advantages": adv, "lam": lam}) for label, adv, lam in cases]
+    return _run("check_component_advantage", fn, cases, ("rhat",))
+
+
+def check_dylam_floor(cls, seed=0):
+    """``cls(r_min, r_max, queue_len, tau, eps, floor)``: your DyLam (``check_dylam_update``'s
+    class) with a floor under every weight, as ``weighting.DyLam(..., floor=...)``.
+
+    Until the queue is full the weights are uniform, 1/N, as before; from then on each
+    ``update()`` computes Eq. 4.7's ``lam`` and returns ``(1 - N floor) lam + floor``. Every
+    weight is then at least ``floor``, and when every component is mastered (``lam`` all 0)
+    each is exactly ``floor``. ``floor`` is in [0, 1/N); 0 is DyLam without a floor.
+    Compared after every ``update()`` with the library's ``DyLam`` on streams of episodes
+    that drift from near ``R_min`` to past ``R_max``, with 0 to 2 updates after each.
+    """
+    check = "check_dylam_floor"
+    if not callable(cls):
+        raise ExerciseError(f"{check} needs your class, got a {type(cls).__name__}")
+    rng = np.random.default_rng(seed)
+    cases = [("N=10, E=10, tau=0, floor=0.02: the lunar preset", 10, 10, 0.0, 0.02, 50),
+             ("N=3, E=4, tau=0.9, floor=0: no floor", 3, 4, 0.9, 0.0, 30),
+             ("N=2, E=3, tau=0.5, floor=0.25", 2, 3, 0.5, 0.25, 30),
+             ("N=4, E=5, tau=0.8, floor=0.2: N floor = 0.8, every component mastered at the "
+              "end", 4, 5, 0.8, 0.2, 40),
+             ("N=1, E=2, tau=0, floor=0.5", 1, 2, 0.0, 0.5, 15)]
+    for k, (label, n, E, tau, floor, n_episodes) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases)} ({label})"
+        r_min = rng.uniform(-5, 0, n)
+        r_max = r_min + rng.uniform(1, 10, n)
+        args = {"r_min": r_min, "r_max": r_max, "queue_len": E, "tau": tau, "eps": 1e-4,
+                "floor": floor}
+        ref = REFERENCES[check](*copy.deepcopy(list(args.values())))
+        obj = call_checked(where, cls, args)
+        add, update = method_of(where, obj, "add_episode"), method_of(where, obj, "update")
+        start, speed = rng.uniform(-0.3, 0.5, n), rng.uniform(0.5, 2.0, n)
+        updates = 0
+        for episode in range(n_episodes + 1):
+            if episode:  # each component drifts from near R_min to well past R_max, noisily
+                level = start + (1.6 - start) * (episode / n_episodes) ** speed
+                returns = r_min + (r_max - r_min) * (level + 0.2 * rng.standard_normal(n))
+                ref.add_episode(returns.copy())
+                call_checked(where + f", episode {episode}", add, {"returns": returns})
+            for _ in range(1 if episode == 0 else rng.choice(3, p=[0.3, 0.55, 0.15])):
+                updates += 1
+                step = f"{where}, update {updates} after {episode} episode" + "s" * (episode != 1)
+                compare_outputs(step, ("weights",), ref.update(), call_checked(step, update, {}))
+    return f"{check}: passed on {len(cases)} random cases"
+
+
 CHECKS = {name: globals()[name] for name in REFERENCES}
 
 

@@ -921,3 +921,127 @@ def test_solution_source_names_a_solution_after_its_stub():
     assert "else my_smooth_returns(self.r_bar, r_t, self.tau)" in text
     assert "zeta = my_inverse_score(" in text and "my_dynamic_weights(zeta, self.eps)" in text
     assert "class MyDyLam" in text and " smooth_returns(" not in text
+
+
+# ---- ch4 exercises (round 2) ---------------------------------------------------------------
+# Eq. 4.12 as the lunar preset trains on it (check_component_advantage) and DyLam with a floor
+# under its weights (check_dylam_floor): planted bugs, each named by its message. BUGS is
+# rebound again, so the coverage test sees these two checkers.
+
+def component_rows_not_columns(advantages, lam):
+    z = advantages - advantages.mean(axis=1, keepdims=True)  # each transition, not each component
+    return sol.weighted_advantage(z / (advantages.std(axis=1, keepdims=True) + 1e-8), lam)
+
+
+def component_without_the_final_normalisation(advantages, lam):
+    return (advantages - advantages.mean(axis=0)) / (advantages.std(axis=0) + 1e-8) @ lam
+
+
+def component_without_1e8(advantages, lam):
+    z = (advantages - advantages.mean(axis=0)) / advantages.std(axis=0)  # 0 / 0 where std is 0
+    return sol.weighted_advantage(z, lam)
+
+
+def component_normalises_the_sum_only(advantages, lam):
+    return sol.weighted_advantage(advantages, lam)  # adv_norm="weighted": the thesis's Rhat
+
+
+def component_centres_in_place(advantages, lam):
+    advantages -= advantages.mean(axis=0)  # the right values, in the caller's array
+    return sol.component_advantage(advantages, lam)
+
+
+class FloorAddedWithoutRescaling(sol.MyFlooredDyLam):
+    def update(self):
+        lam = sol.MyDyLam.update(self)
+        return lam if len(self.queue) < self.queue_len else lam + self.floor
+
+
+class FloorAsAMinimum(sol.MyFlooredDyLam):
+    def update(self):
+        lam = sol.MyDyLam.update(self)
+        return lam if len(self.queue) < self.queue_len else np.maximum(lam, self.floor)
+
+
+class FloorRescaledByOneMinusFloor(sol.MyFlooredDyLam):
+    def update(self):
+        lam = sol.MyDyLam.update(self)
+        return lam if len(self.queue) < self.queue_len else (1.0 - self.floor) * lam + self.floor
+
+
+class FloorThenRenormalised(sol.MyFlooredDyLam):
+    def update(self):
+        w = super().update()
+        return w / w.sum()
+
+
+class FloorOnlyWhileSomethingIsLeft(sol.MyFlooredDyLam):
+    def update(self):
+        w = super().update()
+        return w if np.any(w > self.floor + 1e-12) else np.zeros_like(w)  # all mastered: nothing
+
+
+class FloorIgnored(sol.MyDyLam):
+    def __init__(self, r_min, r_max, queue_len, tau, eps, floor):
+        super().__init__(r_min, r_max, queue_len, tau, eps)
+
+
+CH4_ROUND2_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_component_advantage", component_rows_not_columns,
+     ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong", "8 of 8 entries differ"]),
+    ("check_component_advantage", component_without_the_final_normalisation,
+     ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong"]),
+    ("check_component_advantage", component_without_1e8,
+     ["case 2 of 6 (B=1, N=1: one row)", "rhat[0] is nan, expected 0"]),
+    ("check_component_advantage", component_normalises_the_sum_only,
+     ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong: expected 0.4387706406, got 0.3341531596"]),
+    ("check_component_advantage", component_centres_in_place,
+     ["case 1 of 6", "changed its input advantages (advantages[0, 0] was ", "work on a copy"]),
+    ("check_dylam_floor", FloorAddedWithoutRescaling,
+     ["case 1 of 5 (N=10, E=10, tau=0, floor=0.02: the lunar preset), update 10 after 11 "
+      "episodes", "weights[0] is wrong: expected 0.1535649418, got 0.1869561772"]),
+    ("check_dylam_floor", FloorAsAMinimum, ["case 1 of 5", "update 10 after 11 episodes",
+                                            "weights[0] is wrong"]),
+    ("check_dylam_floor", FloorRescaledByOneMinusFloor, ["case 1 of 5", "weights[0] is wrong",
+                                                         "rel error 0.196"]),
+    ("check_dylam_floor", FloorThenRenormalised, ["case 1 of 5", "weights[0] is wrong",
+                                                  "abs error 1.19e-06"]),
+    ("check_dylam_floor", FloorOnlyWhileSomethingIsLeft,
+     ["case 1 of 5", "weights[0] is wrong: expected 0.02, got 0"]),
+    ("check_dylam_floor", FloorIgnored, ["case 1 of 5", "weights[0] is wrong: expected "
+                                         "0.1535649418, got 0.1669561772"]),
+    ("check_dylam_floor", sol.MyDyLam,  # exercise 5's class, without the floor argument
+     ["case 1 of 5", "your code raised TypeError", "takes 6 positional arguments but 7 were given"]),
+]
+BUGS = BUGS + CH4_ROUND2_BUGS  # a new list: the parametrised tests above keep the ones they were given
+
+
+@pytest.mark.parametrize("check, bug, parts", CH4_ROUND2_BUGS,
+                         ids=[b.__name__ for _, b, _ in CH4_ROUND2_BUGS])
+def test_a_ch4_round2_planted_bug_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_component_normalisation_makes_each_weight_its_components_share():
+    """What the exercise is for: with each A_i standardised first, scaling one component's
+    advantages changes nothing, where the thesis's Rhat follows the widest component."""
+    rng = np.random.default_rng(5)
+    adv, lam = rng.standard_normal((64, 3)), np.array([0.2, 0.3, 0.5])
+    wide = adv * np.array([1.0, 1.0, 50.0])
+    np.testing.assert_allclose(sol.component_advantage(wide, lam), sol.component_advantage(adv, lam),
+                               atol=1e-9)
+    assert not np.allclose(sol.weighted_advantage(wide, lam), sol.weighted_advantage(adv, lam))
+
+
+def test_a_floored_dylam_keeps_every_weight_at_least_the_floor_and_at_floor_when_all_mastered():
+    d = sol.MyFlooredDyLam([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 2, 0.0, 1e-4, 0.1)
+    assert np.allclose(d.update(), 1 / 3)                  # uniform until the queue is full
+    for returns in ([0.0, 0.5, 1.2], [0.0, 0.5, 1.2]):
+        d.add_episode(returns)
+    w = d.update()
+    assert w.min() >= 0.1 and np.isclose(w[2], 0.1) and w[0] > w[1]   # the order is kept
+    for _ in range(2):
+        d.add_episode([2.0, 2.0, 2.0])
+    np.testing.assert_allclose(d.update(), 0.1)            # every component mastered
