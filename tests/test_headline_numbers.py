@@ -73,7 +73,8 @@ def test_the_readme_bullets_are_what_the_shipped_facts_print():
     for line in headline_numbers.readme_bullets() + [headline_numbers.soccer_tau_line(),
                                                      headline_numbers.standing_line(),
                                                      headline_numbers.compare_reach_line(),
-                                                     headline_numbers.vss_standing_line()]:
+                                                     headline_numbers.vss_standing_line(),
+                                                     headline_numbers.mo_lunar_standing_line()]:
         assert _flat(line) in readme, line
 
 
