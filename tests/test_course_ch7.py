@@ -120,3 +120,20 @@ def test_dylam_drops_a_mastered_component_at_once():
         dylam.add_episode(r)
         w = dylam.update()
     assert w[0] < 1e-3 and w[2] == w.max()
+
+
+def test_last_rows_are_the_iqm_of_each_runs_final_components(capsys):
+    """Section 12's table: each cell is the IQM over seeds of a run's last 100-episode mean,
+    which the summary's facts.json also holds (computed from the run's every episode)."""
+    import json
+    import os
+    from dylam_np import stats
+    top = "docs/data/mo_lunar_compare"
+    seeds = SWEEPS["mo-lunar-compare"].seeds
+    last = ch7.last_rows(["uniform_thesis"], lambda arm: ch7.run_dirs(top, arm, seeds))
+    facts = [json.load(open(os.path.join(d, "facts.json")))
+             for d in ch7.run_dirs(top, "uniform_thesis", seeds)]
+    for k in range(4):
+        expected = stats.iqm([f["final_components"][f"r{k}"] for f in facts])
+        assert last["uniform_thesis"][f"return_r{k}"] == pytest.approx(expected, abs=1e-3)
+    assert "main fuel" in capsys.readouterr().out

@@ -122,6 +122,25 @@ def last_episodes(arms, dirs_of, columns=LAST_COLUMNS):
     return last
 
 
+#: MO-Gymnasium's Lunar Lander components, as its runs' metrics.csv names them.
+MO_COLUMNS = (("length", "length"), ("return_r0", "landing"), ("return_r1", "shaping"),
+              ("return_r2", "main fuel"), ("return_r3", "side fuel"))
+
+
+def last_rows(arms, dirs_of, columns=MO_COLUMNS):
+    """Like ``last_episodes`` for any columns, ``((column, header), ...)``: per arm, the IQM
+    over its runs of each column's last 100-episode mean; prints the table, returns
+    ``{arm: {column: value}}``."""
+    print(f"{'arm':<16}" + "".join(f"{h:>11}" for _, h in columns)
+          + "   (IQM over the seeds of each run's last 100 episodes)")
+    last = {}
+    for arm in arms:
+        rows = [load_csv(os.path.join(d, "metrics.csv")) for d in dirs_of(arm)]
+        last[arm] = v = {k: stats.iqm([r[k][-1] for r in rows]) for k, _ in columns}
+        print(f"{arm:<16}" + "".join(f"{v[k]:11.1f}" for k, _ in columns))
+    return last
+
+
 # ------------------------------------------------------------------ section 7: the weights
 
 def weights_of(dirs):
