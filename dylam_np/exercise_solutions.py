@@ -270,3 +270,36 @@ SOLUTIONS.update({
     "check_critic_loss_and_grad": ddpg_critic_loss_and_grad,
     "check_actor_loss_and_grad": ddpg_actor_loss_and_grad,
 })
+
+
+# ---- ch1 exercises (round 2)
+# Chapter 1's exercises 3 and 4: the chapter's score, and the inverse scores behind DyLam's
+# weights rebuilt from the episodes it was fed (Eqs. 4.5 and 4.6, in a loop).
+
+def first_both_mastered(successes, level=0.9):
+    """The first row in which every skill's success is at ``level`` or above; None if none."""
+    for k, row in enumerate(successes):
+        if np.all(row >= level):
+            return k
+    return None
+
+
+def zeta_history(sampled_returns, r_min, r_max, tau):
+    """Per iteration: the queue's mean, Eq. 4.5's smoothing (from the first mean on), Eq.
+    4.6's inverse score clipped to [0, 1]."""
+    zeta = []
+    r_bar = None
+    for episodes in sampled_returns:  # [E, N]: the queue holds this iteration's episodes
+        r_t = episodes.mean(axis=0)
+        if r_bar is None:
+            r_bar = r_t  # the first smoothed return is the first mean
+        else:
+            r_bar = r_t + tau * (r_bar - r_t)  # Eq. 4.5
+        zeta.append(np.clip((r_max - r_bar) / (r_max - r_min), 0.0, 1.0))  # Eq. 4.6
+    return np.array(zeta)
+
+
+SOLUTIONS.update({
+    "check_first_both_mastered": first_both_mastered,
+    "check_zeta_history": zeta_history,
+})

@@ -921,3 +921,120 @@ def test_solution_source_names_a_solution_after_its_stub():
     assert "else my_smooth_returns(self.r_bar, r_t, self.tau)" in text
     assert "zeta = my_inverse_score(" in text and "my_dynamic_weights(zeta, self.eps)" in text
     assert "class MyDyLam" in text and " smooth_returns(" not in text
+
+
+# ---- ch1 exercises (round 2)
+# Chapter 1's exercises 3 and 4: the first iteration at which every skill is mastered, and the
+# inverse scores zeta behind DyLam's weights. BUGS is rebound, as above.
+
+def mastered_strictly_above(successes, level=0.9):
+    ok = np.all(np.asarray(successes) > level, axis=1)
+    return int(ok.argmax()) if ok.any() else None
+
+def mastered_zero_when_never(successes, level=0.9):
+    return int(np.all(np.asarray(successes) >= level, axis=1).argmax())
+
+def mastered_any_skill(successes, level=0.9):
+    ok = np.any(np.asarray(successes) >= level, axis=1)
+    return int(ok.argmax()) if ok.any() else None
+
+def mastered_last_skill_first_reached(successes, level=0.9):
+    hit = np.asarray(successes) >= level
+    if not hit.any(axis=0).all():
+        return None
+    return int(hit.argmax(axis=0).max())
+
+def mastered_as_a_flag_array(successes, level=0.9):
+    return np.all(np.asarray(successes) >= level, axis=1)
+
+def mastered_counting_from_one(successes, level=0.9):
+    k = sol.first_both_mastered(successes, level)
+    return None if k is None else k + 1
+
+def zeta_unclipped(sampled_returns, r_min, r_max, tau):
+    means, r_bar, out = sampled_returns.mean(axis=1), None, []
+    for r_t in means:
+        r_bar = r_t if r_bar is None else r_t + tau * (r_bar - r_t)
+        out.append((r_max - r_bar) / (r_max - r_min))
+    return np.array(out)
+
+def zeta_tau_on_the_new_mean(sampled_returns, r_min, r_max, tau):
+    means, r_bar, out = sampled_returns.mean(axis=1), None, []
+    for r_t in means:
+        r_bar = r_t if r_bar is None else tau * r_t + (1 - tau) * r_bar
+        out.append(np.clip((r_max - r_bar) / (r_max - r_min), 0, 1))
+    return np.array(out)
+
+def zeta_smoothed_from_zero(sampled_returns, r_min, r_max, tau):
+    r_bar, out = np.zeros(sampled_returns.shape[2]), []
+    for r_t in sampled_returns.mean(axis=1):
+        r_bar = r_t + tau * (r_bar - r_t)
+        out.append(np.clip((r_max - r_bar) / (r_max - r_min), 0, 1))
+    return np.array(out)
+
+def zeta_is_the_score(sampled_returns, r_min, r_max, tau):
+    return 1.0 - sol.zeta_history(sampled_returns, r_min, r_max, tau)
+
+def zeta_of_every_episode_so_far(sampled_returns, r_min, r_max, tau):
+    K = len(sampled_returns)
+    means = np.array([sampled_returns[: k + 1].mean(axis=(0, 1)) for k in range(K)])
+    return sol.zeta_history(means[:, None, :], r_min, r_max, tau)
+
+def zeta_one_row_per_episode(sampled_returns, r_min, r_max, tau):
+    K, E, N = sampled_returns.shape
+    return sol.zeta_history(sampled_returns.reshape(K * E, 1, N), r_min, r_max, tau)
+
+
+CH1_ROUND2_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_first_both_mastered", mastered_strictly_above,
+     ["case 4 of 9 (a success of exactly 0.9 counts)", "k is wrong: expected"]),
+    ("check_first_both_mastered", mastered_zero_when_never,
+     ["case 2 of 9 (the hard skill never reaches 0.9)",
+      "expected None (no iteration has every skill at the level), got 0"]),
+    ("check_first_both_mastered", mastered_any_skill,
+     ["case 1 of 9 (two skills, both mastered: the hard one decides)", "k is wrong"]),
+    ("check_first_both_mastered", mastered_last_skill_first_reached,
+     ["case 3 of 9 (the easy skill slips back below 0.9 while the hard one is learned)",
+      "that is when the last skill first reached the level"]),
+    ("check_first_both_mastered", mastered_as_a_flag_array,
+     ["case 1 of 9", "k is a ndarray, expected an int (or None)"]),
+    ("check_first_both_mastered", mastered_counting_from_one,
+     ["case 1 of 9", "abs error 1"]),
+    ("check_zeta_history", zeta_unclipped,
+     ["case 2 of 7 (the easy skill's range cut to [0, 0.5]: exercise 4)",
+      "zeta must stay in [0, 1]"]),
+    ("check_zeta_history", zeta_tau_on_the_new_mean,
+     ["case 1 of 7 (two skills, ranges [0, 1], tau=0.9: the chapter's setting)",
+      "zeta[1, 0] is wrong", "Eq. 4.5 puts tau on the old value"]),
+    ("check_zeta_history", zeta_smoothed_from_zero,
+     ["case 1 of 7", "zeta[0, 0] is wrong", "the first smoothed return is the first "
+      "iteration's mean itself"]),
+    ("check_zeta_history", zeta_is_the_score,
+     ["case 1 of 7", "zeta[0, 0] is wrong", "that is the score"]),
+    ("check_zeta_history", zeta_of_every_episode_so_far,
+     ["case 1 of 7", "every episode so far"]),
+    ("check_zeta_history", zeta_one_row_per_episode,
+     ["case 1 of 7", "zeta has shape (600, 2), expected (60, 2)"]),
+]
+BUGS = BUGS + CH1_ROUND2_BUGS  # a new list: the parametrised tests above keep the ones they were given
+
+
+@pytest.mark.parametrize("check, bug, parts", CH1_ROUND2_BUGS,
+                         ids=[b.__name__ for _, b, _ in CH1_ROUND2_BUGS])
+def test_a_planted_bug_of_ch1_round_2_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_the_zeta_checker_compares_with_the_weights_dylam_used():
+    """The reference's zeta, through Eq. 4.7, is the weights a DyLam run used: checked on
+    the chapter's run (seed 0), whose queue holds one iteration's 10 episodes."""
+    from dylam_np.course import ch1
+    from dylam_np.weighting import dynamic_weights
+    run = ch1.dylam_seeds()[0]
+    zeta = ex.REFERENCES["check_zeta_history"](run.sampled_returns, np.zeros(2), np.ones(2),
+                                               ch1.TAU)
+    assert np.allclose([dynamic_weights(z) for z in zeta], run.lam, rtol=0, atol=1e-15)
+    assert np.allclose(zeta, sol.zeta_history(run.sampled_returns, np.zeros(2), np.ones(2),
+                                              ch1.TAU))
