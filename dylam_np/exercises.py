@@ -964,7 +964,8 @@ def check_first_both_mastered(fn, seed=0):
     exact = np.column_stack([easy, hard])
     k_exact = int(np.argmax(hard >= 0.9))
     exact[k_exact - 1, 1] = 0.9  # one iteration earlier, exactly at the level
-    cases = [("two skills, both mastered: the hard one decides", np.column_stack([easy, hard]), 0.9),
+    cases = [("two skills, both mastered: the hard one decides", np.column_stack([easy, hard]),
+              0.9),
              ("the hard skill never reaches 0.9", np.column_stack([easy, 0.5 * hard]), 0.9),
              ("the easy skill slips back below 0.9 while the hard one is learned",
               np.column_stack([slips, _success_curve(301, 45, 0.3)]), 0.9),

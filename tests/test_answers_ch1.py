@@ -17,7 +17,8 @@ def test_exercise_3_dylam_s_own_settings(capsys):
     out = ch1.exercise_3(figure=False)
     assert out == {"E=10, tau=0.9 (the chapter's)": [58, 58, 59], "E=1, tau=0": [100, 130, 136],
                    "E=50, tau=0.99": [67, 64, 65]}
-    assert "share of those iterations with lambda_hard < 0.5: 54%, 65%, 65%" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "share of those iterations with lambda_hard < 0.5: 54%, 65%, 65%" in printed
 
 
 def test_exercise_4_a_range_set_too_low():

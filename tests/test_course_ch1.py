@@ -86,7 +86,8 @@ def test_fig_1_draws_each_skill_s_success(hand, dylam_runs):
     fig = check_drawn(ch1.plot_skills_learned(hand, dylam_runs[0]))
     for k in (0, 1):
         curves = drawn(fig, k)
-        assert np.array_equal(curves["DyLam (ranges only)"][1], dylam_runs[0].expected_returns[:, k])
+        assert np.array_equal(curves["DyLam (ranges only)"][1],
+                              dylam_runs[0].expected_returns[:, k])
         assert np.array_equal(curves["by hand (0.5, 0.5)"][1], hand[0.5].expected_returns[:, k])
         assert len(curves) == 5  # four runs and the 0.9 line
 
@@ -117,8 +118,9 @@ def test_fig_4_marks_every_iteration_in_which_a_skill_failed(dylam_runs):
     fig = check_drawn(ch1.plot_weight_flips(run, zeta, start=58))
     top, bottom = drawn(fig, 0), drawn(fig, 1)
     failed = (run.sampled_returns < 1).any(axis=1)
-    assert np.array_equal(top["easy skill failed in an episode"][0], 58 + np.flatnonzero(failed[58:, 0]))
-    assert np.array_equal(top["hard skill failed in an episode"][0], 58 + np.flatnonzero(failed[58:, 1]))
+    for k, skill in enumerate(("easy", "hard")):
+        ticks = top[f"{skill} skill failed in an episode"][0]
+        assert np.array_equal(ticks, 58 + np.flatnonzero(failed[58:, k]))
     assert np.array_equal(top[r"$\lambda_{easy}$"][1], run.lam[58:, 0])
     assert np.array_equal(bottom[r"$\zeta_{hard}$"][1], zeta[58:, 1])
     assert fig.axes[1].get_yscale() == "log"
@@ -127,6 +129,8 @@ def test_fig_4_marks_every_iteration_in_which_a_skill_failed(dylam_runs):
 def test_the_soccer_grid_scores_are_the_summaries_last_rows():
     goal, n_runs, steps = ch1.soccer_grid_goal_scores()
     assert n_runs == 28 and len(goal) == 14 and steps == 300157
-    with open(GRID / "DyLam__1" / "metrics.csv") as f1, open(GRID / "DyLam__2" / "metrics.csv") as f2:
-        last = [list(csv.DictReader(f))[-1] for f in (f1, f2)]
+    last = []
+    for seed in (1, 2):
+        with open(GRID / f"DyLam__{seed}" / "metrics.csv") as f:
+            last.append(list(csv.DictReader(f))[-1])
     assert goal["DyLam"] == pytest.approx(np.mean([float(row["goal"]) for row in last]))

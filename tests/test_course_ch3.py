@@ -15,7 +15,8 @@ def test_the_goal_reward_pays_only_on_entering_the_goal():
     R = ch3.goal_reward(MDP)
     assert R.shape == (21, 4, 21) and R.sum() == 1.0 * (R[:, :, GOAL] == 1).sum()
     assert np.all(R[GOAL] == 0)
-    assert R[CELLS.index((4, 3)), 0, GOAL] == 1.0 and R[CELLS.index((4, 3)), 0, CELLS.index((4, 2))] == 0
+    below = CELLS.index((4, 3))
+    assert R[below, 0, GOAL] == 1.0 and R[below, 2, CELLS.index((4, 2))] == 0
     sparse = ch3.sparse_task(MDP)            # a valid MDP: the goal stays absorbing and unpaid
     assert np.array_equal(sparse.P, MDP.P) and sparse.gamma == MDP.gamma
 
@@ -24,7 +25,8 @@ def test_the_door_bonus_pays_each_entry_and_not_a_bump():
     H = ch3.door_bonus(MDP, DOOR)
     next_to_door = CELLS.index((1, 0))
     assert H[next_to_door, 1, DOOR] == 0.5 and H[DOOR, 0, DOOR] == 0.0 and np.all(H[GOAL] == 0)
-    assert H[:, :, DOOR].sum() == 0.5 * (MDP.n_states - 2) * MDP.n_actions  # all but from D, the goal
+    # paid into D from every state but D itself and the (absorbing) goal
+    assert H[:, :, DOOR].sum() == 0.5 * (MDP.n_states - 2) * MDP.n_actions
     # walking out and back in pays again: not a potential difference (which would pay 0 round trips)
     up = CELLS.index((2, 1))
     assert H[DOOR, 0, up] + H[up, 2, DOOR] == 0.5

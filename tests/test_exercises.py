@@ -1016,7 +1016,7 @@ CH1_ROUND2_BUGS = [  # (checker, bug, substrings its message must hold)
     ("check_zeta_history", zeta_one_row_per_episode,
      ["case 1 of 7", "zeta has shape (600, 2), expected (60, 2)"]),
 ]
-BUGS = BUGS + CH1_ROUND2_BUGS  # a new list: the parametrised tests above keep the ones they were given
+BUGS = BUGS + CH1_ROUND2_BUGS  # a new list: the parametrised tests above keep their own
 
 
 @pytest.mark.parametrize("check, bug, parts", CH1_ROUND2_BUGS,

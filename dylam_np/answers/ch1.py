@@ -29,12 +29,13 @@ def exercise_1():
     best = min(on_grid, key=on_grid.get)
     never = max(lam for lam, s in steps.items() if s is None)
     dylam = [ch1.first_both_mastered(run.expected_returns) for run in ch1.dylam_seeds((1, 7), 600)]
-    print(f"best of the grid: lambda_hard = {best} ({on_grid[best]} iterations); 0.9: {steps[0.9]}; "
-          f"past the grid, 0.98: {steps[0.98]}, 0.99: {steps[0.99]}")
+    print(f"best of the grid: lambda_hard = {best} ({on_grid[best]} iterations); "
+          f"0.9: {steps[0.9]}; past the grid, 0.98: {steps[0.98]}, 0.99: {steps[0.99]}")
     print(f"not within 600 iterations: lambda_hard <= {never}")
     print(f"DyLam, unchanged, seeds 0-2: {dylam} iterations")
 
-    five = {lam: ch1.first_both_mastered(run.expected_returns) for lam, run in ch1.hand_sweep().items()}
+    five = {lam: ch1.first_both_mastered(run.expected_returns)
+            for lam, run in ch1.hand_sweep().items()}
     best_five = min((lam for lam, s in five.items() if s is not None), key=five.get)
     assert best == 0.95 and best > best_five == 0.9
     assert steps[0.98] < on_grid[best] < steps[0.9] and steps[0.9] - on_grid[best] == 13
@@ -69,9 +70,11 @@ def exercise_3(figure=True):
         runs = ch1.dylam_seeds(queue_len=E, tau=tau)
         done = [ch1.first_both_mastered(r.expected_returns) for r in runs]
         before = [r.lam[: ch1.first_mastered(r.expected_returns)[1], 1] for r in runs]
+        means = ", ".join(f"{b.mean():.2f}" for b in before)
+        shares = ", ".join(f"{(b < 0.5).mean():.0%}" for b in before)
         print(f"{label}: both >= 0.9 after {done} iterations; mean lambda_hard before the hard "
-              f"skill is mastered {', '.join(f'{b.mean():.2f}' for b in before)}; share of those "
-              f"iterations with lambda_hard < 0.5: {', '.join(f'{(b < 0.5).mean():.0%}' for b in before)}")
+              f"skill is mastered {means}; share of those iterations with lambda_hard < 0.5: "
+              f"{shares}")
         out[label], shown[label] = done, (runs[0], colour)
     chapter = [ch1.first_both_mastered(r.expected_returns) for r in ch1.dylam_seeds()]
     assert out["E=10, tau=0.9 (the chapter's)"] == chapter
@@ -106,11 +109,14 @@ def exercise_4():
     run, zeta = out[0]["run"], out[0]["zeta"]
     first_zero = int(np.argmax(run.lam[:, 0] == 0))
     late = np.flatnonzero(run.lam[first_zero:, 0] > 0) + first_zero
+    def listed(values, digits):
+        return ", ".join(f"{x:.{digits}f}" for x in values)
+
     print(f"seed 0: lambda_easy first 0 at iteration {first_zero}, easy success "
           f"{run.expected_returns[first_zero, 0]:.2f}; moved again only at iterations "
-          f"{', '.join(map(str, late))} (lambda_easy {', '.join(f'{x:.2f}' for x in run.lam[late, 0])}"
-          f", zeta_easy {', '.join(f'{x:.4f}' for x in zeta[late, 0])}, zeta_hard "
-          f"{', '.join(f'{x:.4f}' for x in zeta[late, 1])}), to {run.expected_returns[late[-1] + 1, 0]:.2f}")
+          f"{', '.join(map(str, late))} (lambda_easy {listed(run.lam[late, 0], 2)}, zeta_easy "
+          f"{listed(zeta[late, 0], 4)}, zeta_hard {listed(zeta[late, 1], 4)}), to "
+          f"{run.expected_returns[late[-1] + 1, 0]:.2f}")
     batch = run.sampled_returns[late[0] - 4: late[0] + 1, :, 0].sum(axis=1).astype(int)
     print(f"successes of the easy skill in the ten episodes of iterations {late[0] - 4}-{late[0]}: "
           f"{', '.join(map(str, batch))}")

@@ -51,7 +51,8 @@ def exercise_1(figure=True):
     print("greedy path of the repaired task:", [cells[s] for s in path])
     assert loop == 0.0
     assert np.allclose(Q_repaired, g.Q_base - door_potential[:, None], atol=1e-9)
-    assert np.array_equal(T.optimal_actions(Q_repaired)[g.live], T.optimal_actions(g.Q_base)[g.live])
+    same = T.optimal_actions(Q_repaired) == T.optimal_actions(g.Q_base)
+    assert np.all(same[g.live])
     assert path[-1] == g.goal and len(path) - 1 == 8 and path.count(door) == 1
     if figure:
         _show(ch3.plot_paths, paths=[("goal + potential-based door bonus", path)],
@@ -86,15 +87,16 @@ def exercise_2(figure=True):
         plain_path = T.greedy_path(m, Q_plain, max_len=20)
         ok_sparse, ok_plain = T.optimal_actions(Q_sparse), T.optimal_actions(Q_plain)
         broken = [s for s in np.flatnonzero(~m.terminal) if np.any(ok_plain[s] & ~ok_sparse[s])]
-        print(f"gamma={gamma}: sparse path {len(sparse_path) - 1} moves to {cells[sparse_path[-1]]}; "
-              f"plain-shaped path ends at {cells[plain_path[-1]]} after {len(plain_path) - 1} moves; "
-              f"optimal at S: sparse {[NAMES[a] for a in np.flatnonzero(ok_sparse[start])]}, shaped "
-              f"{[NAMES[a] for a in np.flatnonzero(ok_plain[start])]}; {len(broken)} states with a "
-              "shaped-optimal action the sparse task rejects")
+        at_s = [[NAMES[a] for a in np.flatnonzero(ok[start])] for ok in (ok_sparse, ok_plain)]
+        print(f"gamma={gamma}: sparse path {len(sparse_path) - 1} moves to "
+              f"{cells[sparse_path[-1]]}; plain-shaped path ends at {cells[plain_path[-1]]} after "
+              f"{len(plain_path) - 1} moves; optimal at S: sparse {at_s[0]}, shaped {at_s[1]}; "
+              f"{len(broken)} states with a shaped-optimal action the sparse task rejects")
         out[gamma] = dict(sparse_path=sparse_path, plain_path=plain_path, broken=broken)
         if gamma == 0.5:
-            assert sparse_path[-1] == goal and len(sparse_path) - 1 == 10 and set(plain_path) == {start}
-            assert not ok_plain[start, 1] and ok_sparse[start].tolist() == [False, True, False, False]
+            assert sparse_path[-1] == goal and len(sparse_path) - 1 == 10
+            assert set(plain_path) == {start} and not ok_plain[start, 1]
+            assert ok_sparse[start].tolist() == [False, True, False, False]
             first = m.R[0, start, 1, cells.index((1, 0))]
             print(f"first move right: r_X = {first:.2f}; the goal 9 moves later is worth "
                   f"gamma^9 = {gamma ** 9:.3f}")
@@ -121,17 +123,19 @@ def exercise_3():
     apart = V_X[g.start] + V_Y[g.start] - V_sum[g.start]
     print(f"at S: V*_X + V*_Y = {V_X[g.start] + V_Y[g.start]:.3f}, V*_X+Y = {V_sum[g.start]:.3f}, "
           f"difference {apart:.3f}; times gamma: {g.mdp.gamma * apart:.3f}")
-    assert (g.cells[s], NAMES[a]) == ((0, 1), "down") and np.isclose(g.gap[s, a], g.mdp.gamma * apart)
+    assert (g.cells[s], NAMES[a]) == ((0, 1), "down")
+    assert np.isclose(g.gap[s, a], g.mdp.gamma * apart)
 
     open_layout = ("....G",) + (".....",) * 3 + ("S....",)   # the same 5 x 5 grid, without walls
     open_grid = T.grid_world_fig5(gamma=0.95, layout=open_layout)
     open_sum = T.value_iteration(open_grid, lam=[1.0, 1.0])[1]
-    open_gap = sum(T.value_iteration(open_grid, lam=lam)[1] for lam in ([1.0, 0.0], [0.0, 1.0])) - open_sum
+    open_X, open_Y = (T.value_iteration(open_grid, lam=lam)[1] for lam in ([1.0, 0.0], [0.0, 1.0]))
+    open_gap = open_X + open_Y - open_sum
     s_open, a_open = np.unravel_index(open_gap.argmax(), open_gap.shape)
     strict, strict_open = int((g.gap > 1e-9).sum()), int((open_gap > 1e-9).sum())
-    print(f"without walls: largest gap {open_gap.max():.3f} at {T.grid_cells(open_layout)[0][s_open]}, "
-          f"action {NAMES[a_open]}; strict in {strict_open} of {open_gap.size} pairs "
-          f"(with the walls: {strict} of {g.gap.size})")
+    print(f"without walls: largest gap {open_gap.max():.3f} at "
+          f"{T.grid_cells(open_layout)[0][s_open]}, action {NAMES[a_open]}; strict in "
+          f"{strict_open} of {open_gap.size} pairs (with the walls: {strict} of {g.gap.size})")
     assert NAMES[a_open] == "down" and np.isclose(open_gap.max(), g.gap.max())
     return dict(gap=float(g.gap.max()), apart=float(apart), strict=strict, strict_open=strict_open)
 
@@ -157,7 +161,8 @@ def exercise_4(figure=True):
         print(f"weights {lam}: {len(path) - 1} moves, return (X, Y) = {ret}, first move to "
               f"{cells[path[1]]}")
         assert path[-1] == g.goal and len(path) - 1 == 8 and np.allclose(ret, [1, 1])
-    assert len(differ) == 5 and all(ok_sum[s].tolist() == [True, True, False, False] for s in differ)
+    assert len(differ) == 5
+    assert all(ok_sum[s].tolist() == [True, True, False, False] for s in differ)
     assert all(ok_13[s].tolist() == [True, False, False, False] for s in differ)
     assert paths["(1, 1)"] == paths["(1, 3)"] != paths["(3, 1)"]
     if figure:

@@ -250,7 +250,8 @@ def plot_settings(runs, out_path=None, last=150):
     ax = axes[0, 0]
     for label, (run, colour) in runs.items():
         ax.plot(run.lam[: last + 1, 1], color=colour, lw=1.2, label=label)
-    ax.set(xlabel="iteration", ylabel=r"$\lambda_{hard}$ (seed 0)", xlim=(0, last), ylim=(-0.02, 1.02))
+    ax.set(xlabel="iteration", ylabel=r"$\lambda_{hard}$ (seed 0)", xlim=(0, last),
+           ylim=(-0.02, 1.02))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, loc="lower right")
     return finish(fig, out_path)
