@@ -244,6 +244,7 @@ SWEEPS = {
     # DyLam against its rivals on Lunar Lander, on the report seeds (docs/experiments.md)
     "lunar-compare": Sweep((Experiment("scalar", "scalar"),
                             Experiment("uniform", "uniform"),
+                            Experiment("uniform_thesis", "uniform", preset="lunar-thesis"),
                             Experiment("static_tuned", "static", TUNED_STATIC),
                             Experiment("dylam_thesis", "dylam", preset="lunar-thesis"),
                             Experiment("dylam", "dylam"),
