@@ -340,7 +340,7 @@ def soccer_tau_line():
 
 
 COMPARE = os.path.join(DATA, "lunar_compare")
-RIVALS = ("scalar", "uniform", "static_tuned", "dylam_thesis", "dylam_auto", "dwa", "lagrangian")
+RIVALS = ("scalar", "uniform", "uniform_thesis", "static_tuned", "dylam_thesis", "dylam_auto", "dwa", "lagrangian")
 
 
 def compare_block(group=COMPARE):
