@@ -914,6 +914,378 @@ def solution_source(check, renames=()):
     return text
 
 
+# ---- ch5 exercises (round 2)
+# Chapter 5's checkable pieces, each against its home in the library: Lunar Lander's ten
+# reward components of an episode (envs.lunar_lander_strat.LunarLanderStrat.potential and
+# reward_vector, whose nine potential differences telescope), the first step at which a
+# run's 100-episode mean return reaches 200 (run_summary.episode_facts, what facts.json
+# records), and Fig. 18's rescaled tau (experiments.gradient_steps and tau_for_run).
+
+from . import experiments as _experiments  # noqa: E402
+from . import run_summary as _run_summary  # noqa: E402
+
+#: Gymnasium's Lunar Lander actions that fire an engine: 1 and 3 the side engines, 2 the main.
+_SIDE, _MAIN = (1, 3), 2
+
+
+def _ref_lunar_rewards(obs, actions, terminated, landed):
+    import warnings
+    with warnings.catch_warnings():  # Box2D's SWIG types warn on import; imported when needed
+        warnings.simplefilter("ignore", DeprecationWarning)
+        from envs.lunar_lander_strat import LunarLanderStrat
+    phi_prev = LunarLanderStrat.potential(obs[0], side_on=0.0, main_on=0.0)  # as reset() does
+    rows = []
+    for t, action in enumerate(actions):
+        phi = LunarLanderStrat.potential(obs[t + 1], side_on=float(action in _SIDE),
+                                         main_on=float(action == _MAIN))
+        last = t == len(actions) - 1
+        rows.append(LunarLanderStrat.reward_vector(None, phi, phi_prev, terminated and last,
+                                                   landed and last))
+        phi_prev = phi
+    return np.array(rows)
+
+
+def _ref_first_reach(steps, returns, target, window):
+    metrics = {"step": np.asarray(steps), "original_return": np.asarray(returns, dtype=float)}
+    facts = _run_summary.episode_facts(metrics, window=window, targets=(target,))
+    return facts["first_reach"][f"{target:g}"]
+
+
+def _ref_rescaled_tau(tau, thesis_run, run):
+    updates = _experiments.gradient_steps(**thesis_run)
+    run_updates = _experiments.gradient_steps(**run)
+    return updates, run_updates, _experiments.tau_for_run(tau, updates, run_updates)
+
+
+REFERENCES.update({
+    "check_lunar_rewards": _ref_lunar_rewards,
+    "check_first_reach": _ref_first_reach,
+    "check_rescaled_tau": _ref_rescaled_tau,
+})
+
+
+def _lunar_episode(rng, T, actions=None):
+    """Observations o_0..o_T of a made-up episode (x, y, vx, vy, angle, omega, two legs 0/1)
+    and its T actions: not physics, but every entry the ten components read."""
+    obs = rng.normal(0.0, 0.6, (T + 1, 8))
+    obs[:, 1] = np.abs(obs[:, 1]) + np.linspace(1.4, 0.0, T + 1)  # starts high, comes down
+    obs[:, 6:] = (rng.uniform(size=(T + 1, 2)) < np.linspace(0, 0.8, T + 1)[:, None]) * 1.0
+    return obs, (rng.integers(0, 4, T) if actions is None else np.asarray(actions))
+
+
+def check_lunar_rewards(fn, seed=0):
+    """``fn(obs, actions, terminated, landed) -> rewards``: the ten components of Section 5.1.2,
+    step by step, for one episode of LunarLanderStrat.
+
+    ``obs[T + 1, 8]`` holds Gymnasium's observations ``o_0`` (after ``reset``) to ``o_T``,
+    each ``(x, y, vx, vy, angle, omega, leg_left, leg_right)``; ``actions[T]`` the actions
+    (0 none, 1 left engine, 2 main engine, 3 right engine; ``actions[t]`` led from ``o_t`` to
+    ``o_{t+1}``); ``terminated`` whether the episode ended by termination (a crash, leaving
+    the screen or coming to rest) rather than by the time limit; ``landed`` whether it came to
+    rest. Returns ``rewards[T, 10]``: per step ``phi(s_t) - phi(s_{t-1})`` of the nine
+    potentials ``-|x|, -|y|, -|vx|, -|vy|, -|angle|, -(side engine fired), -(main engine
+    fired), leg_left, leg_right`` (the engines count as off at ``o_0``), then Land: +1 on the
+    last step of a landing, -1 on the last step of any other termination, 0 otherwise.
+    Compared with ``LunarLanderStrat.potential`` and ``reward_vector``, entry by entry.
+    """
+    rng = np.random.default_rng(seed)
+    cases = []
+    for label, T, actions, terminated, landed in [
+            ("T=30, a crash", 30, None, True, False),
+            ("T=25, a landing", 25, None, True, True),
+            ("T=40, cut by the time limit: Land stays 0", 40, None, False, False),
+            ("T=1, the main engine on the first step (off at reset)", 1, [2], True, False),
+            ("T=6, only the side engines", 6, [1, 3, 3, 1, 0, 3], True, False),
+            ("T=5, no engine", 5, [0, 0, 0, 0, 0], True, True)]:
+        obs, acts = _lunar_episode(rng, T, actions)
+        cases.append((label, {"obs": obs, "actions": acts, "terminated": terminated,
+                              "landed": landed}))
+    return run_cases("check_lunar_rewards", fn, cases, REFERENCES["check_lunar_rewards"],
+                     ("rewards",), atol=1e-12)
+
+
+def _learning_curve(rng, n, start, end, noise, spread=1.0):
+    """``n`` episodes whose return rises from ``start`` to ``end``, and the (increasing,
+    unevenly spaced) steps at which they end, as four environments' episodes do."""
+    returns = np.linspace(start, end, n) + noise * rng.standard_normal(n)
+    steps = np.cumsum(rng.integers(int(60 * spread), int(1000 * spread), n)) // 4
+    return steps, returns
+
+
+def check_first_reach(fn, seed=0):
+    """``fn(steps, returns, target, window) -> step or None``: the step at which the mean
+    return of the last ``window`` episodes first reaches ``target`` (``>=``).
+
+    ``steps[n]`` are the steps at which the run's ``n`` episodes ended, in order, and
+    ``returns[n]`` their returns. Only full windows count: the mean at episode ``k`` (counting
+    from 0) is that of episodes ``k - window + 1`` to ``k``, defined from ``k = window - 1`` on.
+    Returns ``steps[k]`` at the first such ``k`` whose mean is ``>= target``, or None if none
+    is (also when the run has fewer than ``window`` episodes). Compared with
+    ``run_summary.episode_facts``, the ``first_reach`` that ``facts.json`` records.
+    """
+    check = "check_first_reach"
+    if not callable(fn):
+        raise ExerciseError(f"{check} needs your function, got a {type(fn).__name__}")
+    rng = np.random.default_rng(seed)
+    lucky = _learning_curve(rng, 600, -150.0, 280.0, 30.0)
+    lucky[1][:3] = 260.0  # a lucky start: partial windows must not count
+    exact = np.concatenate([np.full(150, 100.0), np.full(300, 200.0)])  # integers: exact means
+    cases = [("1,000 episodes rising to about 240, window 100",
+              *_learning_curve(rng, 1000, -200.0, 240.0, 40.0), 200.0, 100),
+             ("never reaches the target", *_learning_curve(rng, 500, -200.0, 150.0, 20.0),
+              200.0, 100),
+             ("three lucky first episodes above 200: partial windows do not count", *lucky,
+              200.0, 100),
+             ("the mean reaches exactly 200: >= counts", np.arange(1, 451) * 400, exact,
+              200.0, 100),
+             ("50 episodes, fewer than the window", *_learning_curve(rng, 50, 250.0, 300.0, 5.0),
+              200.0, 100),
+             ("window 1: the first episode at the target",
+              *_learning_curve(rng, 80, -50.0, 120.0, 30.0), 100.0, 1),
+             ("a landing rate: 0/1 flags, target 0.9, window 20",
+              np.arange(1, 301) * 250, (rng.uniform(size=300) < np.linspace(0.2, 1.0, 300)) * 1.0,
+              0.9, 20)]
+    for k, (label, steps, returns, target, window) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases)} ({label})"
+        args = {"steps": steps, "returns": returns, "target": target, "window": window}
+        expected = REFERENCES[check](*copy.deepcopy(list(args.values())))
+        got = call_checked(where, fn, args)
+        if got is None or expected is None:
+            if got is None and expected is None:
+                continue
+            if expected is None:
+                hint = (" (return None when the mean never reaches it)"
+                        if isinstance(got, (int, float, np.number)) and got < 0 else "")
+                raise ExerciseError(f"{where}: first is {got!r}, expected None: no mean of "
+                                    f"{window} episodes reaches {target:g}{hint}")
+            raise ExerciseError(f"{where}: first is None, expected step {expected:,}")
+        hint = ""
+        index = int(np.searchsorted(steps, expected))
+        if isinstance(got, (int, np.integer)) and got == index:
+            hint = f" (that is the episode's index, {index}; return its step, steps[{index}])"
+        try:
+            compare_outputs(where, ("first",), expected, got, rtol=0.0, atol=0.0)
+        except ExerciseError as err:
+            raise ExerciseError(str(err) + hint) from None
+    return f"{check}: passed on {len(cases)} random cases"
+
+
+def check_rescaled_tau(fn, seed=0):
+    """``fn(tau, thesis_run, run) -> (updates, run_updates, tau_run)``: Eq. 4.5's smoothing
+    factor ``tau`` carried from the thesis's runs to a run of another length.
+
+    ``thesis_run`` and ``run`` are dicts of ``total_steps``, ``learning_starts`` (the warm-up,
+    without gradient steps) and ``env_steps_per_update``. DDPG updates DyLam's weights once
+    per gradient step, so ``updates`` and ``run_updates`` are each run's gradient steps:
+    ``(total_steps - learning_starts) // env_steps_per_update``, whole steps. ``tau_run`` gives
+    the time constant ``1 / (1 - tau)`` the same share of ``run_updates`` as ``tau``'s has of
+    ``updates``. Compared with ``experiments.gradient_steps`` and ``experiments.tau_for_run``
+    (the updates exactly, ``tau_run`` to 1e-13).
+    """
+    check = "check_rescaled_tau"
+    if not callable(fn):
+        raise ExerciseError(f"{check} needs your function, got a {type(fn).__name__}")
+    rng = np.random.default_rng(seed)
+
+    def run(total, warm_up, every):
+        return {"total_steps": total, "learning_starts": warm_up, "env_steps_per_update": every}
+
+    thesis = dict(_experiments.THESIS_SOCCER_RUN)
+    ablation = run(_experiments.ABLATION_STEPS, 10_000, 4)
+    cases = [("Table 2's tau, the thesis's ~8M-step runs to the ablation's 300k", 0.99999,
+              thesis, ablation),
+             ("the same run: tau unchanged", 0.99999, thesis, dict(thesis)),
+             ("a run half the thesis's length: 1 - tau doubles", 0.99999, thesis,
+              run(4_050_000, 100_000, 20)),
+             ("a run longer than the thesis's: tau closer to 1", 0.9999, thesis,
+              run(16_000_000, 100_000, 20)),
+             ("300,001 steps: whole gradient steps only", 0.99999, thesis,
+              run(300_001, 10_000, 4)),
+             ("no warm-up, one environment step per update", 0.999, run(1_000_000, 0, 1),
+              run(250_000, 0, 1))]
+    total = int(rng.integers(200_000, 2_000_000))
+    cases.append((f"{total:,} steps, a random warm-up and update rate",
+                  round(float(rng.uniform(0.99, 0.9999)), 5), thesis,
+                  run(total, int(rng.integers(0, 50_000)), int(rng.integers(1, 9)))))
+    for k, (label, tau, thesis_run, this_run) in enumerate(cases, 1):
+        where = f"{check} failed on case {k} of {len(cases)} ({label})"
+        args = {"tau": tau, "thesis_run": thesis_run, "run": this_run}
+        expected = REFERENCES[check](*copy.deepcopy(list(args.values())))
+        got = call_checked(where, fn, args)
+        compare_outputs(where, ("updates", "run_updates", "tau_run"), expected, got,
+                        rtol=0.0, atol=1e-13)
+    return f"{check}: passed on {len(cases)} random cases"
+
+
+# ---- ch6 exercises (round 2)
+# Chapter 6's exercise 1, Section 6.3's limitation: DyLam with ranges that widen to take in
+# the queue means it sees. The checker runs the student's class in Chapter 4's loop and on
+# streams of made-up returns, and checks what the exercise asks of it: with the designer's
+# range [0, 1] on returns of 0 and 1 it is DyLam (weighting.DyLam), update by update; a
+# component that has not succeeded once has zeta = 1; the range holds every queue mean seen
+# and is at least min_width wide; the weights are Eqs. 4.6-4.7 (weighting.inverse_score and
+# dynamic_weights) of that range. Then every update against RangesFromData, the reference.
+
+
+class RangesFromData(DyLam):
+    """DyLam whose range ``[R_min, R_max]`` for each component widens to the smallest and the
+    largest queue mean seen so far, and is never narrower than ``min_width``: the reference
+    of ``check_ranges_from_data`` (Chapter 6, exercise 1). With ``r_min`` and ``r_max`` it
+    starts from the designer's range; without, from the first full queue's mean."""
+
+    def __init__(self, n, r_min=None, r_max=None, min_width=1e-3, queue_len=10, tau=0.9,
+                 eps=1e-4):
+        from_data = r_min is None
+        super().__init__(np.zeros(n) if from_data else r_min, np.ones(n) if from_data else r_max,
+                         queue_len, tau, eps, keep_history=False)
+        if from_data:  # nothing seen yet: the first full queue sets the range
+            self.r_min, self.r_max = np.full(self.n, np.inf), np.full(self.n, -np.inf)
+        self.min_width = float(min_width)
+
+    def update(self):
+        if len(self.queue) == self.queue_len:  # the queue mean R_t that DyLam.update uses
+            r_t = np.mean(self.queue, axis=0)
+            self.r_min = np.minimum(self.r_min, r_t)
+            self.r_max = np.maximum(np.maximum(self.r_max, r_t), self.r_min + self.min_width)
+        return super().update()
+
+
+REFERENCES.update({"check_ranges_from_data": RangesFromData})
+
+
+def _attribute(where, obj, name, n):
+    value = getattr(obj, name, None)
+    if value is None:
+        raise ExerciseError(f"{where}: your object has no {name} after a full queue's update "
+                            "(keep DyLam's r_bar and your range in r_min and r_max)")
+    value = np.asarray(value, dtype=np.float64)
+    if value.shape != (n,):
+        raise ExerciseError(f"{where}: your {name} has shape {value.shape}, expected ({n},)")
+    return value
+
+
+class _RangesWatch:
+    """The student's class as the loop (or a stream of returns) sees it: each call checked,
+    and after each update the exercise's properties, then the reference's weights and range."""
+
+    def __init__(self, where, obj, ref, args, dylam=None, successes=False):
+        self.where, self.ref, self.dylam, self.successes = where, ref, dylam, successes
+        self.n, self.E = args["n"], args["queue_len"]
+        self.min_width, self.eps = args["min_width"], args["eps"]
+        self._add = method_of(where, obj, "add_episode")
+        self._update = method_of(where, obj, "update")
+        self.obj, self.returns, self.means, self.updates = obj, [], [], 0
+
+    def add_episode(self, returns):
+        self.ref.add_episode(returns.copy())
+        if self.dylam is not None:
+            self.dylam.add_episode(returns.copy())
+        self.returns.append(np.array(returns, dtype=np.float64))
+        call_checked(f"{self.where}, update {self.updates + 1}", self._add, {"returns": returns})
+
+    def update(self):
+        self.updates += 1
+        step = f"{self.where}, update {self.updates}"
+        got = call_checked(step, self._update, {})
+        expected = self.ref.update()
+        if self.dylam is not None:
+            compare_outputs(step + " (the designer's range [0, 1] never widens on returns of 0 "
+                            "and 1, so your weights must be DyLam's)", ("weights",),
+                            self.dylam.update(), got)
+        if len(self.returns) >= self.E:  # a full queue: the range is the data's from now on
+            self.means.append(np.mean(self.returns[-self.E:], axis=0))
+            self._properties(step, got)
+        compare_outputs(step, ("weights",), expected, got)
+        if len(self.returns) >= self.E:
+            for name in ("r_min", "r_max"):
+                compare_outputs(step, (name,), getattr(self.ref, name),
+                                _attribute(step, self.obj, name, self.n))
+        return got
+
+    def _properties(self, step, weights):
+        r_min, r_max, r_bar = (_attribute(step, self.obj, name, self.n)
+                               for name in ("r_min", "r_max", "r_bar"))
+        seen = np.array(self.means)
+        low, high = seen.min(axis=0), seen.max(axis=0)
+        for i in range(self.n):
+            if r_min[i] > low[i] + 1e-12 or r_max[i] < high[i] - 1e-12:
+                raise ExerciseError(
+                    f"{step}: component {i}'s range [{r_min[i]:.6g}, {r_max[i]:.6g}] does not "
+                    f"hold every queue mean seen so far ({low[i]:.6g} to {high[i]:.6g}): "
+                    "widen it with each full queue's mean before DyLam's update uses it")
+            if r_max[i] - r_min[i] < self.min_width * (1 - 1e-9):
+                raise ExerciseError(
+                    f"{step}: component {i}'s range [{r_min[i]:.6g}, {r_max[i]:.6g}] is "
+                    f"narrower than min_width = {self.min_width:g}, and Eq. 4.6 divides by "
+                    "its width: keep R_max >= R_min + min_width")
+        zeta = inverse_score(r_bar, r_min, r_max)
+        never = [i for i in range(self.n)
+                 if self.successes and not np.any(np.array(self.returns)[:, i] > 0)]
+        for i in never:
+            if abs(zeta[i] - 1.0) > 1e-12:
+                raise ExerciseError(
+                    f"{step}: component {i} has not succeeded once, so its zeta must be 1; "
+                    f"your r_bar, r_min and r_max give {zeta[i]:.6g}")
+        compare_outputs(step + " (your weights must be Eqs. 4.6-4.7 of your range: "
+                        "dynamic_weights(inverse_score(r_bar, r_min, r_max), eps))",
+                        ("weights",), dynamic_weights(zeta, self.eps), weights)
+
+
+def check_ranges_from_data(cls, seed=0):
+    """``cls(n, r_min, r_max, min_width, queue_len, tau, eps)``: DyLam with ranges from the
+    data (Chapter 6, exercise 1).
+
+    ``r_min``, ``r_max`` are the designer's ranges ``(n,)``, or both None: then each range
+    starts at the first full queue's mean. ``add_episode(returns)`` and ``update()`` are
+    DyLam's; before each update with a full queue, the range widens to take in that queue's
+    mean ``R_t`` (``R_min = min(R_min, R_t)``, ``R_max = max(R_max, R_t, R_min + min_width)``),
+    and DyLam's Eqs. 4.5-4.7 then use it. After each ``update()`` the checker reads the
+    weights it returns and the attributes ``r_min``, ``r_max`` (the range) and ``r_bar``
+    (Eq. 4.5's smoothed return, as ``weighting.DyLam`` keeps it). Cases: Chapter 4's loop
+    (``theory.weighted_policy_ascent`` on ``theory.skills_mdp((1, 3, 6))``) with the designer's
+    range [0, 1], which must be DyLam's run, and from the data, where a skill that has not
+    succeeded once must have ``zeta = 1``; then streams of returns outside any range.
+    """
+    check = "check_ranges_from_data"
+    if not callable(cls):
+        raise ExerciseError(f"{check} needs your class, got a {type(cls).__name__}")
+    rng = np.random.default_rng(seed)
+    skills = theory.skills_mdp((1, 3, 6), n_actions=3, gamma=0.99)
+    ones = np.ones(3)
+    loops = [("Chapter 4's loop with the designer's range [0, 1]: DyLam's run", 0 * ones, ones,
+              150),
+             ("Chapter 4's loop, the ranges from the data", None, None, 150)]
+    streams = [("the designer's range [0, 1], returns that leave it", 2, [0.0, 0.0], [1.0, 1.0],
+                1e-3, 5, 0.5, 40),
+               ("from the data: one component, E = 1, tau = 0", 1, None, None, 1e-3, 1, 0.0, 20),
+               ("from the data: Lunar Lander's scale, min_width 0.05", 4, None, None, 0.05, 10,
+                0.995, 60)]
+    total = len(loops) + len(streams)
+    for k, (label, r_min, r_max, n_iterations) in enumerate(loops, 1):
+        where = f"{check} failed on case {k} of {total} ({label})"
+        args = {"n": 3, "r_min": r_min, "r_max": r_max, "min_width": 1e-3, "queue_len": 10,
+                "tau": 0.9, "eps": 1e-4}
+        ref = REFERENCES[check](*copy.deepcopy(list(args.values())))
+        dylam = DyLam(r_min, r_max, 10, 0.9, 1e-4, keep_history=False) if r_min is not None else None
+        watch = _RangesWatch(where, call_checked(where, cls, args), ref, args, dylam,
+                             successes=True)
+        theory.weighted_policy_ascent(skills, watch, n_iterations=n_iterations, step_size=3.0,
+                                      n_episodes=10, seed=seed)
+    for k, (label, n, r_min, r_max, width, E, tau, n_episodes) in enumerate(streams,
+                                                                             len(loops) + 1):
+        where = f"{check} failed on case {k} of {total} ({label})"
+        args = {"n": n, "r_min": r_min, "r_max": r_max, "min_width": width, "queue_len": E,
+                "tau": tau, "eps": 1e-4}
+        ref = REFERENCES[check](*copy.deepcopy(list(args.values())))
+        watch = _RangesWatch(where, call_checked(where, cls, args), ref, args)
+        drift = rng.normal(0.0, 0.3, n)
+        for episode in range(n_episodes):
+            watch.add_episode(rng.normal(drift * episode, 1.0 + np.arange(n)))
+            for _ in range(rng.choice(3, p=[0.2, 0.6, 0.2])):
+                watch.update()
+    return f"{check}: passed on {total} random cases"
+
+
 CHECKS = {name: globals()[name] for name in REFERENCES}
 
 

@@ -921,3 +921,323 @@ def test_solution_source_names_a_solution_after_its_stub():
     assert "else my_smooth_returns(self.r_bar, r_t, self.tau)" in text
     assert "zeta = my_inverse_score(" in text and "my_dynamic_weights(zeta, self.eps)" in text
     assert "class MyDyLam" in text and " smooth_returns(" not in text
+
+
+# ---- ch5 exercises (round 2)
+# Lunar Lander's ten components per step (their potential differences telescope), the first
+# step at which the 100-episode mean reaches 200, and Fig. 18's rescaled tau; each with the
+# bugs a student plausibly writes, named by the checker's message.
+
+def lunar_engines_on_at_reset(obs, actions, terminated, landed):
+    """The thesis-era off-by-one: phi(s_0) counts the first action's engines as fired, so
+    the first step's Power components are 0 whatever it fires."""
+    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards[0, 5:7] = 0.0
+    return rewards
+
+
+def lunar_potential_sign(obs, actions, terminated, landed):
+    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards[:, :5] *= -1.0  # +|x| for -|x|: a potential that rewards going away
+    return rewards
+
+
+def lunar_crash_on_timeout(obs, actions, terminated, landed):
+    rewards = sol.lunar_rewards(obs, actions, True, landed)  # the time limit as a crash
+    return rewards
+
+
+def lunar_land_every_step(obs, actions, terminated, landed):
+    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards[:, 9] = rewards[-1, 9]
+    return rewards
+
+
+def lunar_left_engine_only(obs, actions, terminated, landed):
+    """Power_X counting the left engine (action 1) and not the right one (3)."""
+    return sol.lunar_rewards(obs, [0 if a == 3 else a for a in actions], terminated, landed)
+
+
+def lunar_potentials_not_differences(obs, actions, terminated, landed):
+    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards[:, :9] = np.cumsum(rewards[:, :9], axis=0)  # phi(s_t) - phi(s_0), not a step's
+    return rewards
+
+
+def lunar_episode_return_only(obs, actions, terminated, landed):
+    return sol.lunar_rewards(obs, actions, terminated, landed).sum(axis=0)
+
+
+def reach_partial_windows(steps, returns, target, window):
+    for k in range(len(returns)):  # the first episodes' means hold fewer than `window`
+        if np.mean(returns[max(0, k - window + 1):k + 1]) >= target:
+            return steps[k]
+    return None
+
+
+def reach_strictly_above(steps, returns, target, window):
+    for k in range(window - 1, len(returns)):
+        if np.mean(returns[k - window + 1:k + 1]) > target:
+            return steps[k]
+    return None
+
+
+def reach_returns_the_index(steps, returns, target, window):
+    for k in range(window - 1, len(returns)):
+        if np.mean(returns[k - window + 1:k + 1]) >= target:
+            return k
+    return None
+
+
+def reach_window_one_too_long(steps, returns, target, window):
+    for k in range(window, len(returns)):
+        if np.mean(returns[k - window:k + 1]) >= target:
+            return steps[k]
+    return None
+
+
+def reach_minus_one_for_never(steps, returns, target, window):
+    found = sol.first_reach(steps, returns, target, window)
+    return -1 if found is None else found
+
+
+def reach_mean_of_all_so_far(steps, returns, target, window):
+    for k in range(window - 1, len(returns)):
+        if np.mean(returns[:k + 1]) >= target:
+            return steps[k]
+    return None
+
+
+def _run_gradient_steps(r):
+    return (r["total_steps"] - r["learning_starts"]) // r["env_steps_per_update"]
+
+
+def tau_without_warm_up(tau, thesis_run, run):
+    a = thesis_run["total_steps"] // thesis_run["env_steps_per_update"]
+    b = run["total_steps"] // run["env_steps_per_update"]
+    return a, b, 1.0 - (1.0 - tau) * a / b
+
+
+def tau_true_division(tau, thesis_run, run):
+    a, b = ((r["total_steps"] - r["learning_starts"]) / r["env_steps_per_update"]
+            for r in (thesis_run, run))
+    return a, b, 1.0 - (1.0 - tau) * a / b
+
+
+def tau_ratio_inverted(tau, thesis_run, run):
+    a, b = _run_gradient_steps(thesis_run), _run_gradient_steps(run)
+    return a, b, 1.0 - (1.0 - tau) * b / a
+
+
+def tau_scaled_not_one_minus_tau(tau, thesis_run, run):
+    a, b = _run_gradient_steps(thesis_run), _run_gradient_steps(run)
+    return a, b, tau * b / a  # scales tau itself
+
+
+def tau_left_as_printed(tau, thesis_run, run):
+    return _run_gradient_steps(thesis_run), _run_gradient_steps(run), tau
+
+
+def tau_counts_environment_steps(tau, thesis_run, run):
+    a, b = (r["total_steps"] - r["learning_starts"] for r in (thesis_run, run))
+    return a, b, 1.0 - (1.0 - tau) * a / b
+
+
+CH5_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_lunar_rewards", lunar_engines_on_at_reset,
+     ["case 1 of 6 (T=30, a crash)", "rewards[0, 5] is wrong: expected -1, got 0",
+      "1 of 300 entries differ"]),
+    ("check_lunar_rewards", lunar_potential_sign, ["case 1 of 6", "rewards[0, 0] is wrong"]),
+    ("check_lunar_rewards", lunar_crash_on_timeout,
+     ["case 3 of 6 (T=40, cut by the time limit: Land stays 0)", "rewards[39, 9] is wrong",
+      "expected 0, got -1"]),
+    ("check_lunar_rewards", lunar_land_every_step, ["case 1 of 6", "rewards[0, 9] is wrong"]),
+    ("check_lunar_rewards", lunar_left_engine_only,
+     ["case 1 of 6", "rewards[0, 5] is wrong: expected -1, got 0", "10 of 300 entries differ"]),
+    ("check_lunar_rewards", lunar_potentials_not_differences, ["case 1 of 6", "rewards[1, "]),
+    ("check_lunar_rewards", lunar_episode_return_only,
+     ["case 1 of 6", "rewards has shape (10,), expected (30, 10)"]),
+    ("check_first_reach", reach_partial_windows,
+     ["case 3 of 7 (three lucky first episodes above 200: partial windows do not count)",
+      "first is wrong"]),
+    ("check_first_reach", reach_strictly_above,
+     ["case 4 of 7 (the mean reaches exactly 200: >= counts)",
+      "first is None, expected step 100,000"]),
+    ("check_first_reach", reach_returns_the_index,
+     ["case 1 of 7", "first is wrong", "that is the episode's index"]),
+    ("check_first_reach", reach_window_one_too_long, ["case 1 of 7", "first is wrong"]),
+    ("check_first_reach", reach_minus_one_for_never,
+     ["case 2 of 7 (never reaches the target)", "first is -1, expected None",
+      "return None when the mean never reaches it"]),
+    ("check_first_reach", reach_mean_of_all_so_far,
+     ["case 1 of 7", "first is None, expected step 123,066"]),
+    ("check_rescaled_tau", tau_without_warm_up,
+     ["case 1 of 7 (Table 2's tau, the thesis's ~8M-step runs to the ablation's 300k)",
+      "updates is wrong: expected 395000, got 400000"]),
+    ("check_rescaled_tau", tau_true_division,
+     ["case 5 of 7 (300,001 steps: whole gradient steps only)",
+      "run_updates is wrong: expected 72500, got 72500.25"]),
+    ("check_rescaled_tau", tau_ratio_inverted, ["case 1 of 7", "tau_run is wrong"]),
+    ("check_rescaled_tau", tau_scaled_not_one_minus_tau, ["case 1 of 7", "tau_run is wrong"]),
+    ("check_rescaled_tau", tau_left_as_printed,
+     ["case 1 of 7", "tau_run is wrong: expected 0.9999455172, got 0.99999"]),
+    ("check_rescaled_tau", tau_counts_environment_steps,
+     ["case 1 of 7", "updates is wrong: expected 395000, got 7900000"]),
+]
+BUGS = BUGS + CH5_BUGS  # a new list: the parametrised tests above keep the ones they were given
+
+
+@pytest.mark.parametrize("check, bug, parts", CH5_BUGS, ids=[b.__name__ for _, b, _ in CH5_BUGS])
+def test_a_ch5_planted_bug_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_the_ch5_checkers_compare_with_the_library():
+    """Each reference is the library's home of the computation, and the chapter's numbers come
+    out: Fig. 18's rescaled tau is experiments.SMOOTH_TAU_SCALED (rounded to 7 digits)."""
+    from dylam_np import experiments, run_summary
+    source = inspect.getsource(ex._ref_lunar_rewards)
+    assert "LunarLanderStrat.potential" in source and "LunarLanderStrat.reward_vector" in source
+    assert ex._run_summary is run_summary and ex._experiments is experiments
+    thesis = experiments.THESIS_SOCCER_RUN
+    ablation = {"total_steps": experiments.ABLATION_STEPS, "learning_starts": 10_000,
+                "env_steps_per_update": 4}
+    updates, run_updates, tau = sol.rescaled_tau(experiments.SMOOTH_TAU, thesis, ablation)
+    assert (updates, run_updates) == (395_000, 72_500)
+    assert round(tau, 7) == experiments.SMOOTH_TAU_SCALED == 0.9999455
+
+
+def test_the_lunar_rewards_solution_is_the_environment_on_a_real_episode():
+    """On an episode the environment plays, the solution's rewards are the ones ``step``
+    returned, and the nine potential differences sum to phi(s_T) - phi(s_0)."""
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        import gymnasium as gym
+        import envs  # noqa: F401
+        from envs.lunar_lander_strat import LunarLanderStrat
+        env = gym.make("dylam/LunarLanderStrat-v0")
+    obs, _ = env.reset(seed=3)
+    env.action_space.seed(3)
+    observations, actions, rewards, done = [obs], [], [], False
+    while not done:
+        actions.append(int(env.action_space.sample()))
+        obs, r, terminated, truncated, info = env.step(actions[-1])
+        observations.append(obs)
+        rewards.append(r)
+        done = terminated or truncated
+    env.close()
+    mine = sol.lunar_rewards(np.array(observations, dtype=np.float64), actions, terminated,
+                             info["landed"])
+    assert np.allclose(mine, np.array(rewards), atol=1e-12)
+    phi = [LunarLanderStrat.potential(o, float(a in (1, 3)), float(a == 2))
+           for o, a in zip(observations[1:], actions)]
+    phi_0 = LunarLanderStrat.potential(observations[0], 0.0, 0.0)
+    assert np.allclose(mine[:, :9].sum(axis=0), np.subtract(phi[-1], phi_0), atol=1e-9)
+
+
+# ---- ch6 exercises (round 2)
+# DyLam with ranges from the data (Chapter 6, exercise 1): the bugs a student plausibly
+# writes, each named by the property the checker finds broken.
+
+class RangesWithoutMinWidth(sol.MyRangesFromData):
+    def update(self):
+        if len(self.queue) == self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_min, self.r_max = np.minimum(self.r_min, r_t), np.maximum(self.r_max, r_t)
+        return sol.MyDyLam.update(self)
+
+
+class RangesWidenedAfterTheUpdate(sol.MyRangesFromData):
+    def update(self):
+        weights = sol.MyDyLam.update(self)  # the weights come from last update's range
+        if len(self.queue) == self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_min = np.minimum(self.r_min, r_t)
+            self.r_max = np.maximum(np.maximum(self.r_max, r_t), self.r_min + self.min_width)
+        return weights
+
+
+class RangesFromEpisodes(sol.MyRangesFromData):
+    """Widens with every episode's own return, not with the queue's mean."""
+
+    def add_episode(self, returns):
+        super().add_episode(returns)
+        r = np.array(returns, dtype=float)
+        self.r_min = np.minimum(self.r_min, r)
+        self.r_max = np.maximum(np.maximum(self.r_max, r), self.r_min + self.min_width)
+
+
+class RangesMinFixedAtTheFirstQueue(sol.MyRangesFromData):
+    def update(self):
+        if len(self.queue) == self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            if np.all(np.isinf(self.r_min)):
+                self.r_min = r_t  # set once, never widened
+            self.r_max = np.maximum(np.maximum(self.r_max, r_t), self.r_min + self.min_width)
+        return sol.MyDyLam.update(self)
+
+
+class RangesIgnoreTheDesigner(sol.MyRangesFromData):
+    def __init__(self, n, r_min, r_max, min_width, queue_len, tau, eps):
+        super().__init__(n, None, None, min_width, queue_len, tau, eps)
+
+
+class RangesNeverWiden(sol.MyDyLam):
+    """Plain DyLam on [0, 1] when no range is given: the data never enter."""
+
+    def __init__(self, n, r_min, r_max, min_width, queue_len, tau, eps):
+        super().__init__(np.zeros(n) if r_min is None else r_min,
+                         np.ones(n) if r_max is None else r_max, queue_len, tau, eps)
+
+
+CH6_BUGS = [  # (checker, bug, substrings its message must hold)
+    ("check_ranges_from_data", RangesWithoutMinWidth,
+     ["case 2 of 5 (Chapter 4's loop, the ranges from the data)", "update 1",
+      "narrower than min_width = 0.001", "keep R_max >= R_min + min_width"]),
+    ("check_ranges_from_data", RangesWidenedAfterTheUpdate,
+     ["case 2 of 5", "update 1", "your weights must be Eqs. 4.6-4.7 of your range"]),
+    ("check_ranges_from_data", RangesFromEpisodes, ["case 2 of 5", "weights[0] is wrong"]),
+    ("check_ranges_from_data", RangesMinFixedAtTheFirstQueue,
+     ["does not hold every queue mean seen so far",
+      "widen it with each full queue's mean before DyLam's update uses it"]),
+    ("check_ranges_from_data", RangesIgnoreTheDesigner,
+     ["case 1 of 5 (Chapter 4's loop with the designer's range [0, 1]: DyLam's run)",
+      "update 1 (the designer's range [0, 1] never widens on returns of 0 and 1, so your "
+      "weights must be DyLam's)"]),
+    ("check_ranges_from_data", RangesNeverWiden, ["case 2 of 5", "is wrong"]),
+]
+BUGS = BUGS + CH6_BUGS  # a new list: the parametrised tests above keep the ones they were given
+
+
+@pytest.mark.parametrize("check, bug, parts", CH6_BUGS, ids=[b.__name__ for _, b, _ in CH6_BUGS])
+def test_a_ch6_planted_bug_fails_with_a_message_that_names_it(check, bug, parts):
+    message = failure(check, bug)
+    for part in parts:
+        assert part in message, message
+
+
+def test_ranges_from_data_is_dylam_on_the_designers_range_and_zeta_1_before_a_success():
+    """The reference's two properties on Chapter 6's loop: with [0, 1] it is weighting.DyLam's
+    run bit for bit; from the data, the hard skill's zeta is 1 until its first success."""
+    from dylam_np.theory import skills_mdp, weighted_policy_ascent
+    from dylam_np.weighting import DyLam, inverse_score
+    skills, ones = skills_mdp((1, 3, 6), n_actions=3, gamma=0.99), np.ones(3)
+    loop = dict(n_iterations=60, step_size=3.0, n_episodes=10, seed=0)
+    designed = weighted_policy_ascent(skills, ex.RangesFromData(3, 0 * ones, ones), **loop)
+    plain = weighted_policy_ascent(skills, DyLam(0 * ones, ones, queue_len=10, tau=0.9), **loop)
+    assert np.array_equal(designed.lam, plain.lam)
+
+    class Watched(ex.RangesFromData):
+        def update(self):
+            weights = super().update()
+            self.zetas = getattr(self, "zetas", []) + [inverse_score(self.r_bar, self.r_min,
+                                                                     self.r_max)]
+            return weights
+
+    watched = Watched(3)
+    run = weighted_policy_ascent(skills, watched, **loop)
+    first = int(np.flatnonzero(run.sampled_returns[:, :, 2].max(axis=1) > 0)[0])
+    assert first > 0 and np.all(np.array(watched.zetas)[:first, 2] == 1.0)
