@@ -1241,3 +1241,14 @@ def test_ranges_from_data_is_dylam_on_the_designers_range_and_zeta_1_before_a_su
     run = weighted_policy_ascent(skills, watched, **loop)
     first = int(np.flatnonzero(run.sampled_returns[:, :, 2].max(axis=1) > 0)[0])
     assert first > 0 and np.all(np.array(watched.zetas)[:first, 2] == 1.0)
+
+
+def test_the_printed_ranges_solution_runs_on_the_librarys_dylam():
+    """ch6 prints the solution with MyDyLam renamed DyLam, the class its stub subclasses: so
+    printed, on weighting.DyLam, it passes the checker too."""
+    from dylam_np.weighting import DyLam
+    text = ex.solution_source("check_ranges_from_data", {"MyDyLam": "DyLam"})
+    assert text.startswith("class MyRangesFromData(DyLam):")
+    namespace = {"np": np, "DyLam": DyLam}
+    exec(text, namespace)
+    assert ex.check_ranges_from_data(namespace["MyRangesFromData"]).endswith("passed on 5 random cases")
