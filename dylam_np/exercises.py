@@ -1266,7 +1266,8 @@ def check_ranges_from_data(cls, seed=0):
         args = {"n": 3, "r_min": r_min, "r_max": r_max, "min_width": 1e-3, "queue_len": 10,
                 "tau": 0.9, "eps": 1e-4}
         ref = REFERENCES[check](*copy.deepcopy(list(args.values())))
-        dylam = DyLam(r_min, r_max, 10, 0.9, 1e-4, keep_history=False) if r_min is not None else None
+        dylam = (None if r_min is None else
+                 DyLam(r_min, r_max, 10, 0.9, 1e-4, keep_history=False))
         watch = _RangesWatch(where, call_checked(where, cls, args), ref, args, dylam,
                              successes=True)
         theory.weighted_policy_ascent(skills, watch, n_iterations=n_iterations, step_size=3.0,

@@ -1251,4 +1251,5 @@ def test_the_printed_ranges_solution_runs_on_the_librarys_dylam():
     assert text.startswith("class MyRangesFromData(DyLam):")
     namespace = {"np": np, "DyLam": DyLam}
     exec(text, namespace)
-    assert ex.check_ranges_from_data(namespace["MyRangesFromData"]).endswith("passed on 5 random cases")
+    verdict = ex.check_ranges_from_data(namespace["MyRangesFromData"])
+    assert verdict.endswith("passed on 5 random cases")

@@ -48,14 +48,16 @@ def exercise_1(seed=0):
     estimated = Watched(3)
     estimated.zetas = []
     from_data = weighted_policy_ascent(skills, estimated, seed=seed, **LOOP)
-    m_dyn, m_data = first_reaching(dyn.expected_returns), first_reaching(from_data.expected_returns)
+    m_dyn = first_reaching(dyn.expected_returns)
+    m_data = first_reaching(from_data.expected_returns)
     first_hard = int(np.flatnonzero(from_data.sampled_returns[:, :, 2].max(axis=1) > 0)[0])
     before = np.unique(np.array(estimated.zetas)[:first_hard, 2])
     print("with the designer's range [0, 1]: the same weights as DyLam at every one of "
           f"{len(dyn.lam)} iterations")
     print("iteration at which each skill (easy, medium, hard) reaches success 0.9:")
     print("  DyLam, the designer's range", m_dyn, "  ranges from the data", m_data)
-    print(f"the hard skill first succeeds at iteration {first_hard}; its zeta before that: {before}")
+    print(f"the hard skill first succeeds at iteration {first_hard}; its zeta before that: "
+          f"{before}")
     assert np.all(before == 1.0)                             # zeta = 1 until the first success
     assert m_data[0] < m_data[1] < m_data[2] and m_data.max() < 200   # a curriculum, all learned
     return m_dyn, m_data
