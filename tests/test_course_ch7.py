@@ -100,6 +100,9 @@ def test_the_last_episodes_and_the_zero_weight_counts(capsys):
     zeros = ch7.zero_weight_updates(ch7.run_dirs("docs/data/vss_compare", "dylam",
                                                  SWEEPS["vss-compare"].seeds), "Move")
     assert zeros == [768, 608, 560, 648, 711]
+    totals = ch7.weight_update_totals(ch7.run_dirs("docs/data/vss_compare", "dylam",
+                                                   SWEEPS["vss-compare"].seeds))
+    assert totals == [1456, 1455, 1455, 1456, 1456]
 
 
 def test_show_solutions_displays_each_folded_and_checks_it(monkeypatch, capsys):

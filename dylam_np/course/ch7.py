@@ -224,3 +224,13 @@ def zero_weight_updates(dirs, component="Move"):
         with open(os.path.join(d, "facts.json")) as f:
             out.append(json.load(f)["weights"]["zero"][component])
     return out
+
+
+def weight_update_totals(dirs):
+    """Per run, the total number of weight updates (``facts.json``'s ``weights.updates``): what
+    ``zero_weight_updates``' counts are out of."""
+    out = []
+    for d in dirs:
+        with open(os.path.join(d, "facts.json")) as f:
+            out.append(json.load(f)["weights"]["updates"])
+    return out
