@@ -134,3 +134,11 @@ def test_the_soccer_grid_scores_are_the_summaries_last_rows():
         with open(GRID / f"DyLam__{seed}" / "metrics.csv") as f:
             last.append(list(csv.DictReader(f))[-1])
     assert goal["DyLam"] == pytest.approx(np.mean([float(row["goal"]) for row in last]))
+
+
+def test_show_dataflow_draws_every_box_of_the_method():
+    from dylam_np.diagram import box_texts
+    fig = ch1.show_dataflow()
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts] + [t.get_text() for t in fig.texts]
+    for title, _ in box_texts().values():
+        assert any(title in t for t in texts), title

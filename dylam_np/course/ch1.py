@@ -143,6 +143,20 @@ def soccer_grid_goal_scores(data_dir=SOCCER_GRID):
 
 # ------------------------------------------------------------------------------- figures
 
+def show_dataflow(width=720):
+    """Display the method in one picture, ``dylam_np.diagram.draw_dataflow`` (the figure of
+    Chapter 4 and the README), as a PNG ``width`` pixels wide, and return the figure. It is a
+    diagram, not a plot, so ``notebook_display.show``'s check for data does not apply."""
+    from IPython.display import Image, display
+
+    from ..diagram import draw_dataflow
+    from ..notebook_display import png_bytes
+
+    fig = draw_dataflow()
+    display(Image(data=png_bytes(fig), width=width))
+    return fig
+
+
 def _figure(figsize, nrows=1, ncols=1, **kwargs):
     from matplotlib.figure import Figure  # off-screen: no pyplot state is touched
     fig = Figure(figsize=figsize)
