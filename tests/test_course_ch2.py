@@ -25,6 +25,16 @@ def test_fig3_draws_one_arrow_per_transition_with_its_probability(mdp):
     assert set(mdp.state_names) <= set(labels)
 
 
+def test_fig3_transitions_lists_every_drawn_arrow_with_its_direction(mdp):
+    table = course.fig3_transitions(mdp)
+    live = mdp.n_states - 1
+    assert len(table.rows) == int(np.count_nonzero(mdp.P[:live]))
+    names = list(mdp.state_names)
+    for frm, act, to, prob, reward in table.rows:
+        s, a, s2 = names.index(frm), int(act[1:]), names.index(to)
+        assert mdp.P[s, a, s2] > 0 and float(prob) == pytest.approx(mdp.P[s, a, s2], abs=0.05)
+        assert float(reward) == pytest.approx(mdp.R[0, s, a, s2])
+
 def test_running_means_and_q_learning_figures_draw_their_data(mdp):
     running = {0: np.array([1.0, 0.5, 0.6]), 1: np.array([0.2, 0.4, 0.7])}
     fig = course.plot_running_means(running, np.array([0.6, 0.7, 0.0, 0.0]), mdp.state_names)

@@ -50,8 +50,9 @@ def draw_fig3(mdp, out_path=None):
             for s2 in np.flatnonzero(mdp.P[s, a]):
                 (x1, y1), (x2, y2), rad = pos[s], pos[s2], 0.12 + 0.22 * a
                 ax.add_patch(FancyArrowPatch((x1, y1), (x2, y2), connectionstyle=f"arc3,rad={rad}",
-                                             arrowstyle="-|>", mutation_scale=12, shrinkA=17,
-                                             shrinkB=17, color=f"C{a}", lw=1.4))
+                                             arrowstyle="-|>,head_length=0.9,head_width=0.45",
+                                             mutation_scale=16, shrinkA=17, shrinkB=18,
+                                             color=f"C{a}", lw=1.4))
                 reward = mdp.R[0, s, a, s2]
                 label = f"{mdp.P[s, a, s2]:.1f}" + (f", r={reward:g}" if reward else "")
                 ax.text((x1 + x2) / 2 + rad * (y2 - y1) / 2, (y1 + y2) / 2 - rad * (x2 - x1) / 2,
@@ -64,6 +65,18 @@ def draw_fig3(mdp, out_path=None):
     ax.set(xlim=(-0.4, 3.4), ylim=(-1.45, 1.45), title="Fig. 3, reconstructed (reward r = r1 + r2/2)")
     return finish(fig, out_path)
 
+
+def fig3_transitions(mdp):
+    """The transitions ``draw_fig3`` draws, as a table read from ``mdp.P`` and ``mdp.R[0]``:
+    one row per (state, action, next state) of positive probability, the terminal state's
+    self-loops left out, so that each arrow's direction can be read off in words."""
+    from ..tables import Table
+
+    names = mdp.state_names
+    rows = [(names[s], f"a{a}", names[s2], f"{mdp.P[s, a, s2]:.1f}", f"{mdp.R[0, s, a, s2]:g}")
+            for s in range(mdp.n_states - 1) for a in range(mdp.n_actions)
+            for s2 in np.flatnonzero(mdp.P[s, a])]
+    return Table(["from", "action", "to", "probability", "reward r"], rows)
 
 def plot_running_means(running, V, names, out_path=None):
     """Eq. 2.1 by sampling: the mean of the first n sampled returns from each start state
