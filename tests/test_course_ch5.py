@@ -91,7 +91,9 @@ def test_the_run_figures_draw_the_csv_files():
     assert np.array_equal(drawn(fig, 1)["episode"][1], metrics["original_return"])
     fig = ch5.plot_soccer_run(soccer)
     losses = load_csv(f"{soccer}/losses.csv")
-    assert np.array_equal(drawn(fig, 1)[r"OU $\sigma$"][1], losses["sigma"])
+    assert np.array_equal(drawn(fig, 2)[r"OU $\sigma$"][1], losses["sigma"])
+    assert np.array_equal(drawn(fig, 1)["critic loss (Eq. 4.10)"][1], losses["critic_loss"],
+                          equal_nan=True)
     assert set(drawn(fig, 0)) == {"Move", "Ball", "Energy", "Goal"}
 
 

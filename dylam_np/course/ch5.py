@@ -191,17 +191,23 @@ def plot_lunar_run(run_dir, out_path=None):
 
 
 def plot_soccer_run(run_dir, out_path=None):
-    """A short DDPG + DyLam run: its weights (left), the critic's loss and the exploration
-    noise's sigma (right), from its CSV files."""
-    fig, axes = _figure((10, 3.2), ncols=2)
-    (ax1, ax2) = axes[0]
-    _weights_panel(ax1, run_dir, dict(fontsize=8))
+    """A short DDPG + DyLam run, from its CSV files, on three axes: its weights (left; the
+    components that share a weight are drawn with different dashes so that none hides the
+    others), the critic's loss (middle) and the exploration noise's sigma (right)."""
+    fig, axes = _figure((12, 3.2), ncols=3)
+    (ax1, ax2, ax3) = axes[0]
+    names, steps, lam = read_weights(run_dir)
+    for i, n in enumerate(names):
+        ax1.plot(steps, lam[:, i], label=n, color=f"C{i}", ls=("-", "--", ":", "-.")[i % 4],
+                 lw=2.5 - 0.5 * (i % 4))
+    ax1.set(xlabel="environment steps", ylabel=r"$\lambda_i$", title="DyLam weights (weights.csv)")
+    ax1.legend(fontsize=8)
     losses = load_csv(os.path.join(run_dir, "losses.csv"))
-    ax2.plot(losses["step"], losses["critic_loss"], label="critic loss (Eq. 4.10)")
-    ax2.plot(losses["step"], losses["sigma"], label=r"OU $\sigma$")
-    ax2.set(xlabel="environment steps", title="losses.csv")
-    ax2.legend(fontsize=8)
-    for ax in (ax1, ax2):
+    ax2.plot(losses["step"], losses["critic_loss"], label="critic loss (Eq. 4.10)", color="C4")
+    ax2.set(xlabel="environment steps", ylabel="critic loss", title="critic loss, Eq. 4.10 (losses.csv)")
+    ax3.plot(losses["step"], losses["sigma"], label=r"OU $\sigma$", color="C5")
+    ax3.set(xlabel="environment steps", ylabel=r"$\sigma$", title=r"exploration noise's $\sigma$ (losses.csv)")
+    for ax in (ax1, ax2, ax3):
         ax.grid(alpha=0.3)
     return finish(fig, out_path)
 
