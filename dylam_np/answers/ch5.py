@@ -30,10 +30,10 @@ def exercise_1(draws=100_000, seed=0):
 
 
 def exercise_2():
-    """The three levers crossed, and the one pair of shipped arms that differ in one lever
+    """The three settings crossed, and the one pair of shipped arms that differ in one setting
     alone: ``ppo_lunar_default`` (tau 0.995) and ``ppo_lunar_main`` (tau 0)."""
     configs = 2 ** 3
-    print(f"crossing three on/off levers: {configs} configurations per seed, "
+    print(f"crossing three on/off settings: {configs} configurations per seed, "
           f"{configs * 5 * 1_000_000 / 1e6:.0f}M environment steps on five seeds of 1M steps")
     arms = {"tau = 0.995": "ppo_lunar_default", "tau = 0 (the preset)": "ppo_lunar_main"}
     dirs = {label: [DATA / group / f"dylam__{s}" for s in range(1, 6)]
