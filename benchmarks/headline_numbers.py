@@ -351,21 +351,11 @@ def compare_block(group=COMPARE):
 
 def standing_line(group=COMPARE):
     """The README's sentence on DyLam against each arm, on the report seeds."""
-    import numpy as np
-    from dylam_np import compare, stats
-    arms = compare.collect([group], 200.0)
-    final = {a: np.array([f["final_return"] for f in runs.values()])[:, None]
-             for a, runs in arms.items()}
-    point, low, high = stats.stratified_bootstrap_ci(final["dylam"], stats.iqm, reps=2000, seed=0)
-    parts = []
-    for arm in RIVALS:
-        p, lo, hi = stats.probability_of_improvement_ci(final["dylam"], final[arm], reps=2000,
-                                                        seed=0)
-        parts.append(f"{arm} {p:.2f} [{lo:.2f}, {hi:.2f}]")
+    from dylam_np import compare
+    iqm, n, parts = _standing(compare.collect([group], 200.0), "final_return", RIVALS, "{:.1f}")
     return (f"the final 100-episode return of the lunar preset's DyLam has an IQM of "
-            f"{point:.1f} [95% CI {low:.1f}, {high:.1f}] over the {len(arms['dylam'])} report "
-            f"seeds, and the probability that a DyLam run ends higher than a run of each other "
-            f"arm is: " + ", ".join(parts))
+            f"{iqm} over the {n} report seeds, and the probability that a DyLam run ends "
+            f"higher than a run of each other arm is: {parts}")
 
 
 def _standing(arms, key, rivals, fmt):
