@@ -230,6 +230,10 @@ SOCCER_TUNED_STATIC = "Ball_double"
 the tuning seeds 1-2 at 300k steps (``best_static`` of docs/data/soccer_grid; a test
 recomputes it). Table 1 is the thesis's own search over static weights."""
 
+VSS3V3_MOVE1 = "0:1,0:1,-2:-1,0:1"
+"""VSSStrat's ranges with Move's R_max raised from 0.5 to 1 (``vss3v3-diagnosis``): among
+opponents the preset's DyLam reads Move as nearly mastered at 0.36-0.38 and starves it."""
+
 SOCCER = ("soccer", "soccer-table2", "soccer-vss", "soccer-vss-table2")
 SWEEPS = {
     # Table 1's 13 static weight vectors (Figs. 8-12) and DyLam (Figs. 13-14)
@@ -295,6 +299,15 @@ SWEEPS = {
                              Experiment("DyLam", "dylam")),
                             ("soccer-vss",), os.path.join("runs", "sweep_vss3v3_compare"),
                             seeds=REPORT_SEEDS[:3]),
+    # why DyLam trails Balanced there (docs/vss3v3_study.md), on the tuning seeds only: the
+    # preset's DyLam, Move's R_max raised from 0.5 to 1 and ranges read from the run
+    # (--ranges auto), each beside Balanced
+    "vss3v3-diagnosis": Sweep((Experiment("Balanced", "static", TABLE_1["Balanced"]),
+                               Experiment("DyLam", "dylam"),
+                               Experiment("DyLam_move1", "dylam", ranges=VSS3V3_MOVE1),
+                               Experiment("DyLam_auto", "dylam", ranges="auto")),
+                              ("soccer-vss",), os.path.join("runs", "sweep_vss3v3_diagnosis"),
+                              seeds=TUNING_SEEDS[:2], total_steps=1_000_000),
     # Section 6.3's limitation on the soccer task: VSSStrat's ranges shifted
     "vss-ranges": Sweep(tuple(Experiment(f"dylam_shift{int(100 * k):+d}", "dylam",
                                          ranges=shifted_ranges(k, VSS_STRAT))
