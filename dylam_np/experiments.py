@@ -96,6 +96,8 @@ class Experiment:
     """``--ranges`` (``"auto"``, or ``lo:hi,...``); None keeps the environment's."""
     env: str = None
     """``--env``: the environment of this arm's runs; None keeps the preset's."""
+    floor: float = None
+    """DyLam's ``--floor`` under every weight; None keeps the preset's."""
 
     def train_args(self):
         """The arm's options of ``python -m dylam_np.train PRESET``."""
@@ -108,6 +110,8 @@ class Experiment:
             args += ["--tau", repr(float(self.tau))]
         if self.ranges is not None:
             args += [f"--ranges={self.ranges}"]
+        if self.floor is not None:
+            args += ["--floor", repr(float(self.floor))]
         for key, value in self.params:
             args += ["--param", f"{key}={float(value)!r}"]
         return args
@@ -125,6 +129,8 @@ class Experiment:
         if self.tau is not None and not math.isclose(config.get("tau", math.nan), self.tau,
                                                      rel_tol=0, abs_tol=1e-15):
             return f"tau {config.get('tau')}, expected {self.tau}"
+        if self.floor is not None and config.get("floor") != float(self.floor):
+            return f"floor {config.get('floor')}, expected {self.floor}"
         if self.ranges is not None and not _same_ranges(config.get("ranges"), self.ranges):
             return f"ranges {config.get('ranges')!r}, expected {self.ranges!r}"
         for key, value in self.params:
@@ -300,12 +306,13 @@ SWEEPS = {
                             ("soccer-vss",), os.path.join("runs", "sweep_vss3v3_compare"),
                             seeds=REPORT_SEEDS[:3]),
     # why DyLam trails Balanced there (docs/vss3v3_study.md), on the tuning seeds only: the
-    # preset's DyLam, Move's R_max raised from 0.5 to 1 and ranges read from the run
-    # (--ranges auto), each beside Balanced
+    # preset's DyLam, Move's R_max raised from 0.5 to 1, ranges read from the run (--ranges
+    # auto) and a floor of 0.1 under every weight, each beside Balanced
     "vss3v3-diagnosis": Sweep((Experiment("Balanced", "static", TABLE_1["Balanced"]),
                                Experiment("DyLam", "dylam"),
                                Experiment("DyLam_move1", "dylam", ranges=VSS3V3_MOVE1),
-                               Experiment("DyLam_auto", "dylam", ranges="auto")),
+                               Experiment("DyLam_auto", "dylam", ranges="auto"),
+                               Experiment("DyLam_floor", "dylam", floor=0.1)),
                               ("soccer-vss",), os.path.join("runs", "sweep_vss3v3_diagnosis"),
                               seeds=TUNING_SEEDS[:2], total_steps=1_000_000),
     # Section 6.3's limitation on the soccer task: VSSStrat's ranges shifted

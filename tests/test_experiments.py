@@ -129,3 +129,14 @@ def test_the_static_candidates_are_points_of_the_simplex_drawn_once():
     np.testing.assert_allclose(w.sum(axis=1), 1.0, atol=5 * 1e-4)  # rounded to 4 decimals
     np.testing.assert_array_equal(w, static_candidates())
     assert len({tuple(r) for r in w.tolist()}) == 8
+
+
+def test_a_floor_arm_trains_with_its_floor_and_refuses_a_run_without_it():
+    arm = next(e for e in experiments.SWEEPS["vss3v3-diagnosis"] if e.name == "DyLam_floor")
+    from dylam_np.config import resolve_config, train_parser
+    args = train_parser().parse_args(["soccer-vss", *arm.train_args(), "--seed", "1",
+                                      "--out", "unused"])
+    config = resolve_config(args)
+    assert config["floor"] == 0.1 and config["weighting"] == "dylam"
+    assert arm.conflicts_with(config, 1) is None
+    assert arm.conflicts_with({**config, "floor": 0.0}, 1).startswith("floor ")
