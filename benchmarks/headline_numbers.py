@@ -297,6 +297,22 @@ def soccer_grid_cells(group=os.path.join(DATA, "soccer_grid"), seeds=(1, 2)):
     return cells
 
 
+SOCCER_VSS_GRID = os.path.join(DATA, "soccer_vss_grid")
+
+
+def soccer_vss_grid_block(group=SOCCER_VSS_GRID, reduced=os.path.join(DATA, "soccer_grid")):
+    """Table 1's grid in both settings side by side: each experiment's goal score and Move
+    return at 300k steps, alone on the field and 3 against 3 (``soccer_grid_cells``' cells)."""
+    from dylam_np.experiments import TABLE_1
+    alone, crowd = soccer_grid_cells(reduced), soccer_grid_cells(group)
+    lines = [f"{'':15}{'alone on the field':^36}   {'3 against 3':^36}",
+             f"{'experiment':15}" + f"{'goal score':>17} {'Move return':>17}   " * 2]
+    for name in [*TABLE_1, "DyLam"]:
+        lines.append(f"{name:15}{alone[name][0]:>17} {alone[name][1]:>17}   "
+                     f"{crowd[name][0]:>17} {crowd[name][1]:>17}")
+    return [line.rstrip() for line in lines]
+
+
 def soccer_seed_cells(group=SOCCER, arms=("DyLam", "Balanced", "Move_null"), seeds=(1, 2, 3)):
     """``benchmarks/ddpg_soccer.py``'s per-seed goal score and Move return (the last 100
     episodes' means, the summary's last row): ``{(arm, seed): ("0.980", "0.571")}``."""
@@ -358,20 +374,25 @@ def standing_line(group=COMPARE):
             f"higher than a run of each other arm is: {parts}")
 
 
-def _standing(arms, key, rivals, fmt):
-    """The IQM of ``key`` over DyLam's runs with its CI, and for each rival the probability
-    that a DyLam run ends higher, as the README writes them."""
+def _iqm_ci(final, fmt):
+    """The IQM of one arm's runs with its 95% stratified-bootstrap CI, as the README writes it."""
+    from dylam_np import stats
+    point, low, high = stats.stratified_bootstrap_ci(final, stats.iqm, reps=2000, seed=0)
+    return f"{fmt.format(point)} [95% CI {fmt.format(low)}, {fmt.format(high)}]"
+
+
+def _standing(arms, key, rivals, fmt, reference="dylam"):
+    """The IQM of ``key`` over ``reference``'s runs with its CI, and for each rival the
+    probability that a ``reference`` run ends higher, as the README writes them."""
     import numpy as np
     from dylam_np import stats
     final = {a: np.array([f[key] for f in runs.values()])[:, None] for a, runs in arms.items()}
-    point, low, high = stats.stratified_bootstrap_ci(final["dylam"], stats.iqm, reps=2000, seed=0)
     parts = []
     for arm in rivals:
-        p, lo, hi = stats.probability_of_improvement_ci(final["dylam"], final[arm], reps=2000,
+        p, lo, hi = stats.probability_of_improvement_ci(final[reference], final[arm], reps=2000,
                                                         seed=0)
         parts.append(f"{arm} {p:.2f} [{lo:.2f}, {hi:.2f}]")
-    return (f"{fmt.format(point)} [95% CI {fmt.format(low)}, {fmt.format(high)}]",
-            len(arms["dylam"]), ", ".join(parts))
+    return _iqm_ci(final[reference], fmt), len(arms[reference]), ", ".join(parts)
 
 
 VSS_RIVALS = ("scalar", "uniform", "static_tuned", "dylam_auto", "dwa", "lagrangian")
@@ -385,6 +406,32 @@ def vss_standing_line(group=None):
     return (f"DyLam's final 100-episode goal score has an IQM of {iqm} over the {n} report "
             f"seeds, and the probability that a DyLam run ends higher than a run of each other "
             f"arm is: {parts}")
+
+
+VSS3V3_COMPARE = os.path.join(DATA, "vss3v3_compare")
+
+
+def vss3v3_block(group=VSS3V3_COMPARE):
+    """``python -m dylam_np.compare docs/data/vss3v3_compare --reference DyLam``: DyLam
+    against Balanced in the thesis's 3-against-3 setting."""
+    from dylam_np import compare
+    return compare.table_lines(compare.collect([group]), reference="DyLam")
+
+
+def vss3v3_line(group=None):
+    """The README's sentence on DyLam against Balanced in the 3-against-3 setting: both arms'
+    IQM final goal score and Move return, and the probability that DyLam's goal score is higher."""
+    import numpy as np
+    from dylam_np import compare, stats
+    arms = compare.collect([group or VSS3V3_COMPARE])
+    iqm, n, p = _standing(arms, "final_success", ("Balanced",), "{:.2f}", reference="DyLam")
+    balanced = _iqm_ci([[f["final_success"]] for f in arms["Balanced"].values()], "{:.2f}")
+    move = {a: [[f["final_components"]["Move"]] for f in runs.values()] for a, runs in arms.items()}
+    lower = stats.iqm(np.array(move["DyLam"])) < stats.iqm(np.array(move["Balanced"]))
+    return (f"DyLam's final 100-episode goal score has an IQM of {iqm} over the {n} report "
+            f"seeds against Balanced's {balanced} (probability that a DyLam run ends higher: "
+            f"{p.split(' ', 1)[1]}), and its Move return is {'lower' if lower else 'not lower'} "
+            f"({_iqm_ci(move['DyLam'], '{:.3f}')} against {_iqm_ci(move['Balanced'], '{:.3f}')})")
 
 
 MO_LUNAR_RIVALS = ("scalar", "uniform", "uniform_thesis", "dylam_thesis", "dylam_auto", "dwa",
@@ -523,6 +570,8 @@ def results_blocks():
             "static_search": static_search_block(),
             **_optional("vss_compare", vss_compare_block, VSS_COMPARE),
             **_optional("vss_ranges", vss_ranges_block, VSS_RANGES),
+            **_optional("vss3v3_compare", vss3v3_block, VSS3V3_COMPARE),
+            **_optional("soccer_vss_grid", soccer_vss_grid_block, SOCCER_VSS_GRID),
             **_optional("mo_lunar", mo_lunar_block, MO_LUNAR_COMPARE),
             **_optional("mo_lunar_text", mo_lunar_facts, MO_LUNAR_COMPARE)}
 

@@ -331,3 +331,53 @@ def weights_moved(lam):
     """The mean, over the seeds and the steps between summary points, of
     ``sum_i |change of lambda_i|`` (``lam[seed, step, N]``)."""
     return float(np.abs(np.diff(lam, axis=1)).sum(axis=2).mean())
+
+
+# ------------------------------------------------------------------------------ 3 against 3
+
+def grid_finals(group, names, seeds):
+    """Per experiment of a Table 1 grid (``docs/data/<group>/<name>__<seed>``): each seed's
+    final goal score and Move return (the last 100-episode means), ``{name: (goal, move)}``."""
+    finals = {}
+    for name in names:
+        last = [load_csv(os.path.join(DATA, group, f"{name}__{s}", "metrics.csv")) for s in seeds]
+        finals[name] = (np.array([m["goal"][-1] for m in last]),
+                        np.array([m["return_Move"][-1] for m in last]))
+    return finals
+
+
+def plot_grid_beside(settings, out_path=None):
+    """Table 1's grid in several settings side by side: for each experiment, one bar per
+    setting of the mean final goal score (left) and Move return (right) over the seeds, the
+    standard error as the error bar. ``settings`` maps a label to ``grid_finals``' dict."""
+    labels = list(settings)
+    names = list(settings[labels[0]])
+    fig, axes = _figure((11, 0.32 * len(names) + 1.6), ncols=2)
+    y = np.arange(len(names))[::-1]
+    height = 0.8 / len(labels)
+    for ax, k, title in zip(axes[0], (0, 1), ("goal score", "Move return")):
+        for j, label in enumerate(labels):
+            values = [settings[label][n][k] for n in names]
+            mean = [v.mean() for v in values]
+            se = [v.std(ddof=1) / np.sqrt(len(v)) for v in values]
+            ax.barh(y + (len(labels) - 1 - 2 * j) * height / 2, mean, height, xerr=se,
+                    color=f"C{j}", label=label, capsize=2)
+        ax.axvline(0, color="black", lw=0.8)
+        ax.set_yticks(y, names)
+        ax.set(xlabel=f"{title} at 300k steps (mean of the last 100 episodes)",
+               title=f"Table 1's grid: {title} (mean +- s.e. over the seeds)")
+        ax.grid(alpha=0.3, axis="x")
+    axes[0][0].legend(fontsize=8, loc="lower right")
+    return finish(fig, out_path)
+
+
+def order(a, b):
+    """How two arms' seeds order: ``"above"`` if every run of ``a`` ends above every run of
+    ``b``, ``"below"`` if every one ends below, else ``"overlap"``. With two seeds each, two
+    equally good arms are ordered one way or the other by chance once in three."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.min() > b.max():
+        return "above"
+    if a.max() < b.min():
+        return "below"
+    return "overlap"
