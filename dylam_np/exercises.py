@@ -305,24 +305,33 @@ def check_dylam_update(cls, seed=0):
         args = {"r_min": r_min, "r_max": r_max, "queue_len": E, "tau": tau, "eps": eps}
         ref = REFERENCES["check_dylam_update"](*copy.deepcopy(list(args.values())))
         obj = call_checked(where, cls, args)
-        add, update = method_of(where, obj, "add_episode"), method_of(where, obj, "update")
-        start, speed, reuse = rng.uniform(-0.3, 0.5, n), rng.uniform(0.5, 2.0, n), np.zeros(n)
-        updates = 0
-        for episode in range(n_episodes + 1):
-            if episode:  # each component drifts from near R_min to past R_max, noisily
-                level = start + (1.3 - start) * (episode / n_episodes) ** speed
-                level = level + 0.2 * rng.standard_normal(n)
-                returns = r_min + (r_max - r_min) * level
-                if "reuses" in label:
-                    reuse[...] = returns
-                    returns = reuse
-                ref.add_episode(returns.copy())
-                call_checked(where + f", episode {episode}", add, {"returns": returns})
-            for _ in range(1 if episode == 0 else rng.choice(3, p=[0.3, 0.55, 0.15])):
-                updates += 1
-                step = f"{where}, update {updates} after {episode} episode" + "s" * (episode != 1)
-                compare_outputs(step, ("weights",), ref.update(), call_checked(step, update, {}))
+        _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, 1.3, "reuses" in label)
     return f"check_dylam_update: passed on {len(cases)} random cases"
+
+
+def _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, top, reuse=False):
+    """Feed the library's DyLam ``ref`` and the student's ``obj`` the same stream of episodes,
+    each component drifting noisily from near ``R_min`` to ``top`` of its range, with 0 to 2
+    ``update()`` calls after each, and compare the weights after every update. With
+    ``reuse`` every episode's returns come in the same array, overwritten (as a caller that
+    reuses its buffer does)."""
+    n = len(r_min)
+    add, update = method_of(where, obj, "add_episode"), method_of(where, obj, "update")
+    start, speed = rng.uniform(-0.3, 0.5, n), rng.uniform(0.5, 2.0, n)
+    buffer, updates = np.zeros(n), 0
+    for episode in range(n_episodes + 1):
+        if episode:
+            level = start + (top - start) * (episode / n_episodes) ** speed
+            returns = r_min + (r_max - r_min) * (level + 0.2 * rng.standard_normal(n))
+            if reuse:
+                buffer[...] = returns
+                returns = buffer
+            ref.add_episode(returns.copy())
+            call_checked(where + f", episode {episode}", add, {"returns": returns})
+        for _ in range(1 if episode == 0 else rng.choice(3, p=[0.3, 0.55, 0.15])):
+            updates += 1
+            step = f"{where}, update {updates} after {episode} episode" + "s" * (episode != 1)
+            compare_outputs(step, ("weights",), ref.update(), call_checked(step, update, {}))
 
 
 # ---- ch1 exercises
@@ -1114,19 +1123,7 @@ def check_dylam_floor(cls, seed=0):
                 "floor": floor}
         ref = REFERENCES[check](*copy.deepcopy(list(args.values())))
         obj = call_checked(where, cls, args)
-        add, update = method_of(where, obj, "add_episode"), method_of(where, obj, "update")
-        start, speed = rng.uniform(-0.3, 0.5, n), rng.uniform(0.5, 2.0, n)
-        updates = 0
-        for episode in range(n_episodes + 1):
-            if episode:  # each component drifts from near R_min to well past R_max, noisily
-                level = start + (1.6 - start) * (episode / n_episodes) ** speed
-                returns = r_min + (r_max - r_min) * (level + 0.2 * rng.standard_normal(n))
-                ref.add_episode(returns.copy())
-                call_checked(where + f", episode {episode}", add, {"returns": returns})
-            for _ in range(1 if episode == 0 else rng.choice(3, p=[0.3, 0.55, 0.15])):
-                updates += 1
-                step = f"{where}, update {updates} after {episode} episode" + "s" * (episode != 1)
-                compare_outputs(step, ("weights",), ref.update(), call_checked(step, update, {}))
+        _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, 1.6)  # well past R_max
     return f"{check}: passed on {len(cases)} random cases"
 
 
