@@ -313,6 +313,27 @@ def soccer_vss_grid_block(group=SOCCER_VSS_GRID, reduced=os.path.join(DATA, "soc
     return [line.rstrip() for line in lines]
 
 
+def soccer_vss_grid_line(group=SOCCER_VSS_GRID, seeds=(1, 2)):
+    """The README's sentence on Table 1's grid in the 3-against-3 setting, from its summaries:
+    the range of every run's final goal score, Move_null's Move return, and DyLam's Move
+    return against the rows that weight Move."""
+    import numpy as np
+    from dylam_np.experiments import TABLE_1
+    from dylam_np.run_dir import load_csv
+
+    def final(name, column):
+        return np.array([load_csv(os.path.join(group, f"{name}__{s}", "metrics.csv"))[column][-1]
+                         for s in seeds])
+    goal = np.concatenate([final(n, "goal") for n in [*TABLE_1, "DyLam"]])
+    move = {n: final(n, "return_Move").mean() for n in [*TABLE_1, "DyLam"]}
+    rows = [move[n] for n in TABLE_1 if n != "Move_null"]
+    return (f"no row scores yet at 300k steps (every run's goal score between {goal.min():+.2f} "
+            f"and {goal.max():+.2f}), so only Fig. 8's claim can be checked, and it holds: "
+            f"without Move the robot does not go to the ball (Move return {move['Move_null']:.2f}); "
+            f"DyLam's Move return is the lowest of every row that weights Move "
+            f"({move['DyLam']:.3f} against {min(rows):.3f}-{max(rows):.3f})")
+
+
 def soccer_seed_cells(group=SOCCER, arms=("DyLam", "Balanced", "Move_null"), seeds=(1, 2, 3)):
     """``benchmarks/ddpg_soccer.py``'s per-seed goal score and Move return (the last 100
     episodes' means, the summary's last row): ``{(arm, seed): ("0.980", "0.571")}``."""

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .config import preset_algo_config
+from .presets import PRESETS
 from .run_dir import METRICS, read_table
 
 COMPONENTS = ("Move", "Ball", "Energy", "Goal")
@@ -121,8 +122,11 @@ class Experiment:
         hyperparameters, if given), or None."""
         if config.get("weighting") != self.weighting:
             return f"weighting {config.get('weighting')!r}, expected {self.weighting!r}"
-        if self.env is not None and config.get("env") != self.env:
-            return f"env {config.get('env')!r}, expected {self.env!r}"
+        env = self.env
+        if env is None and (self.preset or preset) in PRESETS:  # the preset's environment
+            env = PRESETS[self.preset or preset]["env"]
+        if env is not None and config.get("env") != env:
+            return f"env {config.get('env')!r}, expected {env!r}"
         if self.weights is not None and not np.allclose(config.get("weights") or [],
                                                         self.weights, rtol=0, atol=1e-12):
             return f"weights {config.get('weights')}, expected {list(self.weights)}"

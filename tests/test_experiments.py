@@ -140,3 +140,14 @@ def test_a_floor_arm_trains_with_its_floor_and_refuses_a_run_without_it():
     assert config["floor"] == 0.1 and config["weighting"] == "dylam"
     assert arm.conflicts_with(config, 1) is None
     assert arm.conflicts_with({**config, "floor": 0.0}, 1).startswith("floor ")
+
+
+def test_an_arm_refuses_a_run_of_its_preset_on_another_environment():
+    """soccer and soccer-vss share every DDPG setting; only the environment tells a run of the
+    reduced field from one of the 3-against-3 setting, so a sweep given the wrong --out does
+    not take one for the other."""
+    arm = experiments.SWEEPS["soccer-grid"].experiments[0]
+    config = {"weighting": arm.weighting, "weights": list(arm.weights), "seed": 1,
+              "env": "dylam/VSSStrat-v0"}
+    assert arm.conflicts_with(config, 1, "soccer") is None
+    assert arm.conflicts_with(config, 1, "soccer-vss").startswith("env 'dylam/VSSStrat-v0'")

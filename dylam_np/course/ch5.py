@@ -365,9 +365,9 @@ def plot_grid_beside(settings, out_path=None):
         ax.axvline(0, color="black", lw=0.8)
         ax.set_yticks(y, names)
         ax.set(xlabel=f"{title} at 300k steps (mean of the last 100 episodes)",
-               title=f"Table 1's grid: {title} (mean +- s.e. over the seeds)")
+               title=f"Table 1's grid: {title} (mean +- s.e.)")
         ax.grid(alpha=0.3, axis="x")
-    axes[0][0].legend(fontsize=8, loc="lower right")
+    axes[0][1].legend(fontsize=8, loc="lower left")
     return finish(fig, out_path)
 
 
