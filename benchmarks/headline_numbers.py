@@ -455,6 +455,16 @@ def vss3v3_line(group=None):
             f"({_iqm_ci(move['DyLam'], '{:.3f}')} against {_iqm_ci(move['Balanced'], '{:.3f}')})")
 
 
+VSS3V3_DIAGNOSIS = os.path.join(DATA, "vss3v3_diagnosis")
+
+
+def vss3v3_diagnosis_block(group=VSS3V3_DIAGNOSIS):
+    """``python -m dylam_np.compare docs/data/vss3v3_diagnosis --reference DyLam``: the
+    preset's DyLam, its three variants and Balanced on the tuning seeds 1-2."""
+    from dylam_np import compare
+    return compare.table_lines(compare.collect([group]), reference="DyLam")
+
+
 MO_LUNAR_RIVALS = ("scalar", "uniform", "uniform_thesis", "dylam_thesis", "dylam_auto", "dwa",
                    "lagrangian")
 
@@ -593,6 +603,7 @@ def results_blocks():
             **_optional("vss_ranges", vss_ranges_block, VSS_RANGES),
             **_optional("vss3v3_compare", vss3v3_block, VSS3V3_COMPARE),
             **_optional("soccer_vss_grid", soccer_vss_grid_block, SOCCER_VSS_GRID),
+            **_optional("vss3v3_diagnosis", vss3v3_diagnosis_block, VSS3V3_DIAGNOSIS),
             **_optional("mo_lunar", mo_lunar_block, MO_LUNAR_COMPARE),
             **_optional("mo_lunar_text", mo_lunar_facts, MO_LUNAR_COMPARE)}
 
