@@ -465,6 +465,22 @@ def vss3v3_diagnosis_block(group=VSS3V3_DIAGNOSIS):
     return compare.table_lines(compare.collect([group]), reference="DyLam")
 
 
+def vss3v3_diagnosis_line(group=None):
+    """The README's sentence on the diagnosis: each arm's mean final goal score over the
+    tuning seeds 1-2, the variants of DyLam in the order of the sweep."""
+    import numpy as np
+    from dylam_np import compare
+    arms = compare.collect([group or VSS3V3_DIAGNOSIS])
+    goal = {a: np.mean([f["final_success"] for f in runs.values()]) for a, runs in arms.items()}
+    names = {"DyLam_move1": "Move's R_max raised from 0.5 to 1",
+             "DyLam_floor": "a floor of 0.1 under every weight",
+             "DyLam_auto": "ranges read from the run"}
+    parts = [f"{goal[a]:.2f} with {text}" for a, text in names.items()]
+    return (f"On the tuning seeds 1-2 at 1M steps the mean goal score is {goal['DyLam']:.2f} "
+            f"for the preset's DyLam and {goal['Balanced']:.2f} for Balanced, and "
+            + ", ".join(parts[:-1]) + f" and {parts[-1]}")
+
+
 MO_LUNAR_RIVALS = ("scalar", "uniform", "uniform_thesis", "dylam_thesis", "dylam_auto", "dwa",
                    "lagrangian")
 
