@@ -242,7 +242,8 @@ recomputes it). Table 1 is the thesis's own search over static weights."""
 
 VSS3V3_MOVE1 = "0:1,0:1,-2:-1,0:1"
 """VSSStrat's ranges with Move's R_max raised from 0.5 to 1 (``vss3v3-diagnosis``): among
-opponents the preset's DyLam reads Move as nearly mastered at 0.36-0.38 and starves it."""
+opponents the preset's DyLam reads Move as nearly mastered (the median of its 100-episode Move
+mean is 0.37-0.45 on the report seeds) and starves it (docs/vss3v3_study.md)."""
 
 SOCCER = ("soccer", "soccer-table2", "soccer-vss", "soccer-vss-table2")
 SWEEPS = {
