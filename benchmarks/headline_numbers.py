@@ -318,14 +318,11 @@ def soccer_vss_grid_line(group=SOCCER_VSS_GRID, seeds=(1, 2)):
     the range of every run's final goal score, Move_null's Move return, and DyLam's Move
     return against the rows that weight Move."""
     import numpy as np
+    from dylam_np.course.ch5 import grid_finals
     from dylam_np.experiments import TABLE_1
-    from dylam_np.run_dir import load_csv
-
-    def final(name, column):
-        return np.array([load_csv(os.path.join(group, f"{name}__{s}", "metrics.csv"))[column][-1]
-                         for s in seeds])
-    goal = np.concatenate([final(n, "goal") for n in [*TABLE_1, "DyLam"]])
-    move = {n: final(n, "return_Move").mean() for n in [*TABLE_1, "DyLam"]}
+    finals = grid_finals(group, [*TABLE_1, "DyLam"], seeds)  # each seed's (goal, Move)
+    goal = np.concatenate([g for g, _ in finals.values()])
+    move = {n: m.mean() for n, (_, m) in finals.items()}
     rows = [move[n] for n in TABLE_1 if n != "Move_null"]
     return (f"no row scores yet at 300k steps (every run's goal score between {goal.min():+.2f} "
             f"and {goal.max():+.2f}), so only Fig. 8's claim can be checked, and it holds: "

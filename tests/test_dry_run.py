@@ -14,15 +14,9 @@ from dylam_np import sweep
 from dylam_np import train as train_cli
 from dylam_np.locking import SHIPPED, DirLock
 from dylam_np.nn import save_state
-from tests.test_run_dir import _config as _bare_config
+from tests.test_run_dir import _soccer_config as _config
 
 TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
-
-
-def _config(run_dir, total_steps, **extra):
-    """A ``config.json`` as a run of the soccer presets writes it: with its environment,
-    which a sweep's arm checks against its preset's."""
-    _bare_config(run_dir, total_steps, **{"env": "dylam/VSSStrat-v0", **extra})
 
 
 def tree(path):

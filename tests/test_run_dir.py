@@ -19,6 +19,12 @@ def _config(run_dir, total_steps, **extra):
         json.dump({"total_steps": total_steps, **extra}, f)
 
 
+def _soccer_config(run_dir, total_steps, **extra):
+    """A ``config.json`` as a run of the soccer presets writes it: with its environment,
+    which a sweep's arm checks against its preset's."""
+    _config(run_dir, total_steps, **{"env": "dylam/VSSStrat-v0", **extra})
+
+
 def test_run_state_of_fabricated_directories(tmp_path):
     assert run_dir.run_state(str(tmp_path / "missing")) == ("fresh", None, None)
     os.makedirs(tmp_path / "empty")

@@ -17,15 +17,9 @@ from dylam_np.experiments import COMPONENTS, SWEEPS
 from dylam_np.nn import save_state
 from dylam_np.run_dir import read_invocations, run_state
 from dylam_np.run_writer import RunWriter
-from tests.test_run_dir import _config as _bare_config
+from tests.test_run_dir import _soccer_config as _config
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def _config(run_dir, total_steps, **extra):
-    """A ``config.json`` as a run of the soccer presets writes it: with its environment,
-    which a sweep's arm checks against its preset's."""
-    _bare_config(run_dir, total_steps, **{"env": "dylam/VSSStrat-v0", **extra})
 
 
 def run_sweep(*argv, timeout=120, **kwargs):

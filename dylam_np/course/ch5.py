@@ -336,8 +336,9 @@ def weights_moved(lam):
 # ------------------------------------------------------------------------------ 3 against 3
 
 def grid_finals(group, names, seeds):
-    """Per experiment of a Table 1 grid (``docs/data/<group>/<name>__<seed>``): each seed's
-    final goal score and Move return (the last 100-episode means), ``{name: (goal, move)}``."""
+    """Per experiment of a Table 1 grid (``docs/data/<group>/<name>__<seed>``, or ``group``
+    itself if it is an absolute path): each seed's final goal score and Move return (the last
+    100-episode means), ``{name: (goal, move)}``."""
     finals = {}
     for name in names:
         last = [load_csv(os.path.join(DATA, group, f"{name}__{s}", "metrics.csv")) for s in seeds]
