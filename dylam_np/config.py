@@ -267,7 +267,7 @@ def resolve_config(args):
         "algo": algo,
         "weighting": weighting,
         "reward_names": names,
-        "train_reward_names": names if method.vector else ["original"],
+        "train_reward_names": names if method.vector else [method.scalar_reward],
         "ranges": ranges,
         "weights": weights,
         "tau": preset.get("tau", DEFAULTS["tau"]) if args.tau is None else args.tau,
@@ -365,8 +365,8 @@ def build_agent(config, num_envs=None):
     from .ppo import PPO
     saved = dict(config["algo_config"], **({"num_envs": num_envs} if num_envs else {}))
     cfg = algo_config(config["algo"], saved=saved)
-    scalar = not METHODS[config["weighting"]].vector
-    envs = make_vector_env(make_env_fn(config["env"], scalar), cfg.num_envs,
+    envs = make_vector_env(make_env_fn(config["env"], METHODS[config["weighting"]].scalar_reward),
+                           cfg.num_envs,
                            len(config["train_reward_names"]))
     agent_class = {"ppo": PPO, "ddpg": DDPG}[config["algo"]]
     return agent_class(envs, make_weighting(config), cfg, seed=config["seed"],

@@ -12,6 +12,7 @@ import numpy as np
 
 from . import presets
 from .run_dir import run_state
+from .weighting import METHODS
 
 
 def _ranges(config, declared):
@@ -59,10 +60,11 @@ def describe(config, args):
                      f"floor {config['floor']:g}, ranges {_ranges(config, declared)}")
     elif config["weighting"] == "static":
         lines.append(f"weights      {presets.fmt(config['weights'])}")
-    elif config["weighting"] == "scalar":
-        lines.append("reward       the environment's original (scalar) reward")
+    elif not METHODS[config["weighting"]].vector:
+        lines.append("reward       " + {"original": "the environment's original (scalar) reward",
+                                        "sum": "the sum of the reward components"}[
+            METHODS[config["weighting"]].scalar_reward])
     else:
-        from .weighting import METHODS
         method = METHODS[config["weighting"]]
         lines.append(f"method       {method.about}")
         settings = [f"{k} {config[k]:g}" for k in ("queue_len",) if k in method.options]

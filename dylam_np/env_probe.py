@@ -14,15 +14,22 @@ SUCCESS_KEYS = ("landed", "goal")
 INSTALL_HINTS = {"mo_gymnasium": "pip install -r requirements-mo.txt"}
 
 
-def make_env_fn(env_id, scalar):
-    """A picklable factory for one training environment (``scalar``: train on the
-    environment's original reward, ``envs.wrappers.OriginalReward``)."""
+def make_env_fn(env_id, scalar=None):
+    """A picklable factory for one training environment. ``scalar``: None trains on the
+    reward vector; ``"original"`` on the environment's original reward
+    (``envs.wrappers.OriginalReward``), ``"sum"`` on the sum of its components
+    (``envs.wrappers.SummedReward``)."""
+    if scalar not in (None, "original", "sum"):
+        raise ValueError(f"scalar must be None, 'original' or 'sum', got {scalar!r}")
+
     def make():
         import gymnasium as gym
         import envs  # noqa: F401  (registers dylam/ environments)
-        from envs.wrappers import OriginalReward
+        from envs.wrappers import OriginalReward, SummedReward
         env = gym.make(env_id)
-        return OriginalReward(env) if scalar else env
+        if scalar == "original":
+            return OriginalReward(env)
+        return SummedReward(env) if scalar == "sum" else env
     return make
 
 

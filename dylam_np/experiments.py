@@ -16,7 +16,7 @@ import numpy as np
 
 from .config import preset_algo_config
 from .presets import PRESETS
-from .run_dir import METRICS, read_table
+from .run_dir import METRICS, WEIGHTS, read_table
 
 COMPONENTS = ("Move", "Ball", "Energy", "Goal")
 
@@ -99,6 +99,8 @@ class Experiment:
     """``--env``: the environment of this arm's runs; None keeps the preset's."""
     floor: float = None
     """DyLam's ``--floor`` under every weight; None keeps the preset's."""
+    sets: tuple = ()
+    """Hyperparameters over the preset's, ``(("gamma", 0.999),)``: ``--set gamma=0.999``."""
 
     def train_args(self):
         """The arm's options of ``python -m dylam_np.train PRESET``."""
@@ -115,6 +117,9 @@ class Experiment:
             args += ["--floor", repr(float(self.floor))]
         for key, value in self.params:
             args += ["--param", f"{key}={float(value)!r}"]
+        for key, value in self.sets:
+            text = str(value).lower() if isinstance(value, bool) else repr(value)
+            args += ["--set", f"{key}={text}"]
         return args
 
     def conflicts_with(self, config, seed, preset=None):
@@ -145,7 +150,8 @@ class Experiment:
         saved = config.get("algo_config")
         preset = self.preset or preset
         if preset is not None and saved is not None:
-            expected = json.loads(json.dumps(preset_algo_config(preset, self.weighting)))
+            expected = json.loads(json.dumps(dict(preset_algo_config(preset, self.weighting),
+                                                  **dict(self.sets))))
             differ = sorted(k for k in expected if saved.get(k) != expected[k])
             if differ:
                 return f"not the {preset} preset's {', '.join(differ[:3])}"
@@ -218,6 +224,68 @@ TUNED_STATIC = tuple(static_candidates()[int(TUNED_STATIC_NAME[len("static"):])]
 """The tuned static arm's weights on LunarLanderStrat's ten components."""
 
 
+#: RL Baselines3 Zoo's PPO hyperparameters for LunarLander (``hyperparams/ppo.yml``), over
+#: Table 3's: 16 envs x 1024 steps, minibatches of 64, gamma 0.999, GAE lambda 0.98, a
+#: constant learning rate of 3e-4 and no value clipping (its 4 epochs, entropy 0.01, clip
+#: 0.2, value coefficient 0.5 and gradient norm 0.5 are Table 3's already).
+PPO_ZOO = (("num_envs", 16), ("num_steps", 1024), ("num_minibatches", 256), ("gamma", 0.999),
+           ("gae_lambda", 0.98), ("learning_rate", 3e-4), ("anneal_lr", False),
+           ("clip_vloss", False))
+#: The plain-PPO search space around it: the values each draw picks from (the learning rate
+#: log-uniformly between its two bounds), 16 environments throughout.
+PPO_SPACE = {"gamma": (0.99, 0.995, 0.999), "gae_lambda": (0.9, 0.95, 0.98),
+             "num_steps": (128, 256, 512, 1024), "minibatch": (64, 128, 256, 512),
+             "learning_rate": (1e-4, 1e-3), "anneal_lr": (True, False),
+             "clip_vloss": (True, False)}
+PPO_SEARCH_SIZE = 8
+"""Random draws of the plain-PPO search besides RL Zoo's settings: 9 candidates x the 5
+tuning seeds x 1M steps is 45M steps, at least the 44M that choosing the lunar preset's
+levers cost (``PRESET_TUNING_STEPS``)."""
+
+
+def ppo_candidates(n=PPO_SEARCH_SIZE, seed=0):
+    """The plain-PPO search's hyperparameters, each a ``sets`` tuple: RL Zoo's
+    (``PPO_ZOO``) first, then ``n`` draws from ``PPO_SPACE`` with a fixed seed (drawn
+    before any of them ran), the learning rate rounded to two significant digits."""
+    rng = np.random.default_rng(seed)
+    found = [PPO_ZOO]
+    for _ in range(n):
+        pick = {k: v[rng.integers(len(v))] for k, v in PPO_SPACE.items() if k != "learning_rate"}
+        lo, hi = np.log10(PPO_SPACE["learning_rate"])
+        lr = float(f"{10 ** rng.uniform(lo, hi):.2g}")
+        steps = int(pick["num_steps"])
+        found.append((("num_envs", 16), ("num_steps", steps),
+                      ("num_minibatches", 16 * steps // int(pick["minibatch"])),
+                      ("gamma", float(pick["gamma"])), ("gae_lambda", float(pick["gae_lambda"])),
+                      ("learning_rate", lr), ("anneal_lr", bool(pick["anneal_lr"])),
+                      ("clip_vloss", bool(pick["clip_vloss"]))))
+    return tuple(found)
+
+
+def mean_weights(run_dirs):
+    """DyLam's weights averaged over each run's ``weights.csv`` rows, then over the runs,
+    rounded to 4 decimals: the static control for "moving the weights". ``(N,)``."""
+    per_run = []
+    for run in run_dirs:
+        w = read_table(run, WEIGHTS)
+        per_run.append(np.mean([w[k] for k in w if k.startswith("lambda_")], axis=1))
+    return tuple(np.round(np.mean(per_run, axis=0), 4).tolist())
+
+
+DYLAM_MEAN_WEIGHTS = (0.1986, 0.0237, 0.0296, 0.0248, 0.1159, 0.0513, 0.0327, 0.0743, 0.0787,
+                      0.3702)
+"""``mean_weights`` of the ``dylam`` arm of docs/data/lunar_compare (the report seeds
+1001-1010): the ``dylam_mean_weights`` arm, DyLam's own weights held fixed (a test
+recomputes them). Chosen from report-seed runs, so it is flagged where it is reported."""
+
+#: The rivals' search on the tuning seeds: DWA's temperature and the Lagrangian's learning
+#: rate, each without and with DyLam's floor of 0.02; 8 settings x 5 seeds x 1M steps is
+#: 40M steps per method, the tuned static arm's budget.
+DWA_TEMPERATURES = (0.5, 1.0, 2.0, 4.0)
+LAGRANGIAN_LRS = (0.01, 0.05, 0.2, 1.0)
+RIVAL_FLOORS = (0.0, 0.02)
+
+
 def best_static(finals):
     """The tuned static arm's choice: ``finals`` maps each candidate's name to its runs'
     final returns on the tuning seeds; the name with the highest interquartile mean."""
@@ -264,8 +332,9 @@ SWEEPS = {
                             Experiment("dylam_thesis", "dylam", preset="lunar-thesis"),
                             Experiment("dylam", "dylam"),
                             Experiment("dylam_auto", "dylam", ranges="auto"),
-                            Experiment("dwa", "dwa"),
-                            Experiment("lagrangian", "lagrangian")),
+                            Experiment("dwa", "dwa", floor=0.0),
+                            Experiment("lagrangian", "lagrangian", floor=0.0),
+                            Experiment("dylam_mean_weights", "static", DYLAM_MEAN_WEIGHTS)),
                            ("lunar",), os.path.join("runs", "sweep_lunar_compare"),
                            measure="lunar", seeds=REPORT_SEEDS, total_steps=1_000_000),
     # Section 6.3's limitation measured: DyLam with every range shifted by a share of its width
@@ -279,11 +348,28 @@ SWEEPS = {
                                        for k, w in enumerate(static_candidates().tolist())),
                                  ("lunar",), os.path.join("runs", "sweep_lunar_static_search"),
                                  measure="lunar", seeds=TUNING_SEEDS, total_steps=1_000_000),
+    # plain PPO tuned with DyLam's budget on the tuning seeds: RL Zoo's settings and 8 random
+    # draws around them, on Gymnasium's reward and on the sum of the ten components
+    **{name: Sweep(tuple(Experiment(f"ppo{k}", weighting, sets=sets)
+                         for k, sets in enumerate(ppo_candidates())),
+                   ("lunar",), os.path.join("runs", "sweep_" + name.replace("-", "_")),
+                   measure="lunar", seeds=TUNING_SEEDS, total_steps=1_000_000)
+       for name, weighting in (("lunar-ppo-search", "scalar"),
+                               ("lunar-ppo-search-sum", "scalar_sum"))},
+    # the rivals given the tuned static arm's budget on the tuning seeds
+    "lunar-rival-search": Sweep(
+        tuple(Experiment(f"dwa_T{t:g}_floor{f:g}", "dwa", floor=f, params=(("temperature", t),))
+              for t in DWA_TEMPERATURES for f in RIVAL_FLOORS)
+        + tuple(Experiment(f"lagrangian_lr{lr:g}_floor{f:g}", "lagrangian", floor=f,
+                           params=(("lr", lr),)) for lr in LAGRANGIAN_LRS for f in RIVAL_FLOORS),
+        ("lunar",), os.path.join("runs", "sweep_lunar_rival_search"), measure="lunar",
+        seeds=TUNING_SEEDS, total_steps=1_000_000),
     # the same arms on another project's vector-reward Lunar Lander (MO-Gymnasium), with the
     # ranges a designer reads off its reward definition (benchmarks/auto_ranges.py)
     "mo-lunar-compare": Sweep(tuple(
         Experiment(name, weighting, env=MO_LUNAR, preset=preset,
-                   ranges=None if weighting in ("scalar", "uniform") else ranges)
+                   ranges=None if weighting in ("scalar", "uniform") else ranges,
+                   floor=0.0 if weighting in ("dwa", "lagrangian") else None)
         for name, weighting, ranges, preset in (
             ("scalar", "scalar", None, None), ("uniform", "uniform", None, None),
             ("uniform_thesis", "uniform", None, "lunar-thesis"),

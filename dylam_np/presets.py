@@ -137,7 +137,8 @@ def preset_saved(preset, weighting="dylam"):
     if saved == "table2":
         from .ddpg import table2_preset
         saved = table2_preset().to_dict()
-    if weighting != "scalar" and "dylam_algo_config" in preset:
+    from .weighting import METHODS
+    if METHODS[weighting].vector and "dylam_algo_config" in preset:
         saved = dict(saved or {}, **preset["dylam_algo_config"])
     return saved
 

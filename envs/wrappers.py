@@ -36,9 +36,27 @@ class OriginalReward(gym.Wrapper):
 
     reward_dim = 1
 
+    def scalar(self, vec, info):
+        """The reward trained on: the environment's original one (else the components' sum)."""
+        return float(info["original_reward"]) if "original_reward" in info else float(vec.sum())
+
     def step(self, action):
         obs, reward, terminated, truncated, info = self.env.step(action)
         vec = np.asarray(reward, dtype=np.float64)
-        scalar = float(info["original_reward"]) if "original_reward" in info else float(vec.sum())
+        scalar = self.scalar(vec, info)
         info = dict(info, vector_reward=vec)
         return obs, np.array([scalar]), terminated, truncated, info
+
+
+class SummedReward(OriginalReward):
+    """Train on the sum of the reward components, as a vector of length 1.
+
+    Plain PPO on the very reward DyLam splits: ``sum_i r_i`` with every weight 1, so a run
+    of it differs from static weights and DyLam only in how the components are weighted,
+    not in which reward is learned (Gymnasium's Lunar Lander reward is not a sum of
+    LunarLanderStrat's components). The components stay in ``info["vector_reward"]`` and
+    the original reward, where the environment has one, in ``info["original_reward"]``.
+    """
+
+    def scalar(self, vec, info):
+        return float(vec.sum())

@@ -10,5 +10,5 @@
 """
 from .registry import METHODS, method, param_values, register  # noqa: F401
 from .dylam import (AutoRangeDyLam, DyLam, ScalarReward, StaticWeights,  # noqa: F401
-                    dynamic_weights, inverse_score, smooth_returns)
+                    SummedReward, dynamic_weights, inverse_score, smooth_returns)
 from .rivals import DynamicWeightAverage, LagrangianWeights, UniformWeights  # noqa: F401

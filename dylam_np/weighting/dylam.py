@@ -79,6 +79,19 @@ def check_rows(value, where, n, most):
         raise ValueError(f"{where} holds {len(rows)} episodes, more than {most}")
 
 
+def check_floor(floor, n):
+    """``floor`` as a float, or a one-line ``ValueError`` unless it is in [0, 1/N)."""
+    if not (np.isfinite(floor) and 0.0 <= floor * n < 1.0):
+        raise ValueError(f"floor must be in [0, 1/N) = [0, {1.0 / n:.4g}), got {floor!r}")
+    return float(floor)
+
+
+def with_floor(weights, floor):
+    """``(1 - N floor) lam + floor``: every weight at least ``floor``, their order kept
+    (not in the thesis; ``docs/errata.md`` entry 37). ``floor`` 0 returns ``weights``."""
+    return (1.0 - weights.size * floor) * weights + floor if floor else weights
+
+
 def smooth_returns(r_bar_prev, r_t, tau):
     """Smoothed returns, Eq. (4.5): ``Rbar_t = R_t + tau * (Rbar_{t-1} - R_t)``.
 
@@ -149,7 +162,7 @@ class ScalarReward(StaticWeights):
     name = "scalar"
     about = "plain PPO or DDPG on the environment's original reward (the baseline)"
     options = ()
-    vector = False
+    scalar_reward = "original"
 
     def __init__(self):
         super().__init__([1.0])
@@ -157,6 +170,19 @@ class ScalarReward(StaticWeights):
     @classmethod
     def from_config(cls, config):
         return cls()
+
+
+@register
+class SummedReward(ScalarReward):
+    """Plain PPO or DDPG on the sum of the reward components: one critic head, weight 1.
+
+    The control that keeps the reward and changes only the weighting: it learns the very
+    components DyLam weighs, summed with weight 1 each, where ``scalar`` learns the
+    environment's own reward (for Lunar Lander, Gymnasium's, which is not their sum)."""
+
+    name = "scalar_sum"
+    about = "plain PPO or DDPG on the sum of the reward components (one critic head)"
+    scalar_reward = "sum"
 
 
 @register
@@ -200,9 +226,7 @@ class DyLam:
             raise ValueError(f"eps must be positive, got {eps!r}")
         self.r_min, self.r_max = r_min, r_max
         self.n = r_min.size
-        if not (np.isfinite(floor) and 0.0 <= floor * self.n < 1.0):
-            raise ValueError(f"floor must be in [0, 1/N) = [0, {1.0 / self.n:.4g}), got {floor!r}")
-        self.floor = float(floor)
+        self.floor = check_floor(floor, self.n)
         self.queue_len, self.tau, self.eps = queue_len, float(tau), float(eps)
         self.queue = deque(maxlen=self.queue_len)
         self.r_bar = None
@@ -222,9 +246,7 @@ class DyLam:
             self.r_bar = r_t if self.r_bar is None else smooth_returns(self.r_bar, r_t, self.tau)
             if self.ranges_known():
                 zeta = inverse_score(self.r_bar, self.r_min, self.r_max)
-                self.weights = dynamic_weights(zeta, self.eps)
-                if self.floor:
-                    self.weights = (1.0 - self.n * self.floor) * self.weights + self.floor
+                self.weights = with_floor(dynamic_weights(zeta, self.eps), self.floor)
         if self.keep_history:
             self.history.append(self.weights.copy())
         return self.weights.copy()

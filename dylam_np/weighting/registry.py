@@ -11,7 +11,9 @@ declares, as class attributes:
   ``floor`` and ``weights`` (the command line refuses the others' flags with it);
 * ``params``: its own parameters, ``{name: (default, low, high)}`` with ``low < value <=
   high``, set with ``--param NAME=VALUE`` and saved in ``config.json``'s ``params``;
-* ``vector``: False for a method that trains on the environment's scalar reward;
+* ``scalar_reward``: for a method that trains on one scalar reward instead of the vector,
+  which: ``"original"`` (the environment's own) or ``"sum"`` (the components' sum); None
+  (the default) for a method that weights the components (``vector`` is then True);
 * ``auto_ranges``: whether ``--ranges auto`` applies;
 * ``from_config(config)``: the weighter of a resolved configuration.
 
@@ -31,7 +33,11 @@ def register(cls):
         raise ValueError(f"two weighting methods are named {cls.name!r}")
     cls.options = tuple(getattr(cls, "options", ()))
     cls.params = dict(getattr(cls, "params", {}))
-    cls.vector = getattr(cls, "vector", True)
+    cls.scalar_reward = getattr(cls, "scalar_reward", None)
+    if cls.scalar_reward not in (None, "original", "sum"):
+        raise ValueError(f"{cls.__name__}.scalar_reward must be None, 'original' or 'sum', "
+                         f"got {cls.scalar_reward!r}")
+    cls.vector = cls.scalar_reward is None
     cls.auto_ranges = getattr(cls, "auto_ranges", False)
     METHODS[cls.name] = cls
     return cls

@@ -21,8 +21,8 @@ from collections import deque
 import numpy as np
 
 from ..state_checks import check_array, check_parts
-from .dylam import (StaticWeights, _finite_vector, _vector, check_queue_len, check_ranges,
-                    check_rows, inverse_score)
+from .dylam import (StaticWeights, _finite_vector, _vector, check_floor, check_queue_len,
+                    check_ranges, check_rows, inverse_score, with_floor)
 from .registry import register
 
 
@@ -45,13 +45,20 @@ class UniformWeights(StaticWeights):
 
 
 class _EpisodeWeights:
-    """What the two dynamic rivals share: ranges, a queue of recent episodes, a state."""
+    """What the two dynamic rivals share: ranges, a queue of recent episodes, a state, and
+    DyLam's floor under every weight (``with_floor``; 0, the default, is the paper's rule)."""
 
-    options = ("ranges", "queue_len")
+    options = ("ranges", "queue_len", "floor")
 
-    def __init__(self, r_min, r_max, queue_len, keep):
+    @classmethod
+    def from_config(cls, config):
+        return cls(*config["ranges"], queue_len=config["queue_len"],
+                   floor=config.get("floor", 0.0), **config["params"])
+
+    def __init__(self, r_min, r_max, queue_len, keep, floor=0.0):
         self.r_min, self.r_max = check_ranges(r_min, r_max)
         self.n = self.r_min.size
+        self.floor = check_floor(floor, self.n)
         self.queue_len = check_queue_len(queue_len)
         self.episodes = deque(maxlen=keep * self.queue_len)
         self.weights = np.full(self.n, 1.0 / self.n)
@@ -96,15 +103,11 @@ class DynamicWeightAverage(_EpisodeWeights):
              "score (Eq. 4.6)")
     params = {"temperature": (2.0, 0.0, 1e6)}
 
-    def __init__(self, r_min, r_max, queue_len=10, temperature=2.0, delta=1e-3):
-        super().__init__(r_min, r_max, queue_len, keep=2)
+    def __init__(self, r_min, r_max, queue_len=10, temperature=2.0, delta=1e-3, floor=0.0):
+        super().__init__(r_min, r_max, queue_len, keep=2, floor=floor)
         if not (np.isfinite(temperature) and temperature > 0):
             raise ValueError(f"temperature must be positive, got {temperature!r}")
         self.temperature, self.delta = float(temperature), float(delta)
-
-    @classmethod
-    def from_config(cls, config):
-        return cls(*config["ranges"], queue_len=config["queue_len"], **config["params"])
 
     def update(self):
         if len(self.episodes) == self.episodes.maxlen:
@@ -114,7 +117,7 @@ class DynamicWeightAverage(_EpisodeWeights):
                     for r in (earlier, recent)]
             z = loss[1] / loss[0] / self.temperature
             e = np.exp(z - z.max())
-            self.weights = e / e.sum()
+            self.weights = with_floor(e / e.sum(), self.floor)
         return self.weights.copy()
 
 
@@ -137,23 +140,20 @@ class LagrangianWeights(_EpisodeWeights):
              "(RCPO, Tessler et al., ICLR 2019)")
     params = {"lr": (0.05, 0.0, 1e6)}
 
-    def __init__(self, r_min, r_max, queue_len=10, lr=0.05):
-        super().__init__(r_min, r_max, queue_len, keep=1)
+    def __init__(self, r_min, r_max, queue_len=10, lr=0.05, floor=0.0):
+        super().__init__(r_min, r_max, queue_len, keep=1, floor=floor)
         if not (np.isfinite(lr) and lr > 0):
             raise ValueError(f"lr must be positive, got {lr!r}")
         self.lr = float(lr)
         self.mu = np.ones(self.n)
-
-    @classmethod
-    def from_config(cls, config):
-        return cls(*config["ranges"], queue_len=config["queue_len"], **config["params"])
 
     def update(self):
         if len(self.episodes) == self.queue_len:
             short = (self.r_max - np.mean(self.episodes, axis=0)) / (self.r_max - self.r_min)
             self.mu = np.maximum(0.0, self.mu + self.lr * short)
             total = self.mu.sum()
-            self.weights = self.mu / total if total > 0 else np.full(self.n, 1.0 / self.n)
+            self.weights = with_floor(self.mu / total if total > 0 else
+                                      np.full(self.n, 1.0 / self.n), self.floor)
         return self.weights.copy()
 
     def state_dict(self):
