@@ -151,3 +151,61 @@ def test_an_arm_refuses_a_run_of_its_preset_on_another_environment():
               "env": "dylam/VSSStrat-v0"}
     assert arm.conflicts_with(config, 1, "soccer") is None
     assert arm.conflicts_with(config, 1, "soccer-vss").startswith("env 'dylam/VSSStrat-v0'")
+
+
+def test_the_ppo_search_starts_from_rl_zoo_and_draws_inside_its_space_once():
+    cands = experiments.ppo_candidates()
+    assert cands == experiments.ppo_candidates() and len(set(cands)) == len(cands)
+    assert cands[0] == experiments.PPO_ZOO
+    space = experiments.PPO_SPACE
+    for sets in cands[1:]:
+        c = dict(sets)
+        assert c["num_envs"] == 16
+        for key in ("gamma", "gae_lambda", "num_steps", "anneal_lr", "clip_vloss"):
+            assert c[key] in space[key], (key, c[key])
+        assert 16 * c["num_steps"] // c["num_minibatches"] in space["minibatch"]
+        lo, hi = space["learning_rate"]
+        assert lo <= c["learning_rate"] <= hi
+    budget = len(cands) * len(experiments.TUNING_SEEDS) * 1_000_000
+    assert budget >= experiments.PRESET_TUNING_STEPS  # at least what DyLam's preset cost
+
+
+@pytest.mark.parametrize("sweep", ["lunar-ppo-search", "lunar-ppo-search-sum"])
+def test_a_ppo_search_arm_reaches_the_run_s_hyperparameters(sweep):
+    from dylam_np.config import resolve_config, train_parser
+    arm = experiments.SWEEPS[sweep].experiments[3]
+    config = resolve_config(train_parser().parse_args(
+        ["lunar", *arm.train_args(), "--seed", "2", "--out", "unused"]))
+    for key, value in arm.sets:
+        assert config["algo_config"][key] == value, key
+    assert config["algo_config"]["adv_norm"] == "weighted"  # plain PPO: Table 3's normalisation
+    assert config["train_reward_names"] == [{"scalar": "original", "scalar_sum": "sum"}[
+        arm.weighting]]
+    assert arm.conflicts_with(config, 2, "lunar") is None
+    other = dict(config, algo_config=dict(config["algo_config"], gamma=0.99 + 0.0001))
+    assert arm.conflicts_with(other, 2, "lunar").startswith("not the lunar preset's gamma")
+
+
+def test_the_mean_weights_control_is_dylam_s_shipped_mean():
+    import glob
+    runs = sorted(glob.glob(os.path.join(os.path.dirname(__file__), "..", "docs", "data",
+                                         "lunar_compare", "dylam__*")))
+    assert len(runs) == 10
+    assert experiments.mean_weights(runs) == experiments.DYLAM_MEAN_WEIGHTS
+
+
+def test_the_untuned_rivals_keep_no_floor_and_the_search_s_arms_get_theirs():
+    """The lunar preset's floor of 0.02 reaches every method that takes a floor; the rivals'
+    arms of lunar-compare say 0 so that they stay the papers' rules."""
+    from dylam_np.config import resolve_config, train_parser
+
+    def resolved(arm):
+        return resolve_config(train_parser().parse_args(
+            ["lunar", *arm.train_args(), "--seed", "1", "--out", "unused"]))
+    compare = {e.name: e for e in experiments.SWEEPS["lunar-compare"]}
+    assert resolved(compare["dwa"])["floor"] == resolved(compare["lagrangian"])["floor"] == 0.0
+    assert resolved(compare["dylam"])["floor"] == 0.02
+    search = {e.name: e for e in experiments.SWEEPS["lunar-rival-search"]}
+    assert len(search) == 2 * len(experiments.RIVAL_FLOORS) * len(experiments.DWA_TEMPERATURES)
+    config = resolved(search["lagrangian_lr0.2_floor0.02"])
+    assert config["floor"] == 0.02 and config["params"] == {"lr": 0.2}

@@ -234,3 +234,27 @@ def test_pickle_rebuilds_the_same_env():
     obs_b, _ = copy.reset(seed=7)
     np.testing.assert_array_equal(obs_a, obs_b)
     np.testing.assert_array_equal(env.step(2)[1], copy.step(2)[1])
+
+
+def test_the_scalar_wrappers_train_on_gymnasiums_reward_or_on_the_components_sum():
+    """``--weighting scalar`` learns ``info["original_reward"]``, ``scalar_sum`` the sum of the
+    ten components; both keep the components in ``info["vector_reward"]``."""
+    from envs.wrappers import OriginalReward, SummedReward
+    plain, original, summed = (f(gym.make("dylam/LunarLanderStrat-v0")) for f in
+                               (lambda e: e, OriginalReward, SummedReward))
+    for env in (plain, original, summed):
+        env.reset(seed=4)
+        env.action_space.seed(4)
+    done = False
+    while not done:
+        a = plain.action_space.sample()
+        _, r, term, trunc, info = plain.step(a)
+        _, r_orig, *_, info_orig = original.step(a)
+        _, r_sum, *_, info_sum = summed.step(a)
+        done = term or trunc
+        assert r_orig.shape == r_sum.shape == (1,)
+        assert r_orig[0] == info["original_reward"]
+        assert r_sum[0] == pytest.approx(sum(r.tolist()), rel=0, abs=1e-12)
+        assert np.array_equal(info_orig["vector_reward"], r)
+        assert np.array_equal(info_sum["vector_reward"], r)
+        assert info_sum["original_reward"] == info["original_reward"]

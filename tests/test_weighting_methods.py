@@ -153,3 +153,24 @@ def test_every_method_refuses_another_size_s_state(name):
     state = {k: np.append(v, 1.0) if np.ndim(v) == 1 else v for k, v in a.state_dict().items()}
     with pytest.raises(ValueError):
         a.load_state_dict(state)
+
+
+@pytest.mark.parametrize("make", [
+    lambda floor: DynamicWeightAverage(R_MIN, R_MAX, queue_len=2, temperature=0.7, floor=floor),
+    lambda floor: LagrangianWeights(R_MIN, R_MAX, queue_len=2, lr=0.4, floor=floor)],
+    ids=["dwa", "lagrangian"])
+def test_a_rival_s_floor_lifts_its_weights_as_dylam_s_does(make):
+    """With a floor f the rival's weights are ``(1 - N f) lam + f`` of its floorless weights
+    (computed here by hand), every one at least f; the rule underneath is unchanged."""
+    f = 0.05
+    bare, floored = make(0.0), make(f)
+    for ep in _episodes(11, 12):
+        bare.add_episode(ep)
+        floored.add_episode(ep)
+        lam, got = bare.update(), floored.update()
+        expect = [(1 - 3 * f) * x + f for x in lam.tolist()] if not np.allclose(lam, 1 / 3) \
+            else [1 / 3] * 3
+        np.testing.assert_allclose(got, expect, rtol=0, atol=1e-15)
+        assert got.min() >= f - 1e-15
+    with pytest.raises(ValueError, match=r"floor must be in \[0, 1/N\) = \[0, 0.3333\), got 0.4"):
+        make(0.4)
