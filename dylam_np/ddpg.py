@@ -59,6 +59,7 @@ from .state_checks import check_int, check_parts, check_rng
 from .noise import OrnsteinUhlenbeckNoise, SigmaSchedule
 from .optim import Adam, clip_grad_norm
 from .agent import Agent
+from .blas import one_blas_thread
 from .hyperparams import DDPGConfig, table2_preset  # noqa: F401  (their home: Table 2)
 
 
@@ -132,6 +133,7 @@ class DDPG(Agent):
     loss_names = ("critic_loss", "actor_loss", "q_mean", "sigma", "updates", "buffer_size")
     monitored_losses = ("critic_loss", "actor_loss", "q_mean")
 
+    @one_blas_thread
     def __init__(self, envs, weighting, config=None, seed=0, total_steps=None, success_key=None):
         config = DDPGConfig() if config is None else config
         super().__init__(envs, weighting, config, seed, total_steps, success_key)
@@ -191,6 +193,7 @@ class DDPG(Agent):
     def _policy(self, obs):
         return self.actor.forward(np.asarray(obs, dtype=self.dtype)).astype(np.float64)
 
+    @one_blas_thread
     def act(self, obs, greedy=True):
         """Actions for ``obs[K, obs_dim]`` (or one ``obs[obs_dim]``) in the env's scale.
 
@@ -208,6 +211,7 @@ class DDPG(Agent):
 
     # ---- learning ------------------------------------------------------------------
 
+    @one_blas_thread
     def update(self, batch=None):
         """One gradient step of Algorithm 3 (see the module docstring); returns
         ``(critic_loss, actor_loss, mean Q)``."""
@@ -263,6 +267,7 @@ class DDPG(Agent):
         self._obs = next_obs
         return int(valid.sum())
 
+    @one_blas_thread
     def iterate(self):
         """Run ``vector_steps_per_iteration`` vector steps, each followed by the gradient
         steps its transitions entitle; returns the iteration's mean losses."""

@@ -25,6 +25,7 @@ import sys
 
 import numpy as np
 
+from .blas import one_blas_thread
 from .config import (ArgumentParser, UsageError, algo_config, build_agent, make_weighting,
                      positive_int, probe_env, report, seed_int)
 from .run_dir import (BEST, CHECKPOINT, CONFIG, RUN_KEYS, NotARunDirectory, load_checkpoint,
@@ -110,6 +111,7 @@ def check_gif_path(path):
     raise UsageError(f"--gif {path!r} {why}")
 
 
+@one_blas_thread
 def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoint="final",
              loaded=None):
     """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate.

@@ -35,6 +35,7 @@ from .nn import MLP, SQRT2, flatten_params
 from .state_checks import check_int, check_parts, check_rng
 from .optim import Adam, clip_grad_norm
 from .agent import Agent
+from .blas import one_blas_thread
 from .hyperparams import ADV_NORMS, PPOConfig  # noqa: F401  (their home: Table 3)
 
 def _mean(x):
@@ -154,6 +155,7 @@ class PPO(Agent):
                   "grad_norm", "learning_rate")
     monitored_losses = ("policy_loss", "value_loss", "entropy", "approx_kl", "grad_norm")
 
+    @one_blas_thread
     def __init__(self, envs, weighting, config=None, seed=0, total_steps=None, success_key=None):
         config = PPOConfig() if config is None else config
         if config.anneal_lr and total_steps is None:
@@ -192,11 +194,13 @@ class PPO(Agent):
         self.next_done = np.zeros(self.config.num_envs, dtype=bool)
         self.tracker.reset()
 
+    @one_blas_thread
     def act(self, obs, greedy=True):
         """Actions for a batch of observations: the most probable one, or a sample."""
         dist = Categorical(self.actor.forward(np.asarray(obs, dtype=self.dtype).reshape(len(obs), -1)))
         return dist.mode() if greedy else dist.sample(self.act_rng)
 
+    @one_blas_thread
     def collect(self):
         """One rollout into the buffer (Algorithm 4, "Run policy ... for T steps").
 
@@ -291,6 +295,7 @@ class PPO(Agent):
             "clipfrac": float(_mean(np.abs(ratio - 1.0) > cfg.clip_coef)),
         }
 
+    @one_blas_thread
     def learn(self, data, lam):
         """``update_epochs`` passes of minibatch updates over the rollout's valid samples."""
         cfg = self.config
@@ -318,6 +323,7 @@ class PPO(Agent):
                 count += 1
         return {k: v / max(count, 1) for k, v in sums.items()}
 
+    @one_blas_thread
     def iterate(self):
         """Collect one rollout, move lambda once, train on it; returns the mean losses."""
         cfg = self.config

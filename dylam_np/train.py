@@ -39,6 +39,7 @@ import numpy as np
 from . import config as cli
 from . import dry_run
 from .agent import NonFiniteError
+from .blas import one_blas_thread
 from .distributions import NonFiniteLogits
 from .locking import lock_dir, refuse_if_locked, refuse_shipped
 from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, best_so_far, check_run,
@@ -176,6 +177,7 @@ class LossWatch:
                 early.append(abs(value))
 
 
+@one_blas_thread
 def train(config, resume=False, quiet=False, stop=None):
     """Run (or continue) training as configured.
 
@@ -183,7 +185,8 @@ def train(config, resume=False, quiet=False, stop=None):
     either way). A non-finite reward or loss raises ``NonFiniteError`` after the CSVs are
     flushed; the checkpoint on disk is then the last good one. ``stop`` (default a new
     ``_Stop``) hears SIGINT and SIGTERM from the start, while the agent is built too, when
-    it is callable and this is the main thread.
+    it is callable and this is the main thread. The run uses one BLAS thread however the
+    process started (``blas.py``).
     """
     stop = stop or _Stop()
     in_main = threading.current_thread() is threading.main_thread()
