@@ -603,6 +603,46 @@ def _optional(name, make, group):
     return {name: make()} if os.path.isdir(group) else {}
 
 
+KERNELS = os.path.join(DATA, "main_job_kernels")
+#: The main job's seed 1 on each machine and BLAS kernel it ran on: (label, group, arm).
+KERNEL_RUNS = (("Intel Xeon, its own kernel (the earlier reference machine)", GROUP, "dylam"),
+               ("AMD EPYC, its own kernel (Haswell)", KERNELS, "dylam_haswell"),
+               ("AMD EPYC, OPENBLAS_CORETYPE=Sandybridge", KERNELS, "dylam_sandybridge"),
+               ("AMD EPYC, OPENBLAS_CORETYPE=Prescott", KERNELS, "dylam_prescott"))
+
+
+def kernels_table(runs=KERNEL_RUNS):
+    """docs/reproducibility.md's table: the main job (``train lunar``, seed 1, 2M steps) on each
+    machine and kernel, from each run's facts, with the spread over them."""
+    facts = [(label, load(1, group, name)) for label, group, name in runs]
+    rows = ["| where it ran | first 100-episode mean >= 200 | best mean | final mean (landed) "
+            "| greedy, 100 episodes | sampled, 100 episodes |", "|---|---|---|---|---|---|"]
+    for label, f in facts:
+        rows.append(f"| {label} | {_first(f['first_reach']['200'])} | {f['peak_return']:.1f} | "
+                    f"{f['final_return']:.1f} ({f['final_success']:.2f}) | "
+                    f"{_eval(f['evaluation']['greedy'])} | {_eval(f['evaluation']['sampled'])} |")
+
+    def spread(values, fmt):
+        return f"{fmt(min(values))} to {fmt(max(values))}"
+    first = [f["first_reach"]["200"] for _, f in facts]
+    rows.append(f"| spread over the {len(facts)} | {spread(first, _k)} | "
+                f"{spread([f['peak_return'] for _, f in facts], lambda v: f'{v:.1f}')} | "
+                f"{spread([f['final_return'] for _, f in facts], lambda v: f'{v:.1f}')} | "
+                f"{spread([f['evaluation']['greedy']['mean_return'] for _, f in facts], lambda v: f'{v:.1f}')} | "
+                f"{spread([f['evaluation']['sampled']['mean_return'] for _, f in facts], lambda v: f'{v:.1f}')} |")
+    return rows
+
+
+def kernels_line(runs=KERNEL_RUNS):
+    """The README's sentence on the main job's spread over the machine settings."""
+    facts = [load(1, group, name) for _, group, name in runs]
+    greedy = [f["evaluation"]["greedy"]["mean_return"] for f in facts]
+    first = [f["first_reach"]["200"] for f in facts]
+    return (f"the main job's seed 1 on {len(facts)} machine settings ends with a greedy return of "
+            f"{min(greedy):.1f} to {max(greedy):.1f}, first reaching 200 at {_k(min(first))} to "
+            f"{_k(max(first))} steps")
+
+
 def results_blocks():
     """Every block and table row of docs/results.md this script prints, by name."""
     return {"fig15": fig15_block(), "main_1m": main_1m_block(), "thesis_2m": thesis_2m_block(),
@@ -622,6 +662,7 @@ def results_blocks():
 
 
 def main():
+    print("[kernels]\n" + "\n".join(kernels_table()) + "\n")
     for line in headline_lines() + [main_1m_line()] + soccer_lines() + readme_bullets() \
             + [soccer_tau_line()]:
         print(line)

@@ -10,9 +10,12 @@ Each notebook runs top to bottom in a fresh kernel of *this* interpreter (``sys.
 through a kernelspec written to a temporary directory, so no ``python3`` kernelspec elsewhere
 on the machine is used), with the repository root as working directory and on ``PYTHONPATH``.
 If every cell succeeds, the notebook is written back with its outputs, inline figures
-included, and with ``metadata["dylam_np"]["code_sha256"]``: the SHA-256 of its code cells'
-sources (``code_sha256``). ``tests/test_notebooks.py`` recomputes that hash and fails when a
-code cell changed after the outputs were made. If a cell fails, the file is left untouched
+included, and with ``metadata["dylam_np"]``: ``code_sha256``, the SHA-256 of its code cells'
+sources (``tests/test_notebooks.py`` recomputes it and fails when a code cell changed after the
+outputs were made), and ``made_with``, the versions of Python and of the libraries whose
+arithmetic the outputs depend on, with the BLAS library, its kernel and its thread count
+(``made_with``), so a reader can rebuild the environment (``constraints.txt``) and see which
+CPU the numbers came from. If a cell fails, the file is left untouched
 and the command exits with status 1 after the other notebooks have run.
 
 What is written must not depend on the machine beyond float noise: cell timings are not
@@ -35,6 +38,7 @@ import hashlib
 import json
 import math
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -47,6 +51,8 @@ KERNEL_NAME = "dylam-np-python"
 #: The kernelspec recorded in every notebook: the ordinary one a reader's Jupyter has.
 KERNELSPEC = {"display_name": "Python 3", "language": "python", "name": "python3"}
 METADATA_KEY = "dylam_np"
+#: The libraries whose versions a notebook's metadata records.
+PACKAGES = ("numpy", "gymnasium", "pymunk", "matplotlib", "threadpoolctl")
 PROG = "python notebooks/execute.py"
 
 
@@ -71,6 +77,22 @@ def code_sha256(nb):
 def recorded_sha256(nb):
     """The hash ``execute.py`` recorded when it last wrote ``nb``'s outputs, or None."""
     return nb.metadata.get(METADATA_KEY, {}).get("code_sha256")
+
+
+def made_with():
+    """``{"python": ..., "numpy": ..., ..., "blas": {...}}``: what a kernel of this interpreter
+    computes with, asked of a fresh interpreter with this environment (the kernel's): Python's
+    and ``PACKAGES``' versions and ``dylam_np.blas.blas_config()`` (library, version, kernel,
+    threads)."""
+    code = ("import json, platform, importlib.metadata as m, numpy\n"
+            "from dylam_np.blas import blas_config\n"
+            f"print(json.dumps(dict(python=platform.python_version(), "
+            f"**{{p: m.version(p) for p in {PACKAGES!r}}}, blas=blas_config())))")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(
+        p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p))
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True,
+                          text=True, check=True)
+    return json.loads(done.stdout)
 
 
 def write_kernel_spec(directory):
@@ -267,6 +289,7 @@ def main(argv=None):
     import nbclient
 
     failed = []
+    environment = made_with()
     with tempfile.TemporaryDirectory() as kernels:
         ksm = write_kernel_spec(kernels)
         for path, nb in notebooks:
@@ -288,7 +311,8 @@ def main(argv=None):
                       f"{leaked}; file left unchanged", file=sys.stderr)
                 failed.append(path)
                 continue
-            nb.metadata[METADATA_KEY] = {"code_sha256": code_sha256(nb)}
+            nb.metadata[METADATA_KEY] = {"code_sha256": code_sha256(nb),
+                                         "made_with": environment}
             nbformat.write(nb, path)
             size_kb = path.stat().st_size / 1024
             print(f"{_relative(path)}: executed in {elapsed:.1f} s, written ({size_kb:.0f} kB)",

@@ -202,6 +202,14 @@ def test_the_shipped_presets_fit_in_8_gib():
 
 # --------------------------------------------------------------------------- the command line
 
+def _users(option):
+    """The methods that take ``option`` (or, for "auto_ranges", ``--ranges auto``), as the
+    command line lists them: read from the registry, so that a new method changes no test."""
+    from dylam_np.weighting import METHODS
+    return ", ".join(sorted(n for n, m in METHODS.items()
+                            if (m.auto_ranges if option == "auto_ranges" else option in m.options)))
+
+
 @pytest.mark.parametrize("argv, message", [
     (TOY + ["--seed", "-1"], "argument --seed: expected an integer >= 0, got '-1'"),
     (TOY + ["--seed", "1.5"], "argument --seed: expected an integer >= 0, got '1.5'"),
@@ -218,11 +226,11 @@ def test_the_shipped_presets_fit_in_8_gib():
     (TOY + ["--weighting", "static", "--weights", "inf,1"],
      "--weights: weights must be finite, got [inf, 1.0]"),
     (TOY + ["--weighting", "static", "--weights", "1,1", "--ranges=0:1,-1:0"],
-     "--ranges 0:1,-1:0 is only used with --weighting dwa, dylam, lagrangian, not 'static'"),
+     f"--ranges 0:1,-1:0 is only used with --weighting {_users('ranges')}, not 'static'"),
     (TOY + ["--weighting", "scalar", "--ranges", "auto"],
-     "--ranges auto is only used with --weighting dylam, not 'scalar'"),
+     f"--ranges auto is only used with --weighting {_users('auto_ranges')}, not 'scalar'"),
     (TOY + ["--weighting", "scalar", "--queue-len", "5"],
-     "--queue-len is only used with --weighting dwa, dylam, lagrangian, not 'scalar'"),
+     f"--queue-len is only used with --weighting {_users('queue_len')}, not 'scalar'"),
     (CONT + ["--adv-norm", "joint"], "--adv-norm is PPO's; 'tests.toy_envs:ToyCont-v0' has a "
                                      "continuous action space, so it trains with DDPG"),
     (TOY + ["--num-envs", "2", "--set", "num_envs=2"],

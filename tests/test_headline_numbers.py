@@ -106,3 +106,14 @@ def test_the_soccer_tables_of_results_md_hold_the_shipped_summaries():
 
 def test_fig7_s_components_are_the_shipped_balanced_runs():
     assert _flat(headline_numbers.fig7_line()) in _flat("\n".join(_results_lines()))
+
+
+def test_the_kernel_table_is_what_the_shipped_facts_print():
+    """docs/reproducibility.md's table of the main job on four machine settings, row for row,
+    from docs/data (a changed fact changes a row)."""
+    with open(os.path.join(ROOT, "docs", "reproducibility.md")) as f:
+        lines = set(f.read().splitlines())
+    for row in headline_numbers.kernels_table():
+        assert row in lines, row
+    with open(os.path.join(ROOT, "README.md")) as f:
+        assert _flat(headline_numbers.kernels_line()) in _flat(f.read())

@@ -16,22 +16,28 @@ Numbers in outputs. A fresh run must reproduce the committed outputs number for 
 (``compare_outputs``): per code cell the same kinds of output (figures count by their MIME types);
 per output the same text once every number is masked; then the same numbers, token by token,
 compared as strings, so a changed number fails with the notebook, the cell, the old and the new
-number. Every notebook is seeded, and on the machine that made the outputs a fresh run reproduces
-every digit (checked with one and with two BLAS threads), so exact is the rule. Two cell tags are
-the only exceptions, and each is narrow:
+number. Every notebook is seeded, and a fresh run on one machine reproduces every digit however
+many BLAS threads the kernel has (the training loops fix theirs, ``dylam_np/blas.py``), so exact
+is the rule. Two cell tags are the only exceptions, and each is narrow:
 
-* ``float-noise``: the cell's numbers are compared within a relative ``FLOAT_NOISE_RTOL`` (1e-6),
-  for a computation whose last digits move from run to run on one machine (a threaded BLAS, a
-  summation order). No cell needs it today.
+* ``cpu-dependent``: the cell's numbers are printed, not compared (its words are), because
+  another CPU's BLAS kernel or thread count would change them: a network trained in the
+  notebook, the rounding error of a finite-difference check. Its source opens with a comment
+  ``# cpu-dependent: <why>``, it asserts what holds on any machine (``cpu_dependent_problems``),
+  and the prose may quote none of its printed numbers (``computed_numbers`` leaves them out).
+  ``tests/blas_matrix.py`` runs these tests under several kernels and thread counts; a cell
+  whose numbers moved there is either tagged or rewritten to print what cannot move.
 * ``machine-facts``: the cell's numbers are not compared (its words are): timings, rates,
   memory, versions, dates. The tag is honest only if the cell's source asks the machine (a clock,
   the platform, a version or a memory call) and every number of its outputs sits beside a unit
   (s, ms, steps/s, MB, ...) or is part of a version or a date (``machine_facts_problems``, checked
   on every committed notebook).
 
-The outputs are the reference machine's: another CPU's BLAS kernels or other library versions
-can move digits, and the fix is then the same re-run. The fix for any failure of this or the
-previous paragraph is ``python notebooks/execute.py NAME`` and a commit of the result.
+Every other number is one no CPU or BLAS build changes (exact arithmetic, a closed form, a
+number read from docs/data, a result rounded far above its rounding error), so a planted bug
+that changes one still fails here. Other library versions can move digits too:
+``constraints.txt`` pins the versions the committed outputs were made with. The fix for a failure
+of this paragraph is ``python notebooks/execute.py NAME`` and a commit of the result.
 
 Numbers in prose. A result the markdown gives as a decimal, a percentage or a count of steps in
 k or M (``prose_numbers``; displayed equations, code, headings and citations such as "Eq. 4.5"
@@ -175,6 +181,16 @@ def test_notebook_is_committed_executed(path):
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_notebook_records_what_its_outputs_were_made_with(path):
+    """``execute.py`` writes the versions and the BLAS of the run into the metadata, so a reader
+    can rebuild the environment (``constraints.txt``) and knows which kernel the numbers are of."""
+    made = nbformat.read(path, as_version=4).metadata.get("dylam_np", {}).get("made_with", {})
+    missing = [k for k in ("python", *execute_script.PACKAGES, "blas") if not made.get(k)]
+    assert not missing, f"{path.name}: no {missing} in metadata.dylam_np.made_with; {RERUN.format(stem=path.stem)}"
+    assert {"blas", "version", "kernel", "threads"} <= set(made["blas"]), made["blas"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
 def test_notebook_outputs_are_not_stale(path):
     """The code cells are the ones that made the outputs (the hash ``execute.py`` recorded)."""
     nb = nbformat.read(path, as_version=4)
@@ -271,11 +287,13 @@ def test_execute_script_resolves_chapter_names():
 #: optional exponent, nan or inf. "lambda_2" holds the number 2; "2/3" the numbers 2 and 3.
 _NUMBER = re.compile(r"0x[0-9a-fA-F]+|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|\bnan\b|\binf\b")
 
-#: Cell tag: this cell's numbers may move in their last digits (a BLAS or summation order that is
-#: not reproducible run to run); they are compared within ``FLOAT_NOISE_RTOL``, and the spaces of
-#: its outputs are ignored (a longer number re-aligns an array's columns). No cell needs it today.
-FLOAT_NOISE = "float-noise"
-FLOAT_NOISE_RTOL = 1e-6
+#: Cell tag: another CPU's BLAS would change this cell's numbers; they are printed, not compared,
+#: and the prose may not quote them. ``cpu_dependent_problems`` checks the reason and the asserts.
+CPU_DEPENDENT = "cpu-dependent"
+#: A call that asserts (``gradcheck.check_grads``, an exercise's ``check_*``): it raises on failure.
+_CHECKER = re.compile(r"(\w+\.)*check_\w+$")
+#: The first line of a cpu-dependent cell: the reason, in words.
+_CPU_REASON = re.compile(r"# cpu-dependent: \S.{20,}")
 #: Cell tag: this cell prints facts of the machine (timings, rates, memory, versions, dates); its
 #: numbers are not compared. ``machine_facts_problems`` checks the tag is used for nothing else.
 MACHINE_FACTS = "machine-facts"
@@ -326,22 +344,13 @@ def _mask(text, loose=False):
     return re.sub(r"[ \t]+", "", masked) if loose else masked
 
 
-def _same_number(old, new, loose):
-    if old == new:
-        return True
-    try:
-        return loose and math.isclose(float(old), float(new), rel_tol=FLOAT_NOISE_RTOL)
-    except ValueError:  # a memory address
-        return False
-
-
 def compare_outputs(name, committed, fresh):
     """The differences between notebook ``name``'s committed outputs and a fresh run's, one
     message each naming the cell and what changed, and the count of numbers compared.
 
     Per output, the text with its numbers masked must be identical, and then the numbers, token
-    by token: as strings (exactly), within ``FLOAT_NOISE_RTOL`` in a cell tagged ``float-noise``,
-    not at all in a cell tagged ``machine-facts``.
+    by token, as strings (exactly); not at all in a cell tagged ``machine-facts`` or
+    ``cpu-dependent``.
     """
     old_cells, new_cells = cell_outputs(committed), cell_outputs(fresh)
     if len(old_cells) != len(new_cells):
@@ -353,7 +362,7 @@ def compare_outputs(name, committed, fresh):
             problems.append(f"{where}: outputs {[k for k, _ in old]} committed, "
                             f"{[k for k, _ in new]} in the fresh run")
             continue
-        loose = FLOAT_NOISE in tags
+        loose = CPU_DEPENDENT in tags  # a longer number may re-align an array's columns
         for (kind, old_text), (_, new_text) in zip(old, new):
             old_lines, new_lines = old_text.splitlines(), new_text.splitlines()
             if _mask(old_text, loose) != _mask(new_text, loose):
@@ -363,12 +372,12 @@ def compare_outputs(name, committed, fresh):
                 problems.append(f"{where} ({kind}): the text changed beyond its numbers: "
                                 f"committed {changed[0]!r}, fresh {changed[1]!r}")
                 continue
-            if MACHINE_FACTS in tags:
+            if tags & {MACHINE_FACTS, CPU_DEPENDENT}:
                 continue
             for old_line, new_line in zip(old_lines, new_lines):
                 for o, n in zip(_NUMBER.findall(old_line), _NUMBER.findall(new_line)):
                     compared += 1
-                    if not _same_number(o, n, loose):
+                    if o != n:
                         problems.append(f"{where}: {o} became {n} in {old_line.strip()!r}")
     return problems, compared
 
@@ -393,6 +402,32 @@ def machine_facts_problems(name, nb):
     return problems
 
 
+def cpu_dependent_problems(name, nb):
+    """Cells tagged ``cpu-dependent`` whose source does not open with ``# cpu-dependent: <why>``
+    or asserts nothing: a loose comparison must say why it is loose and check what holds on any
+    machine."""
+    problems = []
+    for index, tags, _ in cell_outputs(nb):
+        if CPU_DEPENDENT not in tags:
+            continue
+        source = nb.cells[index].source
+        if not _CPU_REASON.match(source.splitlines()[0] if source else ""):
+            problems.append(f"{name}, cell {index}: tagged {CPU_DEPENDENT}, but its first line "
+                            "is not '# cpu-dependent: <why>'")
+        if not any(isinstance(node, ast.Assert) or (isinstance(node, ast.Call) and _CHECKER.match(
+                ast.unparse(node.func))) for node in ast.walk(ast.parse(_python(source)))):
+            problems.append(f"{name}, cell {index}: tagged {CPU_DEPENDENT}, but it asserts "
+                            "nothing that holds on any machine")
+    return problems
+
+
+def _python(source):
+    """A cell's source as Python: IPython magics blanked, digit separators dropped."""
+    code = "\n".join("" if line.lstrip().startswith(("%", "!")) else line
+                     for line in source.splitlines())
+    return re.sub(r"(?<=\d)_(?=\d)", "", code)
+
+
 def _notebook(*cells):
     """A small executed notebook: one code cell per ``(source, [stdout texts], tags)``."""
     return nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
@@ -413,15 +448,35 @@ def test_compare_outputs_names_the_cell_and_both_numbers():
                         "nb, cell 1 (In [2]): 0.25 became 0.26 in 'loss 0.25'"]
     problems, _ = compare_outputs("nb", committed, run(["reached 200 in 2/3 runs; final 159.9\n"]))
     assert len(problems) == 1 and "the text changed beyond its numbers" in problems[0]
-    # float-noise: the last digits may move, and the spaces with them; nothing more
-    noisy = run(["[ 0.1 -0.2]\n"], tags=[FLOAT_NOISE])
-    assert compare_outputs("nb", noisy, run(["[ 0.10000000001 -0.2]\n"], tags=[FLOAT_NOISE]))[0] == []
-    assert compare_outputs("nb", noisy, run(["[ 0.1001 -0.2]\n"], tags=[FLOAT_NOISE]))[0] != []
+    # cpu-dependent: the numbers may move, and the spaces with them; the words may not
+    trained = run(["weights [ 0.1 -0.2]\n"], tags=[CPU_DEPENDENT])
+    assert compare_outputs("nb", trained, run(["weights [ 0.1034 -0.2]\n"], tags=[CPU_DEPENDENT]))[0] == []
+    assert compare_outputs("nb", trained, run(["lambda [ 0.1 -0.2]\n"], tags=[CPU_DEPENDENT]))[0] != []
     assert compare_outputs("nb", run(["[ 0.1 -0.2]\n"]), run(["[ 0.10000000001 -0.2]\n"]))[0] != []
     # machine facts: the numbers are not compared, the words still are
     timed = run(["1234 steps/s\n"], tags=[MACHINE_FACTS])
     assert compare_outputs("nb", timed, run(["987 steps/s\n"], tags=[MACHINE_FACTS]))[0] == []
     assert compare_outputs("nb", timed, run(["987 steps\n"], tags=[MACHINE_FACTS]))[0] != []
+
+
+def test_a_cpu_dependent_cell_says_why_and_asserts_what_holds_anywhere():
+    def cell(source):
+        return _notebook((source, ["loss 0.25\n"], [CPU_DEPENDENT]))
+
+    good = "# cpu-dependent: a network trained here; its floats follow the BLAS kernel\nassert x > 0"
+    assert cpu_dependent_problems("nb", cell(good)) == []
+    assert "asserts nothing" in cpu_dependent_problems("nb", cell(good.split("\n")[0] + "\nx"))[0]
+    assert cpu_dependent_problems("nb", cell(good.split("\n")[0] + "\ngradcheck.check_grads(x)")) == []
+    assert "first line" in cpu_dependent_problems("nb", cell("assert x > 0"))[0]
+    computed = computed_numbers(_notebook(("assert abs(w - 0.5) < 0.1", ["w 0.4981\n"],
+                                           [CPU_DEPENDENT])))
+    assert is_computed("0.5", computed) and not is_computed("0.498", computed)
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_cpu_dependent_cells_say_why_and_assert(path):
+    problems = cpu_dependent_problems(path.name, nbformat.read(path, as_version=4))
+    assert not problems, "\n".join(problems)
 
 
 def test_machine_facts_are_only_timings_rates_memory_versions_and_dates():
@@ -447,7 +502,7 @@ def test_machine_facts_tag_marks_only_machine_facts(path):
 def test_fresh_outputs_match_the_committed_ones_number_for_number(path, kernel_spec_manager,
                                                                    fresh_runs):
     """A fresh run reproduces every number of the committed outputs: exactly, but in cells tagged
-    ``float-noise`` (within ``FLOAT_NOISE_RTOL``) or ``machine-facts`` (not compared)."""
+    ``cpu-dependent`` or ``machine-facts`` (not compared)."""
     fresh = _fresh_run(path, kernel_spec_manager, fresh_runs)
     problems, compared = compare_outputs(path.name, nbformat.read(path, as_version=4), fresh)
     print(f"{path.name}: {compared} numbers compared")
@@ -471,6 +526,8 @@ _LABEL = r"\(?\d+(?:\.\d+)*[a-z]?\)?"
 _CITATION = re.compile(rf"\b(?:Eqs?\.|Equations?|Sections?|Theorems?|Tables?|Figs?\.|Figures?"
                        rf"|Algorithms?|Chapters?|entry|entries|items?)\s*{_LABEL}"
                        rf"(?:\s*(?:,|-|–|and|or|to)\s*{_LABEL})*")
+#: A section number opening a table cell or a line, "| 4.3 Algorithmic adaptation |": a label.
+_SECTION_LABEL = re.compile(r"(^|\|)\s*\d+(?:\.\d+)+(?=\s+[A-Z])")
 #: A number of an output or of an assert: group 1 the integer part (maybe with thousands
 #: separators), 2 the decimals, 3 the exponent, 4 a suffix (%, k, M).
 _VALUE = re.compile(r"(?<![\w.])(\d{1,3}(?:,\d{3})+|\d+)(\.\d+)?(?:[eE]([-+]?\d+))?(\s?%|[kM]\b)?")
@@ -484,6 +541,7 @@ _SCALE = {"": 1, "%": 1, "k": 1e3, "M": 1e6}
 PROSE_ALLOWED = {
     "ch2_background.ipynb": {
         "1%": "exercise 5's target for the soft update, a question, not a result",
+        "0.00025": "Table 3's learning rate, as the thesis prints it",
     },
     "ch5_experiments.ipynb": {
         "8M": "the thesis's budget for Table 1, 3 seeds of 8M steps, as it reports it",
@@ -529,7 +587,8 @@ def prose_numbers(nb, unchecked_sections=()):
                 continue
             if section.startswith(tuple(unchecked_sections)):
                 continue
-            for m in _PROSE_NUMBER.finditer(_CITATION.sub(" ", line)):
+            line = _SECTION_LABEL.sub(r"\1 ", _CITATION.sub(" ", line))
+            for m in _PROSE_NUMBER.finditer(line):
                 if m.group(2) or "." in m.group(1):
                     found.append((index, m.group(0).replace("\\", "").replace(" ", ""), line.strip()))
     return found
@@ -537,13 +596,13 @@ def prose_numbers(nb, unchecked_sections=()):
 
 def computed_numbers(nb):
     """``(kind, value, resolution)`` of every number the code of ``nb`` prints (any output's
-    text) or asserts (the source of any ``assert`` statement, its message included)."""
-    texts = [text for _, _, outs in cell_outputs(nb) for _, text in outs]
+    text, but a ``cpu-dependent`` cell's) or asserts (the source of any ``assert`` statement,
+    its message included)."""
+    texts = [text for _, tags, outs in cell_outputs(nb) if CPU_DEPENDENT not in tags
+             for _, text in outs]
     for cell in nb.cells:
         if cell.cell_type == "code":
-            code = "\n".join("" if line.lstrip().startswith(("%", "!")) else line
-                             for line in cell.source.splitlines())      # IPython magics
-            code = re.sub(r"(?<=\d)_(?=\d)", "", code)                    # 450_000
+            code = _python(cell.source)
             texts += [ast.get_source_segment(code, node) for node in ast.walk(ast.parse(code))
                       if isinstance(node, ast.Assert)]
     return {_magnitude(*m.groups()) for text in texts for m in _VALUE.finditer(text)}
@@ -568,7 +627,7 @@ def test_prose_numbers_and_their_precision():
            "4.5-4.7), final 159.9; smoothing cuts the loss's spread by 18%, or $-68\\%$, and "
            "$\\tau = 0.995$ in `python -m x --tau 0.9`.\n$$x = 0.5 y \\tag{4.1}$$"),
         md("### 6.1 A sub-heading\nTheorems 4.1.1 and 4.2.1, Sections 6.1-6.5, Figs. 10 and 11; "
-           "1,234.5"),
+           "1,234.5\n| 4.3 Algorithmic adaptation | Algorithm 3 |"),
         md("## Fig. 18: not checked yet\nthe goal score 0.79\n### 6.2 still Fig. 18's section: 0.68")])
     found = [number for _, number, _ in prose_numbers(nb, ("Fig. 18",))]
     assert found == ["450k", "159.9", "18%", "68%", "0.995", "1,234.5"]

@@ -13,6 +13,7 @@ import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyOne-v0)
 from dylam_np import config as cli
 from dylam_np import train as train_cli
 from dylam_np.nn import load_state
+from dylam_np.weighting import METHODS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -203,9 +204,13 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (TOY + ["--weighting", "static"], "--weighting static needs --weights"),
     (TOY + ["--ranges=0-1,0:1"], "each range must be lo:hi, got '0-1'"),
     (TOY + ["--ranges=1:0,-1:0"], "component 0: r_max (0.0) must be greater than r_min (1.0)"),
-    (TOY + ["--ranges", "auto", "--weighting", "scalar"], "--ranges auto is only used with --weighting dylam"),
+    (TOY + ["--ranges", "auto", "--weighting", "scalar"],
+     "--ranges auto is only used with --weighting " + ", ".join(
+         sorted(n for n, m in METHODS.items() if m.auto_ranges))),
     (TOY + ["--floor", "0.6"], "floor must be in [0, 1/N) = [0, 0.5), got 0.6"),
-    (TOY + ["--floor", "0.1", "--weighting", "scalar"], "--floor is only used with --weighting dylam"),
+    (TOY + ["--floor", "0.1", "--weighting", "scalar"],
+     "--floor is only used with --weighting " + ", ".join(
+         sorted(n for n, m in METHODS.items() if "floor" in m.options))),
     (TOY + ["--ranges=0:1"], "--ranges gives 1 ranges but 'tests.toy_envs:ToyVec-v0' has a "
                              "reward vector of length 2"),
     (["lunar", "--total-steps", "0"], "expected a positive integer up to 2**62, got '0'"),

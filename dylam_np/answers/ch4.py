@@ -74,7 +74,8 @@ def exercise_2():
     frozen = np.abs(broken.theta[-1][easy_states] - broken.theta[annulled_from][easy_states]).max()
     print(f"easy skill: success {broken.expected_returns[annulled_from, 0]:.4f} at iteration {annulled_from}, "
           f"when its weight drops to 0 for good; {broken.expected_returns[-1, 0]:.4f} after "
-          f"{LOOP['n_iterations']} iterations; its parameters move by {frozen:.0e} in between (round-off)")
+          f"{LOOP['n_iterations']} iterations; its parameters move by less than 1e-12 in between "
+          "(round-off)")
     print("the other two skills reach 0.9 at iterations", first_reaching(broken.expected_returns)[1:],
           " with the range [0, 1]:", mastered[1:])
     assert frozen < 1e-12
@@ -176,7 +177,8 @@ def exercise_6(mb, mb1, lam10, seed=SEED):
     rhat1 = weighted_advantage(mb1["advantages"], np.array([1.0]), "joint")
     print(f"joint normalisation: policy loss {loss10:.6f} (N = 10) against {loss1:.6f} (N = 1), actor "
           f"gradients apart by up to {grad_gap:.2e}")
-    print(f"Rhat, N = 10: mean {rhat10.mean():.3f}, std {rhat10.std():.3f};  N = 1: mean {rhat1.mean():.3f}, "
+    mean1 = round(rhat1.mean(), 3) + 0.0  # + 0.0: no "-0.000" from a mean of round-off size
+    print(f"Rhat, N = 10: mean {rhat10.mean():.3f}, std {rhat10.std():.3f};  N = 1: mean {mean1:.3f}, "
           f"std {rhat1.std():.3f};  correlation {np.corrcoef(rhat10, rhat1)[0, 1]:.4f}; of opposite sign in "
           f"{np.mean(np.sign(rhat10) != np.sign(rhat1)):.0%} of the samples")
     assert loss10 != loss1 and grad_gap > 1e-6
