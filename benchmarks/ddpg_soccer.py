@@ -46,12 +46,14 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.experiments import GOAL_WINDOW, SWEEPS  # noqa: E402
-from dylam_np.plots import plot_groups, plot_weights_mean  # noqa: E402
-from dylam_np.run_dir import load_csv, read_invocations, run_state  # noqa: E402
-from dylam_np.config import UsageError, report  # noqa: E402
-from dylam_np.experiments import mean_stderr  # noqa: E402
-from dylam_np.sweep import add_backend_options, make_jobs, open_backend  # noqa: E402
+from dylam_np.experiments.sweeps import SWEEPS  # noqa: E402
+from dylam_np.experiments.measures import GOAL_WINDOW
+from dylam_np.figures.curves import plot_groups, plot_weights_mean  # noqa: E402
+from dylam_np.runs.run_dir import load_csv, read_invocations, run_state  # noqa: E402
+from dylam_np.runs.errors import UsageError  # noqa: E402
+from dylam_np.runs.options import report
+from dylam_np.experiments.measures import mean_stderr  # noqa: E402
+from dylam_np.experiments.sweep import add_backend_options, make_jobs, open_backend  # noqa: E402
 
 EXPERIMENTS = {e.name: e for e in SWEEPS["soccer-grid"]}
 

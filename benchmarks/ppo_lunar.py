@@ -25,9 +25,9 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.plots import plot_groups, plot_weights_mean  # noqa: E402
-from dylam_np.run_dir import load_csv  # noqa: E402
-from dylam_np.run_summary import episode_facts  # noqa: E402
+from dylam_np.figures.curves import plot_groups, plot_weights_mean  # noqa: E402
+from dylam_np.runs.run_dir import load_csv  # noqa: E402
+from dylam_np.experiments.measures import episode_facts  # noqa: E402
 
 
 def run_cli(out_dir, argv, seed, total_steps):
@@ -53,7 +53,7 @@ def run_one(out_dir, weighting, seed, total_steps, extra, preset="lunar-thesis")
 def summarise(run_dir, target=200.0, window=100):
     """First step at which the 100-episode mean return reaches ``target``, its peak and final
     value (the original return, or the sum of the components), and the final success rate
-    (``run_summary.episode_facts``, what ``facts.json`` ships)."""
+    (``experiments.measures.episode_facts``, what ``facts.json`` ships)."""
     return from_facts(episode_facts(load_csv(os.path.join(run_dir, "metrics.csv")), window,
                                     (target,)), target)
 

@@ -28,9 +28,10 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from ppo_lunar import ROOT, run_cli, summarise  # noqa: E402
 
-from dylam_np.plots import mean_and_stderr, plot_groups  # noqa: E402
-from dylam_np.run_dir import WEIGHTS, load_csv  # noqa: E402
-from dylam_np.thesis_figures import plot_policy_loss, policy_loss_variance  # noqa: E402
+from dylam_np.figures.curves import mean_and_stderr, plot_groups  # noqa: E402
+from dylam_np.runs.run_dir import WEIGHTS, load_csv  # noqa: E402
+from dylam_np.figures.thesis import plot_policy_loss  # noqa: E402
+from dylam_np.experiments.measures import policy_loss_variance
 
 
 def mean_weights(dirs):
@@ -45,7 +46,7 @@ def mean_weights(dirs):
 def table_lines(total_steps, seeds, weights, rows, variances, loss_window=50):
     """The benchmark's printout: ``rows`` ``{arm: [ppo_lunar.summarise's row per seed]}``,
     ``variances`` ``{arm: [(whole run, windows) per seed]}`` of DyLam and DyLam tau=0 (the
-    policy loss's, ``thesis_figures.policy_loss_variance``; ``facts.json`` ships them)."""
+    policy loss's, ``experiments.measures.policy_loss_variance``; ``facts.json`` ships them)."""
     lines = [f"LunarLanderStrat, PPO, {total_steps:,} steps per run, seeds {list(seeds)}",
              f"static_mean weights (mean of DyLam's weights.csv rows, then seeds): [{weights}]",
              f"{'arm':<12}{'first >= 200':>14}{'peak':>9}{'final return':>17}"

@@ -24,7 +24,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
-from dylam_np.run_dir import read_invocations  # noqa: E402
+from dylam_np.runs.run_dir import read_invocations  # noqa: E402
 
 CSVS = ("metrics.csv", "weights.csv", "losses.csv")
 

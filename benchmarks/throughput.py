@@ -28,7 +28,7 @@ sys.path.insert(0, ROOT)
 import gymnasium as gym  # noqa: E402
 
 import envs  # noqa: E402,F401
-from dylam_np.ppo import PPO, PPOConfig  # noqa: E402
+from dylam_np.core.ppo import PPO, PPOConfig  # noqa: E402
 from dylam_np.weighting import DyLam  # noqa: E402
 from envs.vector import make_vector_env  # noqa: E402
 

@@ -2,16 +2,16 @@
 
 Chapter 4 illustrates DyLam on a grid world whose reward is split into two potential-based
 components, one for the X and one for the Y distance to the goal (Fig. 5; the figure itself is
-missing from the text, see ``dylam_np.theory.GRID_WORLD_FIG5`` for our reconstruction). The
+missing from the text, see ``dylam_np.theory.examples.GRID_WORLD_FIG5`` for our reconstruction). The
 layout, the state numbering, the actions and the potentials are imported from
 ``dylam_np.theory``, which builds the exact tabular MDP of the same world
-(``theory.grid_world_fig5``); ``tests/test_grid_world.py`` checks that the two agree
+(``theory.examples.grid_world_fig5``); ``tests/test_grid_world.py`` checks that the two agree
 transition by transition.
 
 ====================  =====================================================================
-observation           ``Discrete(S)``: the state index s of ``theory.grid_cells`` (free
+observation           ``Discrete(S)``: the state index s of ``theory.examples.grid_cells`` (free
                       cells in reading order)
-action                ``Discrete(4)``: up, right, down, left (``theory.GRID_ACTIONS``); a move
+action                ``Discrete(4)``: up, right, down, left (``theory.examples.GRID_ACTIONS``); a move
                       into a wall or off the grid stays put; with probability ``slip`` the
                       action is replaced by a uniformly random one
 reward                float64 vector (r_X, r_Y), r_i = phi_i(s') - phi_i(s) with

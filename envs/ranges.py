@@ -1,5 +1,5 @@
 """The DyLam ranges ``[R_min, R_max]`` of each environment's reward components, in a module
-that imports nothing but NumPy: what ``experiments.py`` shifts for its range-sensitivity
+that imports nothing but NumPy: what ``dylam_np/experiments/arms.py`` shifts for its range-sensitivity
 sweeps without loading Box2D or pymunk. Each environment's ``reward_ranges`` is a copy.
 """
 import numpy as np

@@ -2,7 +2,7 @@
 
 Gymnasium's ``SyncVectorEnv`` keeps rewards in a ``[K]`` array, so it cannot carry a
 vector reward; ``VectorRewardSyncEnv`` only widens that array to ``[K, N]`` and keeps
-Gymnasium's default *next-step* autoreset (see ``dylam_np/buffers.py``).
+Gymnasium's default *next-step* autoreset (see ``dylam_np/core/buffers.py``).
 
 Why not ``AsyncVectorEnv``: on this project's 2-core reference machine it steps four Lunar
 Landers about 6x *slower* than ``SyncVectorEnv`` (``benchmarks/throughput.py`` prints both),

@@ -82,10 +82,10 @@ def recorded_sha256(nb):
 def made_with():
     """``{"python": ..., "numpy": ..., ..., "blas": {...}}``: what a kernel of this interpreter
     computes with, asked of a fresh interpreter with this environment (the kernel's): Python's
-    and ``PACKAGES``' versions and ``dylam_np.blas.blas_config()`` (library, version, kernel,
+    and ``PACKAGES``' versions and ``dylam_np.core.blas.blas_config()`` (library, version, kernel,
     threads)."""
     code = ("import json, platform, importlib.metadata as m, numpy\n"
-            "from dylam_np.blas import blas_config\n"
+            "from dylam_np.core.blas import blas_config\n"
             f"print(json.dumps(dict(python=platform.python_version(), "
             f"**{{p: m.version(p) for p in {PACKAGES!r}}}, blas=blas_config())))")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(

@@ -1,9 +1,9 @@
-"""Tests of dylam_np/agent.py's episode bookkeeping: ``EpisodeTracker`` against a plain
+"""Tests of dylam_np/core/agent.py's episode bookkeeping: ``EpisodeTracker`` against a plain
 step-by-step summation written here, and the non-finite reward check of ``record_steps``."""
 import numpy as np
 import pytest
 
-from dylam_np.agent import Agent, EpisodeTracker, NonFiniteError
+from dylam_np.core.agent import Agent, EpisodeTracker, NonFiniteError
 
 
 def _episodes_by_hand(rewards, original, done):

@@ -1,6 +1,6 @@
-"""Tests of dylam_np/answers/ch1.py: each worked answer of Chapter 1 runs, and says what its
+"""Tests of dylam_np/course/answers/ch1.py: each worked answer of Chapter 1 runs, and says what its
 notebook answer quotes (every function also asserts its own claims as it runs)."""
-from dylam_np.answers import ch1
+from dylam_np.course.answers import ch1
 
 
 def test_exercise_1_a_harder_hard_skill(capsys):

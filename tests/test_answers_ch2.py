@@ -1,4 +1,4 @@
-"""The worked answers of Chapter 2's open exercises (dylam_np/answers/ch2.py) run and hold:
+"""The worked answers of Chapter 2's open exercises (dylam_np/course/answers/ch2.py) run and hold:
 each function asserts what its answer claims; here it runs on the notebook's objects, and
 the numbers the notebook's answers quote are checked where they are cheap to pin."""
 import copy
@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from dylam_np import theory as T
-from dylam_np.answers import ch2
-from dylam_np.nn import MLP
+from dylam_np.course.answers import ch2
+from dylam_np.core.nn import MLP
 
 
 @pytest.fixture(scope="module")

@@ -1,8 +1,8 @@
-"""Tests of dylam_np/answers/ch3.py: each worked answer of Chapter 3 runs, and returns what its
+"""Tests of dylam_np/course/answers/ch3.py: each worked answer of Chapter 3 runs, and returns what its
 notebook answer quotes (every function also asserts its own claims as it runs)."""
 import numpy as np
 
-from dylam_np.answers import ch3
+from dylam_np.course.answers import ch3
 
 
 def test_exercise_1_repair_the_door():

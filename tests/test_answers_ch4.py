@@ -1,10 +1,10 @@
-"""The worked answers of Chapter 4's open exercises (dylam_np/answers/ch4.py) run and hold:
+"""The worked answers of Chapter 4's open exercises (dylam_np/course/answers/ch4.py) run and hold:
 each function asserts what its answer claims; here they run as the notebook calls them, and
 the iterations and numbers the notebook's answers quote are pinned."""
 import numpy as np
 import pytest
 
-from dylam_np.answers import ch4
+from dylam_np.course.answers import ch4
 from dylam_np.course.ch4 import first_reaching
 
 
@@ -32,7 +32,7 @@ def test_exercise_3_a_negative_weight_unlearns_the_skill():
 
 
 def test_exercise_4_longer_streams_bring_the_uncertain_column_to_the_prediction():
-    from dylam_np.gradcheck import numerical_grad
+    from dylam_np.core.gradcheck import numerical_grad
     from dylam_np.theory import dylam_gap_study, fig3_mdp, policy_gradient, smoothed_return_noise
     from dylam_np.weighting import dynamic_weights, inverse_score
     theta = np.zeros((4, 2))
@@ -60,7 +60,7 @@ def test_exercise_5_the_printed_minus_eps_changes_nothing_in_the_loop(capsys):
 def test_exercise_6_joint_normalisation_breaks_the_equivalence():
     pytest.importorskip("Box2D")
     from dylam_np.course.ch4 import toy_minibatch
-    from dylam_np.nn import MLP
+    from dylam_np.core.nn import MLP
     rng = np.random.default_rng(0)
     lam10 = rng.dirichlet(np.ones(10))
     actor = MLP([8, 64, 64, 4], "tanh", rng=np.random.default_rng(1))

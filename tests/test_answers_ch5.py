@@ -1,8 +1,8 @@
-"""Chapter 5's worked answers (dylam_np/answers/ch5.py) run, print the numbers their answers
+"""Chapter 5's worked answers (dylam_np/course/answers/ch5.py) run, print the numbers their answers
 quote and hold the claims they assert."""
 import numpy as np
 
-from dylam_np.answers import ch5
+from dylam_np.course.answers import ch5
 
 
 def test_exercise_1_two_of_two_is_one_time_in_four(capsys):

@@ -1,9 +1,9 @@
-"""Chapter 6's worked answers (dylam_np/answers/ch6.py) run, print the numbers their answers
+"""Chapter 6's worked answers (dylam_np/course/answers/ch6.py) run, print the numbers their answers
 quote and hold the claims they assert."""
 import numpy as np
 import pytest
 
-from dylam_np.answers import ch6
+from dylam_np.course.answers import ch6
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # Box2D's SWIG types
 

@@ -1,6 +1,6 @@
-"""Chapter 7's worked answers (dylam_np/answers/ch7.py) run, print what the notebook's folded
+"""Chapter 7's worked answers (dylam_np/course/answers/ch7.py) run, print what the notebook's folded
 answers quote and hold the claims they assert."""
-from dylam_np.answers import ch7
+from dylam_np.course.answers import ch7
 
 
 def test_exercise_1_no_temperature_gives_land_its_share(capsys):

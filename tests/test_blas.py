@@ -1,4 +1,4 @@
-"""One BLAS setting however a run starts (``dylam_np/blas.py``).
+"""One BLAS setting however a run starts (``dylam_np/core/blas.py``).
 
 A run's floats depend on the BLAS thread count, so the loops fix it at run time. The test
 that matters is the last: the same short run, started by the command line with one BLAS
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from threadpoolctl import threadpool_limits
 
-from dylam_np import blas
+from dylam_np.core import blas
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,8 +65,8 @@ IN_PROCESS = """
 import sys, numpy as np
 from threadpoolctl import threadpool_limits
 threadpool_limits(limits=2, user_api="blas")
-from dylam_np import config as cli, train
-config = cli.resolve_config(cli.train_parser().parse_args(sys.argv[1:]))
+from dylam_np.runs import options, run_config as cli, train
+config = cli.resolve_config(options.train_parser().parse_args(sys.argv[1:]))
 assert train.train(config, quiet=True)
 """
 

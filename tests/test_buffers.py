@@ -1,7 +1,7 @@
 """GAE per component (Eq. 4.12's A_i) against a direct, quadratic-time definition."""
 import numpy as np
 
-from dylam_np.buffers import RolloutBuffer, gae
+from dylam_np.core.buffers import RolloutBuffer, gae
 
 
 def naive_gae(rewards, values, terminated, truncated, valid, gamma, lam):

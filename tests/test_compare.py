@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from dylam_np import compare, stats
-from dylam_np.run_writer import RunWriter
+from dylam_np.experiments import compare, stats
+from dylam_np.runs.run_writer import RunWriter
 
 
 def _write_run(path, returns, landed):

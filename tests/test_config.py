@@ -1,6 +1,6 @@
 """Every value is checked before anything is written, in one place (issue 17, item 4).
 
-Each bad input goes through ``dylam_np.train.main`` and must end with exit code 2, nothing
+Each bad input goes through ``dylam_np.runs.train.main`` and must end with exit code 2, nothing
 on stdout, one line on stderr naming the value and what is valid, and no run directory.
 The environments with spaces the agents cannot take are made here, in the style of
 ``tests/toy_envs.py``.
@@ -16,11 +16,11 @@ from gymnasium import spaces
 from gymnasium.envs.registration import register, registry
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyCont-v0)
-from dylam_np import config as cli
-from dylam_np import train as train_cli
-from dylam_np import validation
-from dylam_np.ddpg import DDPGConfig, table2_preset
-from dylam_np.ppo import PPOConfig
+from dylam_np.runs import options, run_config as cli, train as train_cli
+from dylam_np.core import fields
+from dylam_np.runs import memory, presets
+from dylam_np.core.ddpg import DDPGConfig, table2_preset
+from dylam_np.core.ppo import PPOConfig
 
 TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
 CONT = ["--env", "tests.toy_envs:ToyCont-v0", "--total-steps", "300"]
@@ -130,11 +130,11 @@ def test_every_ddpg_field_is_checked(items, message, tmp_path, capsys):
 
 @pytest.mark.parametrize("config_class", [PPOConfig, DDPGConfig])
 def test_every_field_declares_what_is_valid(config_class):
-    """One declaration per field (``validation.param``), read by the one validator."""
+    """One declaration per field (``fields.param``), read by the one validator."""
     for f in dataclasses.fields(config_class):
         assert {"valid", "choices", "none"} <= set(f.metadata), f.name
-        assert validation.field_kind(f) is not None, f.name
-        kind = validation.field_kind(f)
+        assert fields.field_kind(f) is not None, f.name
+        kind = fields.field_kind(f)
         if kind in (int, float):
             assert f.metadata["valid"], f.name
         if kind is str:
@@ -160,14 +160,14 @@ def test_library_users_get_the_same_value_error():
 # --------------------------------------------------------------------------- memory
 
 def test_a_replay_buffer_larger_than_memory_is_refused(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(validation, "physical_memory", lambda: 2 ** 30)
+    monkeypatch.setattr(memory, "physical_memory", lambda: 2 ** 30)
     message = refused(CONT + ["--set", "buffer_size=100_000_000"], tmp_path, capsys)
     # 1e8 rows x (4 x (2 x 3 + 1 + 2) + 1) bytes, twice with checkpoint_replay: 6.9 GiB
     assert message.startswith("this configuration needs about 6.9 GiB of memory, more than "
                               "this machine's 1.0 GiB: the replay buffer (buffer_size) 6.9 GiB")
-    monkeypatch.setattr(validation, "physical_memory", lambda: 2 ** 34)
+    monkeypatch.setattr(memory, "physical_memory", lambda: 2 ** 34)
     argv = CONT + ["--set", "buffer_size=100_000_000", "--out", str(tmp_path / "fits")]
-    assert cli.resolve_config(cli.train_parser().parse_args(argv))["algo"] == "ddpg"
+    assert cli.resolve_config(options.train_parser().parse_args(argv))["algo"] == "ddpg"
 
 
 @pytest.mark.parametrize("argv, part", [
@@ -181,7 +181,7 @@ def test_a_replay_buffer_larger_than_memory_is_refused(tmp_path, capsys, monkeyp
 def test_sizes_no_machine_has_are_refused_naming_the_part(argv, part, tmp_path, capsys):
     message = refused(argv, tmp_path, capsys)
     assert message.startswith("this configuration needs about ") and f": {part} " in message
-    limit = validation.physical_memory() / 2 ** 30
+    limit = memory.physical_memory() / 2 ** 30
     assert f"more than this machine's {limit:.1f} GiB" in message
 
 
@@ -189,15 +189,15 @@ def test_without_a_known_memory_size_nothing_is_refused_for_it(monkeypatch):
     def unknown(name):
         raise ValueError(name)
     monkeypatch.setattr(os, "sysconf", unknown)
-    assert validation.physical_memory() is None
-    validation.check_memory(DDPGConfig(buffer_size=10 ** 12, learning_starts=10 ** 4), 3, 1, 2)
+    assert memory.physical_memory() is None
+    memory.check_memory(DDPGConfig(buffer_size=10 ** 12, learning_starts=10 ** 4), 3, 1, 2)
 
 
 def test_the_shipped_presets_fit_in_8_gib():
     for name in ("soccer", "soccer-table2"):
-        cfg = DDPGConfig(**cli.preset_algo_config(name))
-        validation.check_memory(cfg, 40, 2, 4, limit=8 * 2 ** 30)
-    validation.check_memory(PPOConfig(), 8, 4, 10, limit=2 ** 30)
+        cfg = DDPGConfig(**presets.preset_algo_config(name))
+        memory.check_memory(cfg, 40, 2, 4, limit=8 * 2 ** 30)
+    memory.check_memory(PPOConfig(), 8, 4, 10, limit=2 ** 30)
 
 
 # --------------------------------------------------------------------------- the command line
@@ -262,7 +262,7 @@ def test_a_blank_out_or_resume_is_refused(argv, message, tmp_path, capsys, monke
 def test_large_seeds_are_valid(tmp_path):
     for seed in (2 ** 32, 10 ** 30):
         argv = TOY + ["--seed", str(seed), "--out", str(tmp_path / "x")]
-        assert cli.resolve_config(cli.train_parser().parse_args(argv))["seed"] == seed
+        assert cli.resolve_config(options.train_parser().parse_args(argv))["seed"] == seed
 
 
 # --------------------------------------------------------------------------- --resume
@@ -298,7 +298,7 @@ def test_resume_refuses_every_option_it_would_ignore(extra, what, saved_run, tmp
 
 
 def test_resume_applies_total_steps_and_checkpoint_every(saved_run, monkeypatch):
-    from dylam_np.run_writer import RunWriter
+    from dylam_np.runs.run_writer import RunWriter
     saves = []
     original = RunWriter.save_checkpoint
 
@@ -425,13 +425,13 @@ def test_an_environment_that_fails_its_first_step_is_one_line(tmp_path, capsys):
 ])
 def test_spaces_the_agents_read_as_arrays_are_accepted(obs, act, algo, tmp_path):
     argv = ["--env", _space_env(obs, act), "--out", str(tmp_path / "x")]
-    assert cli.resolve_config(cli.train_parser().parse_args(argv))["algo"] == algo
+    assert cli.resolve_config(options.train_parser().parse_args(argv))["algo"] == algo
 
 
 def test_infinity_is_valid_only_where_a_range_says_inf():
     """clip_coef's range is (0, inf]: inf means no clipping (Chapter 2 compares the two);
     every other float field stays finite."""
-    from dylam_np.ppo import PPOConfig
+    from dylam_np.core.ppo import PPOConfig
     assert PPOConfig(clip_coef=float("inf")).clip_coef == float("inf")
     with pytest.raises(ValueError, match=r"learning_rate must be a finite number > 0, got inf"):
         PPOConfig(learning_rate=float("inf"))

@@ -1,6 +1,6 @@
 """Tests of dylam_np/course/ch1.py: Chapter 1's runs, the numbers it reads off them, its figures.
 
-The figures are checked by what they draw (``notebook_display.drawn``), not by their pixels:
+The figures are checked by what they draw (``figures.notebook.drawn``), not by their pixels:
 each curve must be the run's own data.
 """
 import csv
@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from dylam_np.course import ch1
-from dylam_np.notebook_display import drawn
-from dylam_np.plots import check_drawn
+from dylam_np.figures.notebook import drawn
+from dylam_np.runs.run_plots import check_drawn
 from dylam_np.theory import weighted_policy_ascent
 from dylam_np.weighting import DyLam, StaticWeights, dynamic_weights
 
@@ -137,7 +137,7 @@ def test_the_soccer_grid_scores_are_the_summaries_last_rows():
 
 
 def test_show_dataflow_draws_every_box_of_the_method():
-    from dylam_np.diagram import box_texts
+    from dylam_np.figures.diagram import box_texts
     fig = ch1.show_dataflow()
     texts = [t.get_text() for ax in fig.axes for t in ax.texts] + [t.get_text() for t in fig.texts]
     for title, _ in box_texts().values():

@@ -5,8 +5,8 @@ import pytest
 
 from dylam_np import theory as T
 from dylam_np.course import ch2 as course
-from dylam_np.notebook_display import drawn
-from dylam_np.plots import check_drawn
+from dylam_np.figures.notebook import drawn
+from dylam_np.runs.run_plots import check_drawn
 
 
 @pytest.fixture(scope="module")
@@ -77,7 +77,7 @@ def test_the_clipped_objective_is_min_of_the_two_terms():
 
 
 def test_param_gap_is_the_largest_parameter_difference():
-    from dylam_np.nn import MLP
+    from dylam_np.core.nn import MLP
     a = MLP([2, 3, 1], "tanh", rng=np.random.default_rng(0))
     b = MLP([2, 3, 1], "tanh", rng=np.random.default_rng(1))
     assert course.param_gap(a, b) == max(np.abs(p - q).max() for p, q in zip(a.params(), b.params()))

@@ -4,7 +4,7 @@ import numpy as np
 
 from dylam_np import theory as T
 from dylam_np.course import ch3
-from dylam_np.plots import check_drawn
+from dylam_np.runs.run_plots import check_drawn
 
 MDP = T.grid_world_fig5(gamma=0.95)
 CELLS, START, GOAL = T.grid_cells()

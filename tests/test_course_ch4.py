@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from dylam_np import theory as T
-from dylam_np.course import ch4 as course
-from dylam_np.notebook_display import drawn
-from dylam_np.plots import check_drawn
+from dylam_np.course import algorithm_tables, ch4 as course
+from dylam_np.figures.notebook import drawn
+from dylam_np.runs.run_plots import check_drawn
 from dylam_np.weighting import DyLam, StaticWeights, dynamic_weights, smooth_returns
 
 
@@ -99,11 +99,11 @@ def test_the_gap_figure_draws_the_study_and_the_prediction():
 
 
 def test_the_algorithm_tables_name_code_that_exists():
-    for rows in (course.ALGORITHM_3, course.ALGORITHM_4):
-        table = course.code_table(rows)
+    for rows in (algorithm_tables.ALGORITHM_3, algorithm_tables.ALGORITHM_4):
+        table = algorithm_tables.code_table(rows)
         assert len(table.rows) == len(rows) and all(r[1].startswith("`") for r in table.rows)
     with pytest.raises(AssertionError):
-        course.code_table([("a line", DyLam.update, "a snippet that is not there")])
+        algorithm_tables.code_table([("a line", DyLam.update, "a snippet that is not there")])
 
 
 def test_y_in_lunar_runs_reads_the_shipped_summaries(capsys):
@@ -119,7 +119,7 @@ def test_the_clip_figure_is_flat_beyond_the_clip():
 
 
 def test_the_toy_minibatch_composes_with_lam():
-    from dylam_np.nn import MLP
+    from dylam_np.core.nn import MLP
     actor = MLP([8, 16, 4], "tanh", rng=np.random.default_rng(0))
     lam = np.random.default_rng(1).dirichlet(np.ones(10))
     mb, mb1 = course.toy_minibatch(actor, lam, np.random.default_rng(2), B=6)
@@ -130,7 +130,7 @@ def test_the_toy_minibatch_composes_with_lam():
 
 def test_the_agent_set_ups():
     pytest.importorskip("Box2D")
-    from dylam_np.ppo import PPOConfig
+    from dylam_np.core.ppo import PPOConfig
     config = PPOConfig(num_envs=2, num_steps=16)
     agent = course.make_lunar_agent(1, StaticWeights([1.0]), config, scalar=True)
     assert agent.n_components == 1

@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from dylam_np import experiments
+from dylam_np.experiments import sweeps as experiments
+
+from dylam_np.experiments import arms
 from dylam_np.course import ch5
-from dylam_np.notebook_display import drawn
-from dylam_np.run_dir import load_csv
-from dylam_np.thesis_figures import summary_window_std
+from dylam_np.figures.notebook import drawn
+from dylam_np.runs.run_dir import load_csv
+from dylam_np.experiments.measures import summary_window_std
 
 DATA = ch5.DATA
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # Box2D's SWIG types
@@ -128,8 +130,8 @@ def test_numbers_read_off_the_shipped_summaries():
     at = ch5.mean_at(dirs, np.array([250_000, 500_000]))
     assert at.shape == (2,) and np.isclose(ch5.mean_at(dirs, 500_000), at[1])
     assert round(float(ch5.mean_at(dirs, 250_000)), 1) == -65.7       # Fig. 17's text
-    report = arm("lunar_compare", "dylam", experiments.REPORT_SEEDS)
-    thesis = arm("lunar_compare", "dylam_thesis", experiments.REPORT_SEEDS)
+    report = arm("lunar_compare", "dylam", arms.REPORT_SEEDS)
+    thesis = arm("lunar_compare", "dylam_thesis", arms.REPORT_SEEDS)
     firsts = ch5.facts_first_reach(report)
     assert sum(f is not None for f in firsts) == 9 and ch5.median_step(firsts) == 428_455.5
     assert ch5.median_step([1, None, None]) == np.inf
@@ -141,7 +143,7 @@ def test_numbers_read_off_the_shipped_summaries():
 def test_the_tau_rescaling_rows_are_the_experiments_numbers(capsys):
     rows = ch5.tau_rescaling_rows()
     assert [(u, t) for _, u, t in rows] == [(395_000, 0.99999), (72_500, 0.99999),
-                                            (72_500, experiments.SMOOTH_TAU_SCALED)]
+                                            (72_500, arms.SMOOTH_TAU_SCALED)]
     ch5.print_tau_rescaling(rows)
     out = capsys.readouterr().out.splitlines()
     assert out[1].split()[-3:] == ["100,000", "25.3%", "1.9%"]
@@ -149,7 +151,7 @@ def test_the_tau_rescaling_rows_are_the_experiments_numbers(capsys):
 
 
 def test_arm_weights_and_how_much_they_moved():
-    lam = ch5.arm_weights(arm("soccer_tau", "DyLam_smooth", (1, 2)), experiments.COMPONENTS)
+    lam = ch5.arm_weights(arm("soccer_tau", "DyLam_smooth", (1, 2)), arms.COMPONENTS)
     assert lam.shape[0] == 2 and lam.shape[2] == 4
     assert ch5.weights_moved(np.array([[[0, 1], [1, 0]]])) == 2.0
     assert round(ch5.weights_moved(lam), 4) == 0.0019                  # Fig. 18's table

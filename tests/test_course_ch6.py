@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dylam_np.course import ch6
-from dylam_np.notebook_display import drawn
+from dylam_np.figures.notebook import drawn
 from dylam_np.theory import fig3_mdp
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")  # Box2D's SWIG types

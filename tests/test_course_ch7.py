@@ -7,9 +7,10 @@ hold (the "reached 200" column, run by run; the weights; the margin over DyLam a
 import numpy as np
 import pytest
 
-from dylam_np import compare, exercise_solutions as sol
-from dylam_np.course import ch7
-from dylam_np.experiments import REPORT_SEEDS, SWEEPS
+from dylam_np.experiments import compare
+from dylam_np.course import solutions as sol, ch7
+from dylam_np.experiments.sweeps import SWEEPS
+from dylam_np.experiments.arms import REPORT_SEEDS
 from dylam_np.weighting import DyLam, DynamicWeightAverage, LagrangianWeights
 
 DATA = "docs/data/lunar_compare"
@@ -42,7 +43,7 @@ def test_the_solutions_driven_like_the_classes_give_the_classes_weights(episodes
         for m in (dwa, lagrangian):
             m.add_episode(r)
         w_dwa, w_lagrangian = dwa.update(), lagrangian.update()
-    mine = ch7.toy_weights(sol.dwa_weights, sol.lagrangian_update, returns, np.zeros(3),
+    mine = ch7.toy_weights(sol.ch7.dwa_weights, sol.ch7.lagrangian_update, returns, np.zeros(3),
                            np.ones(3), queue_len=5)
     np.testing.assert_allclose(mine["DWA"], w_dwa, rtol=1e-12, atol=0)
     np.testing.assert_allclose(mine["Lagrangian"], w_lagrangian, rtol=1e-12, atol=0)
@@ -109,7 +110,7 @@ def test_show_solutions_displays_each_folded_and_checks_it(monkeypatch, capsys):
     shown = []
     import IPython.display
     monkeypatch.setattr(IPython.display, "display", shown.append)
-    from dylam_np.exercises import check_dwa_weights
+    from dylam_np.course.exercises import check_dwa_weights
     ch7.show_solutions([check_dwa_weights], {"dwa_weights": "my_dwa_weights"})
     assert len(shown) == 1 and shown[0].data.startswith("<details><summary>Solution: ")
     assert "def my_dwa_weights(" in shown[0].data
@@ -130,7 +131,7 @@ def test_last_rows_are_the_iqm_of_each_runs_final_components(capsys):
     which the summary's facts.json also holds (computed from the run's every episode)."""
     import json
     import os
-    from dylam_np import stats
+    from dylam_np.experiments import stats
     top = "docs/data/mo_lunar_compare"
     seeds = SWEEPS["mo-lunar-compare"].seeds
     last = ch7.last_rows(["uniform_thesis"], lambda arm: ch7.run_dirs(top, arm, seeds))

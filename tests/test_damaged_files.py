@@ -18,10 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dylam_np import config as cli
-from dylam_np import evaluate, run_dir, run_summary, sweep, thesis_figures, train
-from dylam_np.experiments import SWEEPS
-from dylam_np.nn import load_state, save_state
+from dylam_np.runs import run_config as cli, evaluate, run_dir
+from dylam_np.experiments import summaries as run_summary, sweep
+from dylam_np.figures import thesis as thesis_figures
+from dylam_np.runs import train
+from dylam_np.experiments.sweeps import SWEEPS
+from dylam_np.core.nn import load_state, save_state
 
 ROOT = Path(__file__).resolve().parents[1]
 EVALUATE, SUMMARY = "python -m dylam_np.evaluate", "python -m dylam_np.run_summary"
@@ -516,7 +518,7 @@ def test_readers_raise_damaged_run_file_with_one_line_naming_it(runs, tmp_path, 
     assert message.startswith(path + ": ") and "\n" not in message and err.value.path == path
     assert isinstance(err.value, ValueError) and isinstance(err.value, run_dir.NotARunDirectory)
     if file == run_dir.CONFIG and not kind.startswith("missing"):
-        # what every command reading config.json through config.py then says
+        # what every command reading config.json through runs/run_config.py then says
         with pytest.raises(cli.UsageError, match="^" + re.escape(path)):
             cli.load_run_config(d)
     assert hashes(d) == before
@@ -699,7 +701,7 @@ if __name__ == "__main__":  # pragma: no cover
 
 def test_run_summary_and_thesis_figures_are_one_writer_of_their_out(runs, tmp_path, capsys):
     """A second writer of a summary or figure directory is refused, naming the holder."""
-    from dylam_np.locking import DirLock
+    from dylam_np.runs.locking import DirLock
     sweep_dir = _sweep(runs, tmp_path)
     for prog, main, argv, out in (
             ("run_summary", run_summary.main, [os.path.join(sweep_dir, "Balanced__1")],

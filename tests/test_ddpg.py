@@ -1,4 +1,4 @@
-"""Tests of dylam_np/ddpg.py: DDPG with reward weighting (Algorithms 1 and 3).
+"""Tests of dylam_np/core/ddpg.py: DDPG with reward weighting (Algorithms 1 and 3).
 
 Self-contained: the environments are defined here (a 1-D point that must reach the origin,
 with a two-component vector reward), wrapped in Gymnasium's ``SyncVectorEnv``.
@@ -11,10 +11,10 @@ import pytest
 from gymnasium import spaces
 from gymnasium.vector import SyncVectorEnv
 
-from dylam_np.ddpg import (DDPG, DDPGConfig, actor_loss_and_grad, critic_loss_and_grad,
+from dylam_np.core.ddpg import (DDPG, DDPGConfig, actor_loss_and_grad, critic_loss_and_grad,
                            critic_targets, table2_preset)
-from dylam_np.gradcheck import check_grads, numerical_grad
-from dylam_np.nn import MLP, ReLU, load_state, save_state
+from dylam_np.core.gradcheck import check_grads, numerical_grad
+from dylam_np.core.nn import MLP, ReLU, load_state, save_state
 from dylam_np.weighting import DyLam, StaticWeights
 
 
@@ -104,7 +104,7 @@ def relu_masks(nets):
 
 
 def numerical_grads(f, params, nets):
-    """``dL/dp`` for every array of ``params`` by ``gradcheck.numerical_grad``, checking at
+    """``dL/dp`` for every array of ``params`` by ``core.gradcheck.numerical_grad``, checking at
     every evaluation that no ReLU of ``nets`` changed state (a step across a kink would make
     the difference meaningless)."""
     f()

@@ -1,4 +1,4 @@
-"""The data-flow figure (dylam_np/diagram.py, issue 20 item 3): each label in its box, the
+"""The data-flow figure (dylam_np/figures/diagram.py, issue 20 item 3): each label in its box, the
 arrows from box to box in the data flow's order and around the other boxes, no text over
 another or out of the figure, no two boxes overlapping, every equation it cites a row of
 docs/equations.md, and the committed PNG what the code draws now."""
@@ -13,7 +13,7 @@ from matplotlib.image import imread
 from matplotlib.text import Annotation, Text
 from PIL import Image
 
-from dylam_np import diagram
+from dylam_np.figures import diagram
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PNG = os.path.join(ROOT, "docs", "figures", "dylam_dataflow.png")

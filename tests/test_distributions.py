@@ -1,4 +1,4 @@
-"""Tests of dylam_np/distributions.py: log_softmax and the categorical actor's distribution,
+"""Tests of dylam_np/core/distributions.py: log_softmax and the categorical actor's distribution,
 its sampling, and its gradients w.r.t. the logits (finite differences; torch where
 installed)."""
 import math
@@ -7,8 +7,8 @@ import re
 import numpy as np
 import pytest
 
-from dylam_np.distributions import Categorical, log_softmax, sample_actions
-from dylam_np.gradcheck import check_grads, numerical_grad
+from dylam_np.core.distributions import Categorical, log_softmax, sample_actions
+from dylam_np.core.gradcheck import check_grads, numerical_grad
 
 TORCH_TOL = 1e-10
 

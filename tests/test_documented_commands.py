@@ -43,15 +43,15 @@ import socket
 import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
-from dylam_np import config as cli
-from dylam_np import sweep
-from dylam_np import train as train_cli
+from dylam_np.runs import options, run_config as cli
+from dylam_np.experiments import sweep
+from dylam_np.runs import train as train_cli
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS = ["README.md"] + sorted(os.path.join("docs", n)
                               for n in os.listdir(os.path.join(ROOT, "docs")) if n.endswith(".md"))
 PROGRAMS = {"dylam_np.train": train_cli.main, "dylam_np.sweep": sweep.main}
-PARSERS = {"dylam_np.train": cli.train_parser, "dylam_np.sweep": sweep.build_parser}
+PARSERS = {"dylam_np.train": options.train_parser, "dylam_np.sweep": sweep.build_parser}
 COMMAND = re.compile(r"python -m (dylam_np\.(?:train|sweep))\b(.*)")
 
 RUN = "{run}"

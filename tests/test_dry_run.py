@@ -9,11 +9,11 @@ import socket
 import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
-from dylam_np import config as cli
-from dylam_np import sweep
-from dylam_np import train as train_cli
-from dylam_np.locking import SHIPPED, DirLock
-from dylam_np.nn import save_state
+from dylam_np.runs import options, run_config as cli
+from dylam_np.experiments import sweep
+from dylam_np.runs import train as train_cli
+from dylam_np.runs.locking import SHIPPED, DirLock
+from dylam_np.core.nn import save_state
 from tests.test_run_dir import _soccer_config as _config
 
 TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
@@ -87,7 +87,7 @@ def test_the_documented_equivalences_of_lunar_and_lunar_thesis(argv, other, tmp_
     """README: lunar without its three levers is lunar-thesis; docs/lunar_study.md: lunar
     is lunar-thesis with them. The resolved configurations are equal, key for key."""
     monkeypatch.chdir(tmp_path)
-    parse = lambda a: cli.resolve_config(cli.train_parser().parse_args(a))  # noqa: E731
+    parse = lambda a: cli.resolve_config(options.train_parser().parse_args(a))  # noqa: E731
     assert parse(argv) == parse(other)
     body = lambda a: dry(a, capsys)[1].split("\n", 2)[2]  # noqa: E731  (after the preset line)
     assert body(argv) == body(other)

@@ -1,14 +1,13 @@
-"""Evaluation of a trained run (dylam_np/evaluate.py): greedy and sampled policies, DDPG's
+"""Evaluation of a trained run (dylam_np/runs/evaluate.py): greedy and sampled policies, DDPG's
 actor, the GIF, bad input."""
 import os
 
 import numpy as np
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyCont-v0)
-from dylam_np import config as cli
-from dylam_np import evaluate
-from dylam_np.nn import load_state
-from dylam_np.train import main as cli_main
+from dylam_np.runs import run_config as cli, evaluate
+from dylam_np.core.nn import load_state
+from dylam_np.runs.train import main as cli_main
 from tests.test_train import TOY, _train
 
 
@@ -31,7 +30,7 @@ def test_evaluate_a_ddpg_run_uses_its_trained_actor(tmp_path, capsys):
 
 def test_save_gif_writes_the_rendered_frames(tmp_path):
     from PIL import Image
-    from dylam_np.evaluate import save_gif
+    from dylam_np.runs.evaluate import save_gif
     path = save_gif("dylam/VSSStrat-v0", lambda obs: np.ones((1, 2)), str(tmp_path / "a.gif"),
                     seed=0, max_frames=6)
     with Image.open(path) as gif:
@@ -54,7 +53,7 @@ def test_best_checkpoint_is_the_best_100_episode_mean_and_evaluate_can_pick_it(t
     best = load_state(os.path.join(out, "best.npz"))
     # the best 100-episode mean, recomputed from the CSVs: at the end of every iteration
     # (a losses.csv row), the mean of the last 100 episodes finished by then
-    from dylam_np.run_dir import load_csv
+    from dylam_np.runs.run_dir import load_csv
     m = load_csv(os.path.join(out, "metrics.csv"))
     iterations = load_csv(os.path.join(out, "losses.csv"))["step"]
     windows = [(m["original_return"][m["step"] <= s][-100:], s) for s in iterations]

@@ -1,7 +1,7 @@
-"""Tests of dylam_np/exercises.py, the checkers of the notebooks' build-it-yourself exercises.
+"""Tests of dylam_np/course/exercises/checkers.py, the checkers of the notebooks' build-it-yourself exercises.
 
 Each checker must pass the library's reference and the written-out solution of
-dylam_np/exercise_solutions.py, and fail the bugs a student plausibly writes (a transposed
+dylam_np/course/exercises/solutions.py, and fail the bugs a student plausibly writes (a transposed
 weight gradient, GAE without the done mask, the clip on the wrong side, Eq. 4.7 with
 ``- eps``, Eq. 4.5 with ``1 - tau``, ...) with one line that names the case and what is wrong.
 """
@@ -11,9 +11,8 @@ import inspect
 import numpy as np
 import pytest
 
-from dylam_np import exercise_solutions as sol
-from dylam_np import exercises as ex
-from dylam_np.exercises import ExerciseError
+from dylam_np.course import solutions as sol, exercises as ex
+from dylam_np.course.exercises import ExerciseError
 
 NAMES = list(ex.CHECKS)
 
@@ -65,11 +64,15 @@ def test_each_checker_compares_with_its_reference(name, monkeypatch):
 
 
 def test_the_solutions_are_written_out_not_calls_to_the_library():
-    tree = ast.parse(inspect.getsource(sol))
-    imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
-                for alias in node.names}
-    assert imported == {"inspect", "numpy"}
-    assert not any(isinstance(node, ast.ImportFrom) for node in ast.walk(tree))
+    """Each chapter's solutions import numpy and nothing of the library (one solution may build
+    on another chapter's, ``from .ch4 import MyDyLam``)."""
+    for chapter in (sol.ch1, sol.ch2, sol.ch3, sol.ch4, sol.ch5, sol.ch6, sol.ch7):
+        tree = ast.parse(inspect.getsource(chapter))
+        imported = {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
+                    for alias in node.names}
+        assert imported == {"numpy"}, chapter.__name__
+        assert all(node.level == 1 and node.module.startswith("ch") for node in ast.walk(tree)
+                   if isinstance(node, ast.ImportFrom)), chapter.__name__
     assert "def gae(" in sol.source("check_gae")
     assert "class MyDyLam" in sol.source("check_dylam_update")
 
@@ -102,7 +105,7 @@ def tanh_in_place(x, g):
 
 
 def categorical_sign(logits, actions):
-    log_p, grad = sol.categorical_log_prob_grad(logits, actions)
+    log_p, grad = sol.ch2.categorical_log_prob_grad(logits, actions)
     return log_p, -grad
 
 
@@ -147,7 +150,7 @@ def gae_reuses_rewards(rewards, values, terminated, truncated, gamma, lam):
 def gae_merges_the_done_flags_in_place(rewards, values, terminated, truncated, gamma, lam):
     done = truncated
     done |= terminated  # truncated now says "ended", whichever way
-    return sol.gae(rewards, values, terminated, done & ~terminated, gamma, lam)
+    return sol.ch2.gae(rewards, values, terminated, done & ~terminated, gamma, lam)
 
 
 def surrogate_wrong_side(new, old, rhat, c):
@@ -157,12 +160,12 @@ def surrogate_wrong_side(new, old, rhat, c):
 
 
 def surrogate_grad_never_zero(new, old, rhat, c):
-    loss, _ = sol.clipped_surrogate(new, old, rhat, c)
+    loss, _ = sol.ch2.clipped_surrogate(new, old, rhat, c)
     return loss, -rhat * np.exp(new - old) / len(rhat)
 
 
 def surrogate_grad_not_averaged(new, old, rhat, c):
-    loss, grad = sol.clipped_surrogate(new, old, rhat, c)
+    loss, grad = sol.ch2.clipped_surrogate(new, old, rhat, c)
     return loss, grad * len(rhat)
 
 
@@ -192,7 +195,7 @@ def weights_softmax(zeta, eps):
 
 
 def weights_fixed_eps(zeta, eps):
-    return sol.dynamic_weights(zeta, 1e-4)
+    return sol.ch4.dynamic_weights(zeta, 1e-4)
 
 
 def rhat_normalised_before_weighting(advantages, lam):
@@ -224,7 +227,7 @@ def q_transposed_p_pi(P, R, gamma, pi):
 
 
 def q_squeezed(P, R, gamma, pi):
-    return np.squeeze(sol.q_values(P, R, gamma, pi))
+    return np.squeeze(sol.ch2.q_values(P, R, gamma, pi))
 
 
 def q_reward_in_place(P, R, gamma, pi):
@@ -232,36 +235,36 @@ def q_reward_in_place(P, R, gamma, pi):
     return _q_from_r(P, R.sum(axis=3), gamma, pi)
 
 
-class DyLamBarFromZero(sol.MyDyLam):
+class DyLamBarFromZero(sol.ch4.MyDyLam):
     def update(self):
         if self.r_bar is None:
             self.r_bar = np.zeros_like(self.r_min)
         return super().update()
 
 
-class DyLamOneMinusTau(sol.MyDyLam):
+class DyLamOneMinusTau(sol.ch4.MyDyLam):
     def __init__(self, r_min, r_max, queue_len, tau, eps):
         super().__init__(r_min, r_max, queue_len, 1.0 - tau, eps)
 
 
-class DyLamPartialQueue(sol.MyDyLam):
+class DyLamPartialQueue(sol.ch4.MyDyLam):
     def update(self):
         if self.queue:
             r_t = np.mean(self.queue, axis=0)
             self.r_bar = r_t if self.r_bar is None else r_t + self.tau * (self.r_bar - r_t)
-            zeta = sol.inverse_score(self.r_bar, self.r_min, self.r_max)
-            self.weights = sol.dynamic_weights(zeta, self.eps)
+            zeta = sol.ch4.inverse_score(self.r_bar, self.r_min, self.r_max)
+            self.weights = sol.ch4.dynamic_weights(zeta, self.eps)
         return self.weights.copy()
 
 
-class DyLamKeepsTheCallersArray(sol.MyDyLam):
+class DyLamKeepsTheCallersArray(sol.ch4.MyDyLam):
     def add_episode(self, returns):
         self.queue.append(returns)
         if len(self.queue) > self.queue_len:
             self.queue.pop(0)
 
 
-class DyLamShiftsReturnsInPlace(sol.MyDyLam):
+class DyLamShiftsReturnsInPlace(sol.ch4.MyDyLam):
     def add_episode(self, returns):
         returns -= self.r_min  # measured from R_min, in the caller's array
         super().add_episode(returns + self.r_min)
@@ -367,7 +370,7 @@ def test_not_a_function():
 
 
 def test_attempt_says_not_written_wrong_or_passed_in_one_line(capsys):
-    from dylam_np.exercises import attempt, check_smooth_returns
+    from dylam_np.course.exercises import attempt, check_smooth_returns
 
     def stub(r_bar_prev, r_t, tau):
         raise NotImplementedError
@@ -375,7 +378,7 @@ def test_attempt_says_not_written_wrong_or_passed_in_one_line(capsys):
     def wrong(r_bar_prev, r_t, tau):
         return r_t + (1 - tau) * (r_bar_prev - r_t)
 
-    from dylam_np.exercise_solutions import smooth_returns
+    from dylam_np.course.solutions.ch4 import smooth_returns
     assert attempt(check_smooth_returns, stub) is False
     assert attempt(check_smooth_returns, wrong) is False
     assert attempt(check_smooth_returns, smooth_returns) is True
@@ -390,10 +393,10 @@ def test_attempt_says_not_written_wrong_or_passed_in_one_line(capsys):
 # Chapter 3: Ng et al.'s shaping term, the greedy path.
 
 def norms_without_discount(lengths, n_actions, gamma):
-    return sol.skill_gradient_norms(lengths, n_actions, 1.0)
+    return sol.ch1.skill_gradient_norms(lengths, n_actions, 1.0)
 
 def norms_one_state(lengths, n_actions, gamma):  # forgets that L_i states carry the gradient
-    return sol.skill_gradient_norms(lengths, n_actions, gamma) / np.sqrt(lengths)
+    return sol.ch1.skill_gradient_norms(lengths, n_actions, gamma) / np.sqrt(lengths)
 
 def norms_are_success_probabilities(lengths, n_actions, gamma):
     return (1.0 / n_actions) ** np.array(lengths, dtype=float)
@@ -404,11 +407,11 @@ def norms_reward_one_step_late(lengths, n_actions, gamma):
     return J * np.sqrt(lengths * (n_actions - 1) / n_actions)
 
 def grid_without_zeros(n, N):
-    full = sol.simplex_grid(n, N)
+    full = sol.ch1.simplex_grid(n, N)
     return full[np.all(full > 0, axis=1)]
 
 def grid_without_corners(n, N):
-    full = sol.simplex_grid(n, N)
+    full = sol.ch1.simplex_grid(n, N)
     return full[np.all(full < 1, axis=1)] if N > 1 else full
 
 def grid_last_weight_unchecked(n, N):
@@ -416,10 +419,10 @@ def grid_last_weight_unchecked(n, N):
     return np.column_stack([free, 1.0 - free.sum(axis=1)])
 
 def grid_as_list(n, N):
-    return [tuple(row) for row in sol.simplex_grid(n, N)]
+    return [tuple(row) for row in sol.ch1.simplex_grid(n, N)]
 
 def grid_duplicated_corner(n, N):
-    full = sol.simplex_grid(n, N)
+    full = sol.ch1.simplex_grid(n, N)
     return np.concatenate([full[:-1], full[:1]])
 
 def shaping_without_gamma(mdp, potential):
@@ -447,7 +450,7 @@ def shaping_zeroed_into_the_terminal(mdp, potential):
     return F
 
 def shaping_without_the_action_axis(mdp, potential):
-    return sol.potential_shaping(mdp, potential)[:, 0]
+    return sol.ch3.potential_shaping(mdp, potential)[:, 0]
 
 def shaping_in_place(mdp, potential):
     potential *= mdp.gamma  # gamma Phi, in the caller's array
@@ -465,11 +468,11 @@ def path_ignores_terminal(mdp, Q, start, max_len):
     return path
 
 def path_without_start(mdp, Q, start, max_len):
-    return sol.greedy_path(mdp, Q, start, max_len)[1:]
+    return sol.ch3.greedy_path(mdp, Q, start, max_len)[1:]
 
 def path_stops_when_a_state_repeats(mdp, Q, start, max_len):
     path = []
-    for s in sol.greedy_path(mdp, Q, start, max_len):
+    for s in sol.ch3.greedy_path(mdp, Q, start, max_len):
         if s in path:
             break
         path.append(s)
@@ -483,7 +486,7 @@ def path_action_as_state(mdp, Q, start, max_len):
     return path
 
 def path_one_move_short(mdp, Q, start, max_len):
-    return sol.greedy_path(mdp, Q, start, max(max_len - 1, 0))
+    return sol.ch3.greedy_path(mdp, Q, start, max(max_len - 1, 0))
 
 def path_greedy_on_the_wrong_axis(mdp, Q, start, max_len):
     path, s = [start], start
@@ -557,27 +560,27 @@ def _ddpg_input(obs, action):
     return np.concatenate([obs, action], axis=1)
 
 
-class DyLamPrintedEps(sol.MyDyLam):
+class DyLamPrintedEps(sol.ch4.MyDyLam):
     """Eq. 4.7 with the thesis's printed - eps."""
 
     def update(self):
         if len(self.queue) == self.queue_len:
             r_t = np.mean(self.queue, axis=0)
-            self.r_bar = r_t if self.r_bar is None else sol.smooth_returns(self.r_bar, r_t,
+            self.r_bar = r_t if self.r_bar is None else sol.ch4.smooth_returns(self.r_bar, r_t,
                                                                            self.tau)
-            g = np.exp(sol.inverse_score(self.r_bar, self.r_min, self.r_max)) - 1.0
+            g = np.exp(sol.ch4.inverse_score(self.r_bar, self.r_min, self.r_max)) - 1.0
             self.weights = g / (g.sum() - self.eps)
         return self.weights.copy()
 
 
-class DyLamQueueOneShort(sol.MyDyLam):
+class DyLamQueueOneShort(sol.ch4.MyDyLam):
     def add_episode(self, returns):
         if len(self.queue) >= self.queue_len - 1:
             self.queue.pop(0)
         self.queue.append(np.array(returns, dtype=float))
 
 
-class DyLamReturnsAList(sol.MyDyLam):
+class DyLamReturnsAList(sol.ch4.MyDyLam):
     def update(self):
         return list(super().update())
 
@@ -618,7 +621,7 @@ def critic_forgets_zero_grad(critic, critic_target, actor_target, batch, gamma):
 
 
 def critic_trains_the_target(critic, critic_target, actor_target, batch, gamma):
-    loss = sol.ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma)
+    loss = sol.ch4.ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma)
     critic_target.backward(np.ones((len(batch["obs"]), batch["reward"].shape[1])))
     return loss
 
@@ -634,7 +637,7 @@ def critic_mask_in_place(critic, critic_target, actor_target, batch, gamma):
     keep -= 1.0
     keep *= -1.0                                # 1 - terminated, in the batch's own memory
     batch = dict(batch, terminated=1.0 - keep)
-    return sol.ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma)
+    return sol.ch4.ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma)
 
 
 def _actor(actor, critic, obs, lam, weights=True, per_b=True, sign=-1.0, param_grads=False,
@@ -671,7 +674,7 @@ def actor_forgets_zero_grad(actor, critic, obs, lam):
 
 
 def actor_takes_the_step(actor, critic, obs, lam):
-    loss = sol.ddpg_actor_loss_and_grad(actor, critic, obs, lam)
+    loss = sol.ch4.ddpg_actor_loss_and_grad(actor, critic, obs, lam)
     for p, g in zip(actor.params(), actor.grads()):
         p -= 1e-3 * g
     return loss
@@ -751,10 +754,10 @@ def iqm_between_the_quartiles(scores):
 
 def iqm_sorts_in_place(scores):
     scores.sort()
-    return sol.interquartile_mean(scores)
+    return sol.ch7.interquartile_mean(scores)
 
 
-def _replicates(resampled, reps, statistic=sol.interquartile_mean):
+def _replicates(resampled, reps, statistic=sol.ch7.interquartile_mean):
     return [statistic(np.concatenate([task[r] for task in resampled])) for r in range(reps)]
 
 
@@ -762,24 +765,24 @@ def bootstrap_not_stratified(scores, reps, confidence, seed):
     runs = np.concatenate(list(scores.values()))
     idx = np.random.default_rng(seed).integers(0, len(runs), size=(reps, len(runs)))
     a = (1 - confidence) / 2
-    return (sol.interquartile_mean(runs),
-            *np.quantile([sol.interquartile_mean(runs[row]) for row in idx], [a, 1 - a]))
+    return (sol.ch7.interquartile_mean(runs),
+            *np.quantile([sol.ch7.interquartile_mean(runs[row]) for row in idx], [a, 1 - a]))
 
 
 def bootstrap_iqm_per_task_averaged(scores, reps, confidence, seed):
     rng = np.random.default_rng(seed)
     tasks = list(scores.values())
     resampled = [t[rng.integers(0, len(t), size=(reps, len(t)))] for t in tasks]
-    replicates = [np.mean([sol.interquartile_mean(t[r]) for t in resampled]) for r in range(reps)]
+    replicates = [np.mean([sol.ch7.interquartile_mean(t[r]) for t in resampled]) for r in range(reps)]
     a = (1 - confidence) / 2
-    return (np.mean([sol.interquartile_mean(t) for t in tasks]),
+    return (np.mean([sol.ch7.interquartile_mean(t) for t in tasks]),
             *np.quantile(replicates, [a, 1 - a]))
 
 
 def bootstrap_alpha_not_halved(scores, reps, confidence, seed):
     rng = np.random.default_rng(seed)
     resampled = [t[rng.integers(0, len(t), size=(reps, len(t)))] for t in scores.values()]
-    point = sol.interquartile_mean(np.concatenate(list(scores.values())))
+    point = sol.ch7.interquartile_mean(np.concatenate(list(scores.values())))
     return (point, *np.quantile(_replicates(resampled, reps), [1 - confidence, confidence]))
 
 
@@ -791,14 +794,14 @@ def bootstrap_draws_replicate_by_replicate(scores, reps, confidence, seed):
         for k, t in enumerate(scores.values()):
             resampled[k].append(t[rng.integers(0, len(t), len(t))])
     a = (1 - confidence) / 2
-    return (sol.interquartile_mean(np.concatenate(list(scores.values()))),
+    return (sol.ch7.interquartile_mean(np.concatenate(list(scores.values()))),
             *np.quantile(_replicates(resampled, reps), [a, 1 - a]))
 
 
 def bootstrap_sorts_in_place(scores, reps, confidence, seed):
     for runs in scores.values():
         runs.sort()
-    return sol.iqm_bootstrap_ci(scores, reps, confidence, seed)
+    return sol.ch7.iqm_bootstrap_ci(scores, reps, confidence, seed)
 
 
 def poi_ties_count_zero(x, y):
@@ -866,26 +869,26 @@ def test_the_simplex_grid_counts_the_runs_of_a_hand_search():
     """Chapter 1's exercise 2: C(n + N - 1, N - 1) points, 231 for three skills at step 0.05."""
     from math import comb
     for n, N in [(20, 3), (4, 2), (5, 4), (1, 1)]:
-        assert len(sol.simplex_grid(n, N)) == len(ex.REFERENCES["check_simplex_grid"](n, N)) \
+        assert len(sol.ch1.simplex_grid(n, N)) == len(ex.REFERENCES["check_simplex_grid"](n, N)) \
             == comb(n + N - 1, N - 1)
     assert comb(22, 2) == 231
 
 
 def test_a_greedy_path_given_as_an_array_passes_too():
     def as_array(mdp, Q, start, max_len):
-        return np.array(sol.greedy_path(mdp, Q, start, max_len))
+        return np.array(sol.ch3.greedy_path(mdp, Q, start, max_len))
     assert ex.check_greedy_path(as_array).startswith("check_greedy_path: passed on ")
 
 
 def test_the_bootstrap_checker_is_exact_against_stats_on_chapter_7s_arm():
     """The student's interval on Chapter 7's made-up arm A is the one the notebook prints from
     stats.stratified_bootstrap_ci (the checker's case 1), to the last digit."""
-    from dylam_np import stats
+    from dylam_np.experiments import stats
     arm_a = np.array([230, 225, 240, 218, 235, 228, 221, 60, 233, 226.0])
-    mine = sol.iqm_bootstrap_ci({"a": arm_a}, 2000, 0.95, 0)
+    mine = sol.ch7.iqm_bootstrap_ci({"a": arm_a}, 2000, 0.95, 0)
     assert np.allclose(mine, stats.stratified_bootstrap_ci(arm_a[:, None], stats.iqm, 2000, seed=0),
                        rtol=1e-12, atol=0)
-    assert sol.probability_of_improvement(np.array([1.0, 2.0]), np.array([1.0, 0.0])) == 0.875
+    assert sol.ch7.probability_of_improvement(np.array([1.0, 2.0]), np.array([1.0, 0.0])) == 0.875
 
 
 def test_a_batch_changed_in_place_is_caught():
@@ -898,7 +901,7 @@ def test_the_loop_checker_compares_where_the_skills_are_mastered(monkeypatch):
     """Wrong weights that slipped past the per-update comparison are still caught at the end:
     the iterations at which the skills reach 0.9 differ from the reference loop's, which on
     seed 0 are the notebook's 26, 71 and 135."""
-    monkeypatch.setattr(ex._InTheLoop, "update", lambda self: self._update())
+    monkeypatch.setattr(ex.ch4._InTheLoop, "update", lambda self: self._update())
     message = failure("check_dylam_in_the_loop", DyLamOneMinusTau)
     assert "case 1 of 3 (the notebook's loop" in message
     assert "the skills first reach a success probability of 0.9 at iterations [" in message
@@ -906,10 +909,10 @@ def test_the_loop_checker_compares_where_the_skills_are_mastered(monkeypatch):
 
 
 def test_the_ch4_network_checkers_compare_with_dylam_np_ddpg():
-    from dylam_np import ddpg
+    from dylam_np.core import ddpg
     assert ex.REFERENCES["check_actor_loss_and_grad"] is ddpg.actor_loss_and_grad
     assert "_lib_critic_loss" in inspect.getsource(ex.REFERENCES["check_critic_loss_and_grad"])
-    assert ex._lib_critic_loss is ddpg.critic_loss_and_grad
+    assert ex.ch4_ddpg._lib_critic_loss is ddpg.critic_loss_and_grad
 
 
 def test_solution_source_names_a_solution_after_its_stub():
@@ -977,7 +980,7 @@ def dwa_last_episode_of_each_window(returns, r_min, r_max, temperature, delta):
 
 def dwa_clips_the_returns_in_place(returns, r_min, r_max, temperature, delta):
     np.clip(returns, r_min, r_max, out=returns)
-    return sol.dwa_weights(returns, r_min, r_max, temperature, delta)
+    return sol.ch7.dwa_weights(returns, r_min, r_max, temperature, delta)
 
 
 def _lagrangian(mu, mean_return, r_min, r_max, lr, project=True, sign=1.0, width=True,
@@ -1078,41 +1081,41 @@ def test_a_planted_rival_bug_fails_with_a_message_that_names_it(check, bug, part
 def lunar_engines_on_at_reset(obs, actions, terminated, landed):
     """The thesis-era off-by-one: phi(s_0) counts the first action's engines as fired, so
     the first step's Power components are 0 whatever it fires."""
-    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards = sol.ch5.lunar_rewards(obs, actions, terminated, landed)
     rewards[0, 5:7] = 0.0
     return rewards
 
 
 def lunar_potential_sign(obs, actions, terminated, landed):
-    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards = sol.ch5.lunar_rewards(obs, actions, terminated, landed)
     rewards[:, :5] *= -1.0  # +|x| for -|x|: a potential that rewards going away
     return rewards
 
 
 def lunar_crash_on_timeout(obs, actions, terminated, landed):
-    rewards = sol.lunar_rewards(obs, actions, True, landed)  # the time limit as a crash
+    rewards = sol.ch5.lunar_rewards(obs, actions, True, landed)  # the time limit as a crash
     return rewards
 
 
 def lunar_land_every_step(obs, actions, terminated, landed):
-    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards = sol.ch5.lunar_rewards(obs, actions, terminated, landed)
     rewards[:, 9] = rewards[-1, 9]
     return rewards
 
 
 def lunar_left_engine_only(obs, actions, terminated, landed):
     """Power_X counting the left engine (action 1) and not the right one (3)."""
-    return sol.lunar_rewards(obs, [0 if a == 3 else a for a in actions], terminated, landed)
+    return sol.ch5.lunar_rewards(obs, [0 if a == 3 else a for a in actions], terminated, landed)
 
 
 def lunar_potentials_not_differences(obs, actions, terminated, landed):
-    rewards = sol.lunar_rewards(obs, actions, terminated, landed)
+    rewards = sol.ch5.lunar_rewards(obs, actions, terminated, landed)
     rewards[:, :9] = np.cumsum(rewards[:, :9], axis=0)  # phi(s_t) - phi(s_0), not a step's
     return rewards
 
 
 def lunar_episode_return_only(obs, actions, terminated, landed):
-    return sol.lunar_rewards(obs, actions, terminated, landed).sum(axis=0)
+    return sol.ch5.lunar_rewards(obs, actions, terminated, landed).sum(axis=0)
 
 
 def reach_partial_windows(steps, returns, target, window):
@@ -1144,7 +1147,7 @@ def reach_window_one_too_long(steps, returns, target, window):
 
 
 def reach_minus_one_for_never(steps, returns, target, window):
-    found = sol.first_reach(steps, returns, target, window)
+    found = sol.ch5.first_reach(steps, returns, target, window)
     return -1 if found is None else found
 
 
@@ -1266,7 +1269,7 @@ def mastered_as_a_flag_array(successes, level=0.9):
     return np.all(np.asarray(successes) >= level, axis=1)
 
 def mastered_counting_from_one(successes, level=0.9):
-    k = sol.first_both_mastered(successes, level)
+    k = sol.ch1.first_both_mastered(successes, level)
     return None if k is None else k + 1
 
 def zeta_unclipped(sampled_returns, r_min, r_max, tau):
@@ -1291,16 +1294,16 @@ def zeta_smoothed_from_zero(sampled_returns, r_min, r_max, tau):
     return np.array(out)
 
 def zeta_is_the_score(sampled_returns, r_min, r_max, tau):
-    return 1.0 - sol.zeta_history(sampled_returns, r_min, r_max, tau)
+    return 1.0 - sol.ch1.zeta_history(sampled_returns, r_min, r_max, tau)
 
 def zeta_of_every_episode_so_far(sampled_returns, r_min, r_max, tau):
     K = len(sampled_returns)
     means = np.array([sampled_returns[: k + 1].mean(axis=(0, 1)) for k in range(K)])
-    return sol.zeta_history(means[:, None, :], r_min, r_max, tau)
+    return sol.ch1.zeta_history(means[:, None, :], r_min, r_max, tau)
 
 def zeta_one_row_per_episode(sampled_returns, r_min, r_max, tau):
     K, E, N = sampled_returns.shape
-    return sol.zeta_history(sampled_returns.reshape(K * E, 1, N), r_min, r_max, tau)
+    return sol.ch1.zeta_history(sampled_returns.reshape(K * E, 1, N), r_min, r_max, tau)
 
 
 CH1_ROUND2_BUGS = [  # (checker, bug, substrings its message must hold)
@@ -1347,17 +1350,17 @@ def test_a_planted_bug_of_ch1_round_2_fails_with_a_message_that_names_it(check, 
 
 def test_the_ch5_checkers_compare_with_the_library():
     """Each reference is the library's home of the computation, and the chapter's numbers come
-    out: Fig. 18's rescaled tau is experiments.SMOOTH_TAU_SCALED (rounded to 7 digits)."""
-    from dylam_np import experiments, run_summary
-    source = inspect.getsource(ex._ref_lunar_rewards)
+    out: Fig. 18's rescaled tau is arms.SMOOTH_TAU_SCALED (rounded to 7 digits)."""
+    from dylam_np.experiments import arms, measures
+    source = inspect.getsource(ex.ch5._ref_lunar_rewards)
     assert "LunarLanderStrat.potential" in source and "LunarLanderStrat.reward_vector" in source
-    assert ex._run_summary is run_summary and ex._experiments is experiments
-    thesis = experiments.THESIS_SOCCER_RUN
-    ablation = {"total_steps": experiments.ABLATION_STEPS, "learning_starts": 10_000,
+    assert ex.ch5._measures is measures and ex.ch5.arms is arms
+    thesis = arms.THESIS_SOCCER_RUN
+    ablation = {"total_steps": arms.ABLATION_STEPS, "learning_starts": 10_000,
                 "env_steps_per_update": 4}
-    updates, run_updates, tau = sol.rescaled_tau(experiments.SMOOTH_TAU, thesis, ablation)
+    updates, run_updates, tau = sol.ch5.rescaled_tau(arms.SMOOTH_TAU, thesis, ablation)
     assert (updates, run_updates) == (395_000, 72_500)
-    assert round(tau, 7) == experiments.SMOOTH_TAU_SCALED == 0.9999455
+    assert round(tau, 7) == arms.SMOOTH_TAU_SCALED == 0.9999455
 
 
 def test_the_lunar_rewards_solution_is_the_environment_on_a_real_episode():
@@ -1380,7 +1383,7 @@ def test_the_lunar_rewards_solution_is_the_environment_on_a_real_episode():
         rewards.append(r)
         done = terminated or truncated
     env.close()
-    mine = sol.lunar_rewards(np.array(observations, dtype=np.float64), actions, terminated,
+    mine = sol.ch5.lunar_rewards(np.array(observations, dtype=np.float64), actions, terminated,
                              info["landed"])
     assert np.allclose(mine, np.array(rewards), atol=1e-12)
     phi = [LunarLanderStrat.potential(o, float(a in (1, 3)), float(a == 2))
@@ -1393,17 +1396,17 @@ def test_the_lunar_rewards_solution_is_the_environment_on_a_real_episode():
 # DyLam with ranges from the data (Chapter 6, exercise 1): the bugs a student plausibly
 # writes, each named by the property the checker finds broken.
 
-class RangesWithoutMinWidth(sol.MyRangesFromData):
+class RangesWithoutMinWidth(sol.ch6.MyRangesFromData):
     def update(self):
         if len(self.queue) == self.queue_len:
             r_t = np.mean(self.queue, axis=0)
             self.r_min, self.r_max = np.minimum(self.r_min, r_t), np.maximum(self.r_max, r_t)
-        return sol.MyDyLam.update(self)
+        return sol.ch4.MyDyLam.update(self)
 
 
-class RangesWidenedAfterTheUpdate(sol.MyRangesFromData):
+class RangesWidenedAfterTheUpdate(sol.ch6.MyRangesFromData):
     def update(self):
-        weights = sol.MyDyLam.update(self)  # the weights come from last update's range
+        weights = sol.ch4.MyDyLam.update(self)  # the weights come from last update's range
         if len(self.queue) == self.queue_len:
             r_t = np.mean(self.queue, axis=0)
             self.r_min = np.minimum(self.r_min, r_t)
@@ -1411,7 +1414,7 @@ class RangesWidenedAfterTheUpdate(sol.MyRangesFromData):
         return weights
 
 
-class RangesFromEpisodes(sol.MyRangesFromData):
+class RangesFromEpisodes(sol.ch6.MyRangesFromData):
     """Widens with every episode's own return, not with the queue's mean."""
 
     def add_episode(self, returns):
@@ -1421,22 +1424,22 @@ class RangesFromEpisodes(sol.MyRangesFromData):
         self.r_max = np.maximum(np.maximum(self.r_max, r), self.r_min + self.min_width)
 
 
-class RangesMinFixedAtTheFirstQueue(sol.MyRangesFromData):
+class RangesMinFixedAtTheFirstQueue(sol.ch6.MyRangesFromData):
     def update(self):
         if len(self.queue) == self.queue_len:
             r_t = np.mean(self.queue, axis=0)
             if np.all(np.isinf(self.r_min)):
                 self.r_min = r_t  # set once, never widened
             self.r_max = np.maximum(np.maximum(self.r_max, r_t), self.r_min + self.min_width)
-        return sol.MyDyLam.update(self)
+        return sol.ch4.MyDyLam.update(self)
 
 
-class RangesIgnoreTheDesigner(sol.MyRangesFromData):
+class RangesIgnoreTheDesigner(sol.ch6.MyRangesFromData):
     def __init__(self, n, r_min, r_max, min_width, queue_len, tau, eps):
         super().__init__(n, None, None, min_width, queue_len, tau, eps)
 
 
-class RangesNeverWiden(sol.MyDyLam):
+class RangesNeverWiden(sol.ch4.MyDyLam):
     """Plain DyLam on [0, 1] when no range is given: the data never enter."""
 
     def __init__(self, n, r_min, r_max, min_width, queue_len, tau, eps):
@@ -1477,7 +1480,7 @@ def test_a_ch6_planted_bug_fails_with_a_message_that_names_it(check, bug, parts)
 
 def component_rows_not_columns(advantages, lam):
     z = advantages - advantages.mean(axis=1, keepdims=True)  # each transition, not each component
-    return sol.weighted_advantage(z / (advantages.std(axis=1, keepdims=True) + 1e-8), lam)
+    return sol.ch4.weighted_advantage(z / (advantages.std(axis=1, keepdims=True) + 1e-8), lam)
 
 
 def component_without_the_final_normalisation(advantages, lam):
@@ -1486,49 +1489,49 @@ def component_without_the_final_normalisation(advantages, lam):
 
 def component_without_1e8(advantages, lam):
     z = (advantages - advantages.mean(axis=0)) / advantages.std(axis=0)  # 0 / 0 where std is 0
-    return sol.weighted_advantage(z, lam)
+    return sol.ch4.weighted_advantage(z, lam)
 
 
 def component_normalises_the_sum_only(advantages, lam):
-    return sol.weighted_advantage(advantages, lam)  # adv_norm="weighted": the thesis's Rhat
+    return sol.ch4.weighted_advantage(advantages, lam)  # adv_norm="weighted": the thesis's Rhat
 
 
 def component_centres_in_place(advantages, lam):
     advantages -= advantages.mean(axis=0)  # the right values, in the caller's array
-    return sol.component_advantage(advantages, lam)
+    return sol.ch4.component_advantage(advantages, lam)
 
 
-class FloorAddedWithoutRescaling(sol.MyFlooredDyLam):
+class FloorAddedWithoutRescaling(sol.ch4.MyFlooredDyLam):
     def update(self):
-        lam = sol.MyDyLam.update(self)
+        lam = sol.ch4.MyDyLam.update(self)
         return lam if len(self.queue) < self.queue_len else lam + self.floor
 
 
-class FloorAsAMinimum(sol.MyFlooredDyLam):
+class FloorAsAMinimum(sol.ch4.MyFlooredDyLam):
     def update(self):
-        lam = sol.MyDyLam.update(self)
+        lam = sol.ch4.MyDyLam.update(self)
         return lam if len(self.queue) < self.queue_len else np.maximum(lam, self.floor)
 
 
-class FloorRescaledByOneMinusFloor(sol.MyFlooredDyLam):
+class FloorRescaledByOneMinusFloor(sol.ch4.MyFlooredDyLam):
     def update(self):
-        lam = sol.MyDyLam.update(self)
+        lam = sol.ch4.MyDyLam.update(self)
         return lam if len(self.queue) < self.queue_len else (1.0 - self.floor) * lam + self.floor
 
 
-class FloorThenRenormalised(sol.MyFlooredDyLam):
+class FloorThenRenormalised(sol.ch4.MyFlooredDyLam):
     def update(self):
         w = super().update()
         return w / w.sum()
 
 
-class FloorOnlyWhileSomethingIsLeft(sol.MyFlooredDyLam):
+class FloorOnlyWhileSomethingIsLeft(sol.ch4.MyFlooredDyLam):
     def update(self):
         w = super().update()
         return w if np.any(w > self.floor + 1e-12) else np.zeros_like(w)  # all mastered: nothing
 
 
-class FloorIgnored(sol.MyDyLam):
+class FloorIgnored(sol.ch4.MyDyLam):
     def __init__(self, r_min, r_max, queue_len, tau, eps, floor):
         super().__init__(r_min, r_max, queue_len, tau, eps)
 
@@ -1557,7 +1560,7 @@ CH4_ROUND2_BUGS = [  # (checker, bug, substrings its message must hold)
      ["case 1 of 5", "weights[0] is wrong: expected 0.02, got 0"]),
     ("check_dylam_floor", FloorIgnored, ["case 1 of 5", "weights[0] is wrong: expected "
                                          "0.1535649418, got 0.1669561772"]),
-    ("check_dylam_floor", sol.MyDyLam,  # exercise 5's class, without the floor argument
+    ("check_dylam_floor", sol.ch4.MyDyLam,  # exercise 5's class, without the floor argument
      ["case 1 of 5", "your code raised TypeError", "takes 6 positional arguments but 7 were given"]),
 ]
 BUGS = BUGS + CH4_ROUND2_BUGS  # a new list: the parametrised tests above keep the ones they were given
@@ -1572,19 +1575,19 @@ def test_a_ch4_round2_planted_bug_fails_with_a_message_that_names_it(check, bug,
 
 
 def test_the_rivals_checkers_compare_with_the_classes_of_rivals_py():
-    """The references are dylam_np/weighting/rivals.py's classes, driven as the notebooks'
+    """The references are dylam_np/weighting/lagrangian.py's classes, driven as the notebooks'
     runs drive them; multipliers that restart from 1 at every step fail on the first case
     whose mu has grown."""
     from dylam_np.weighting import DynamicWeightAverage, LagrangianWeights
-    src = inspect.getsource(ex._ref_dwa_weights) + inspect.getsource(ex._ref_lagrangian_update)
-    assert ex._DWA is DynamicWeightAverage and ex._Lagrangian is LagrangianWeights
+    src = inspect.getsource(ex.ch7._ref_dwa_weights) + inspect.getsource(ex.ch7._ref_lagrangian_update)
+    assert ex.ch7._DWA is DynamicWeightAverage and ex.ch7._Lagrangian is LagrangianWeights
     assert "_DWA(" in src and "_Lagrangian(" in src
 
     def steps_from_one(mu, mean_return, r_min, r_max, lr):  # forgets every step but the last
-        return sol.lagrangian_update(np.ones_like(mu), mean_return, r_min, r_max, lr)
+        return sol.ch7.lagrangian_update(np.ones_like(mu), mean_return, r_min, r_max, lr)
     message = failure("check_lagrangian_update", steps_from_one)
     assert "case 2 of 8 (N=4, grown multipliers" in message, message
-    assert ex.check_lagrangian_update(sol.lagrangian_update).endswith("passed on 8 random cases")
+    assert ex.check_lagrangian_update(sol.ch7.lagrangian_update).endswith("passed on 8 random cases")
 
 
 def test_component_normalisation_makes_each_weight_its_components_share():
@@ -1593,13 +1596,13 @@ def test_component_normalisation_makes_each_weight_its_components_share():
     rng = np.random.default_rng(5)
     adv, lam = rng.standard_normal((64, 3)), np.array([0.2, 0.3, 0.5])
     wide = adv * np.array([1.0, 1.0, 50.0])
-    np.testing.assert_allclose(sol.component_advantage(wide, lam), sol.component_advantage(adv, lam),
+    np.testing.assert_allclose(sol.ch4.component_advantage(wide, lam), sol.ch4.component_advantage(adv, lam),
                                atol=1e-9)
-    assert not np.allclose(sol.weighted_advantage(wide, lam), sol.weighted_advantage(adv, lam))
+    assert not np.allclose(sol.ch4.weighted_advantage(wide, lam), sol.ch4.weighted_advantage(adv, lam))
 
 
 def test_a_floored_dylam_keeps_every_weight_at_least_the_floor_and_at_floor_when_all_mastered():
-    d = sol.MyFlooredDyLam([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 2, 0.0, 1e-4, 0.1)
+    d = sol.ch4.MyFlooredDyLam([0.0, 0.0, 0.0], [1.0, 1.0, 1.0], 2, 0.0, 1e-4, 0.1)
     assert np.allclose(d.update(), 1 / 3)                  # uniform until the queue is full
     for returns in ([0.0, 0.5, 1.2], [0.0, 0.5, 1.2]):
         d.add_episode(returns)
@@ -1619,7 +1622,7 @@ def test_the_zeta_checker_compares_with_the_weights_dylam_used():
     zeta = ex.REFERENCES["check_zeta_history"](run.sampled_returns, np.zeros(2), np.ones(2),
                                                ch1.TAU)
     assert np.allclose([dynamic_weights(z) for z in zeta], run.lam, rtol=0, atol=1e-15)
-    assert np.allclose(zeta, sol.zeta_history(run.sampled_returns, np.zeros(2), np.ones(2),
+    assert np.allclose(zeta, sol.ch1.zeta_history(run.sampled_returns, np.zeros(2), np.ones(2),
                                               ch1.TAU))
 
 
@@ -1630,11 +1633,11 @@ def test_ranges_from_data_is_dylam_on_the_designers_range_and_zeta_1_before_a_su
     from dylam_np.weighting import DyLam, inverse_score
     skills, ones = skills_mdp((1, 3, 6), n_actions=3, gamma=0.99), np.ones(3)
     loop = dict(n_iterations=60, step_size=3.0, n_episodes=10, seed=0)
-    designed = weighted_policy_ascent(skills, ex.RangesFromData(3, 0 * ones, ones), **loop)
+    designed = weighted_policy_ascent(skills, ex.ch6.RangesFromData(3, 0 * ones, ones), **loop)
     plain = weighted_policy_ascent(skills, DyLam(0 * ones, ones, queue_len=10, tau=0.9), **loop)
     assert np.array_equal(designed.lam, plain.lam)
 
-    class Watched(ex.RangesFromData):
+    class Watched(ex.ch6.RangesFromData):
         def update(self):
             weights = super().update()
             self.zetas = getattr(self, "zetas", []) + [inverse_score(self.r_bar, self.r_min,

@@ -1,4 +1,4 @@
-"""The DyLam explorer (dylam_np/explorer.py, issue 20 item 5): the weights it recomputes
+"""The DyLam explorer (dylam_np/figures/explorer.py, issue 20 item 5): the weights it recomputes
 against a hand loop of Eqs. 4.5-4.7 written here, and against the weights a shipped run
 logged; its settings per row; its sliders, each one redrawing; bad values as one clear
 ``ValueError``; and the committed static figure what the code draws now."""
@@ -11,8 +11,9 @@ import pytest
 from matplotlib.image import imread
 from PIL import Image
 
-from dylam_np import explorer
-from dylam_np.explorer import load_run, recompute, recompute_run
+from dylam_np.figures import explorer
+from dylam_np.experiments import replay
+from dylam_np.experiments.replay import load_run, recompute, recompute_run
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SOCCER = os.path.join(ROOT, "docs", "data", "soccer", "DyLam__1")
@@ -131,7 +132,7 @@ def test_defaults_are_the_runs_settings_counted_in_rows(soccer, lunar):
 
 
 def test_load_run_refuses_a_run_that_is_not_dylam():
-    with pytest.raises(ValueError, match="is not a DyLam run"):
+    with pytest.raises(ValueError, match="is not a run of a method with ranges"):
         load_run(os.path.join(ROOT, "docs", "data", "ppo_lunar", "scalar__1"))
 
 
@@ -179,7 +180,7 @@ def lambda_lines(fig, row=0):
 
 
 def test_draw_shows_what_recompute_gives_one_row_per_setting(soccer):
-    from dylam_np.plots import check_drawn
+    from dylam_np.runs.run_plots import check_drawn
     settings = explorer.static_settings(soccer)
     assert settings[1]["r_max"][0] == 1.0 and settings[0]["r_max"][0] == 0.5
     fig = check_drawn(explorer.draw(soccer, settings, "Move"))
@@ -277,7 +278,7 @@ def test_committed_png_is_what_the_code_draws(tmp_path):
     (["--out", "figure.jpg"], "must end in .png"),
     (["--out", "/no/such/directory/x.png"], "cannot write"),
     (["--out", "x.png", "--run", os.path.join(ROOT, "docs", "data", "ppo_lunar", "scalar__1")],
-     "is not a DyLam run"),
+     "is not a run of a method with ranges"),
 ])
 def test_main_refuses_bad_input_in_one_line(args, message, capsys):
     assert explorer.main(args) == 2
@@ -288,7 +289,7 @@ def test_main_refuses_bad_input_in_one_line(args, message, capsys):
 def test_components_table_counts_what_the_csvs_hold(soccer):
     """Each entry against the summary's CSVs read here: Energy above R_max = -1 in most
     rows, its logged weight 0 at most steps, Ball's mean weight over the second half."""
-    from dylam_np.run_dir import load_csv
+    from dylam_np.runs.run_dir import load_csv
     m = load_csv(os.path.join(SOCCER, "metrics.csv"))
     w = load_csv(os.path.join(SOCCER, "weights.csv"))
     rows = {row[0]: row for row in explorer.components_table(soccer).rows}

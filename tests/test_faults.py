@@ -15,10 +15,10 @@ import time
 import numpy as np
 import pytest
 
-from dylam_np import nn
-from dylam_np import train as train_cli
-from dylam_np.nn import load_state
-from dylam_np.run_dir import checkpoint_step, history, load_csv, run_state
+from dylam_np.core import nn
+from dylam_np.runs import train as train_cli
+from dylam_np.core.nn import load_state
+from dylam_np.runs.run_dir import checkpoint_step, history, load_csv, run_state
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 TRAIN = [sys.executable, "-m", "dylam_np.train"]
@@ -163,7 +163,7 @@ def test_kill_9_then_resume_keeps_every_row_before_the_checkpoint_once(tmp_path,
             super().__init__(*args, **kwargs)
             progress.append(self)
 
-    from dylam_np.ppo import PPO
+    from dylam_np.core.ppo import PPO
     iterate = PPO.iterate
 
     def first_iterate(self):  # the state the loop starts from, once the resume is made
@@ -334,7 +334,7 @@ def test_a_failed_checkpoint_write_is_one_line_exit_1_and_keeps_the_last_good_on
 
 def test_a_csv_write_that_fails_halfway_leaves_no_half_row(tmp_path, capsys, monkeypatch):
     """ENOSPC injected into a flush of metrics.csv after part of a row reached the disk."""
-    from dylam_np.run_writer import _Csv
+    from dylam_np.runs.run_writer import _Csv
     out, flushes, real = str(tmp_path / "run"), [], _Csv.flush
 
     def flush(self):

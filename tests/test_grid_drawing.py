@@ -1,4 +1,4 @@
-"""Tests of dylam_np/grid_drawing.py: the grid world is drawn from its layout, values and path."""
+"""Tests of dylam_np/figures/grid_world.py: the grid world is drawn from its layout, values and path."""
 import matplotlib
 
 matplotlib.use("Agg")
@@ -7,7 +7,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import FancyArrowPatch, Rectangle  # noqa: E402
 
 from dylam_np import theory as T  # noqa: E402
-from dylam_np.grid_drawing import draw_grid  # noqa: E402
+from dylam_np.figures.grid_world import draw_grid  # noqa: E402
 
 
 def test_walls_marks_values_and_one_arrow_per_move():

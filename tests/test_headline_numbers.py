@@ -1,11 +1,11 @@
 """The README's numbers about the main job are what the shipped data says
-(``benchmarks/headline_numbers.py`` prints them from ``docs/data`` alone)."""
+(``tools/headline_numbers.py`` prints them from ``docs/data`` alone)."""
 import os
 import re
 import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
 
 import headline_numbers  # noqa: E402
 

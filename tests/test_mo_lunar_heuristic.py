@@ -1,4 +1,4 @@
-"""benchmarks/mo_lunar_heuristic.py: the scripted lander's returns on MO-Gymnasium's Lunar
+"""studies/mo_lunar_heuristic.py: the scripted lander's returns on MO-Gymnasium's Lunar
 Lander, the check of the mo-lunar-compare ranges that docs/results.md quotes."""
 import os
 import sys
@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("mo_gymnasium")
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                "benchmarks"))
+                                "studies"))
 import mo_lunar_heuristic  # noqa: E402
 
 

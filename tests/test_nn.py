@@ -1,7 +1,7 @@
-"""Tests of dylam_np/nn.py: layers, the MLP and its backprop, initialisation, target updates,
+"""Tests of dylam_np/core/nn.py: layers, the MLP and its backprop, initialisation, target updates,
 and saving state.
 
-Gradients are checked against centred finite differences in float64 (dylam_np/gradcheck.py)
+Gradients are checked against centred finite differences in float64 (dylam_np/core/gradcheck.py)
 on a random scalar loss ``L = sum(G * f(x))`` with a fixed random ``G``, so every output
 matters; where torch is installed, also against torch autograd in float64. Each test prints
 its worst error (``pytest -s`` shows the lines).
@@ -11,9 +11,9 @@ import re
 import numpy as np
 import pytest
 
-from dylam_np.nn import (SQRT2, MLP, Linear, ReLU, Tanh, load_state, orthogonal,
+from dylam_np.core.nn import (SQRT2, MLP, Linear, ReLU, Tanh, load_state, orthogonal,
                          save_state, soft_update)
-from dylam_np.gradcheck import check_grads, numerical_grad
+from dylam_np.core.gradcheck import check_grads, numerical_grad
 
 DEPTHS = [[3, 1], [4, 7, 2], [5, 8, 8, 6, 3]]
 TORCH_TOL = 1e-10
@@ -535,7 +535,7 @@ def test_mlp_load_state_dict_wrong_shape_names_the_parameter(key, value):
 
 
 def test_flatten_params_keeps_values_and_shares_memory():
-    from dylam_np.nn import flatten_params
+    from dylam_np.core.nn import flatten_params
     rng = np.random.default_rng(0)
     a, b = MLP([3, 5, 2], rng=rng), MLP([3, 4, 4, 1], rng=rng)
     x = rng.normal(size=(6, 3))

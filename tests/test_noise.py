@@ -1,8 +1,8 @@
-"""Tests of dylam_np/noise.py: the Ornstein-Uhlenbeck process and Table 2's sigma schedule."""
+"""Tests of dylam_np/core/noise.py: the Ornstein-Uhlenbeck process and Table 2's sigma schedule."""
 import numpy as np
 import pytest
 
-from dylam_np.noise import OrnsteinUhlenbeckNoise, SigmaSchedule
+from dylam_np.core.noise import OrnsteinUhlenbeckNoise, SigmaSchedule
 
 
 def test_noise_free_process_decays_geometrically_to_mu():

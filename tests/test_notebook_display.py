@@ -1,4 +1,4 @@
-"""Tests of dylam_np/notebook_display.py: the figure helper and the run report of the notebooks."""
+"""Tests of dylam_np/figures/notebook.py: the figure helper and the run report of the notebooks."""
 import io
 
 import numpy as np
@@ -6,9 +6,9 @@ import pytest
 from matplotlib.figure import Figure
 from PIL import Image
 
-from dylam_np import notebook_display as nd
-from dylam_np.plots import EmptyFigure
-from dylam_np.run_writer import RunWriter
+from dylam_np.figures import notebook as nd
+from dylam_np.runs.run_plots import EmptyFigure
+from dylam_np.runs.run_writer import RunWriter
 
 
 def curve_figure(n=50):

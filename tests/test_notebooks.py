@@ -17,7 +17,7 @@ Numbers in outputs. A fresh run must reproduce the committed outputs number for 
 per output the same text once every number is masked; then the same numbers, token by token,
 compared as strings, so a changed number fails with the notebook, the cell, the old and the new
 number. Every notebook is seeded, and a fresh run on one machine reproduces every digit however
-many BLAS threads the kernel has (the training loops fix theirs, ``dylam_np/blas.py``), so exact
+many BLAS threads the kernel has (the training loops fix theirs, ``dylam_np/core/blas.py``), so exact
 is the rule. Two cell tags are the only exceptions, and each is narrow:
 
 * ``cpu-dependent``: the cell's numbers are printed, not compared (its words are), because
@@ -25,7 +25,7 @@ is the rule. Two cell tags are the only exceptions, and each is narrow:
   notebook, the rounding error of a finite-difference check. Its source opens with a comment
   ``# cpu-dependent: <why>``, it asserts what holds on any machine (``cpu_dependent_problems``),
   and the prose may quote none of its printed numbers (``computed_numbers`` leaves them out).
-  ``tests/blas_matrix.py`` runs these tests under several kernels and thread counts; a cell
+  ``tools/blas_matrix.py`` runs these tests under several kernels and thread counts; a cell
   whose numbers moved there is either tagged or rewritten to print what cannot move.
 * ``machine-facts``: the cell's numbers are not compared (its words are): timings, rates,
   memory, versions, dates. The tag is honest only if the cell's source asks the machine (a clock,
@@ -745,14 +745,14 @@ def test_equation_map_sections_exist():
 
 def test_chapter_5_draws_no_empty_figure(kernel_spec_manager):
     """Every figure ch5 draws, inline or saved (matplotlib renders each through
-    ``FigureCanvasBase.print_figure``), passes ``dylam_np.plots.check_drawn``: no axes
+    ``FigureCanvasBase.print_figure``), passes ``dylam_np.runs.run_plots.check_drawn``: no axes
     without data and no curve of fewer than two finite points (issue 18: three empty
     figures once passed as agreement). Runs a copy with a first cell that checks each one."""
     path = NOTEBOOK_DIR / "ch5_experiments.ipynb"
     nb = nbformat.read(path, as_version=4)
     hook = nbformat.v4.new_code_cell(
         "from matplotlib.backend_bases import FigureCanvasBase as _Canvas\n"
-        "from dylam_np.plots import check_drawn as _check_drawn\n"
+        "from dylam_np.runs.run_plots import check_drawn as _check_drawn\n"
         "_checked, _print_figure = [], _Canvas.print_figure\n"
         "def _print_checked(self, *args, **kwargs):\n"
         "    _checked.append(_check_drawn(self.figure))\n"

@@ -1,12 +1,12 @@
-"""Tests of dylam_np/optim.py: Adam against its closed form and torch.optim.Adam, and
+"""Tests of dylam_np/core/optim.py: Adam against its closed form and torch.optim.Adam, and
 clipping by global norm against an independent norm and torch.nn.utils.clip_grad_norm_."""
 import re
 
 import numpy as np
 import pytest
 
-from dylam_np.nn import load_state, save_state
-from dylam_np.optim import Adam, clip_grad_norm, global_norm
+from dylam_np.core.nn import load_state, save_state
+from dylam_np.core.optim import Adam, clip_grad_norm, global_norm
 
 TORCH_TOL = 1e-10
 

@@ -9,12 +9,13 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from dylam_np.plots import (EmptyFigure, check_drawn, full_window_step, plot_improvement,
-                            curve_on_grid, mean_and_stderr, plot_components, plot_dylam_run,
-                            plot_groups, plot_weights_mean, rolling_std, rolling_std_on_grid,
-                            run_figures, running_mean)
-from dylam_np.run_dir import load_csv
-from dylam_np.run_writer import RunWriter
+from dylam_np.figures.curves import full_window_step, plot_improvement, mean_and_stderr, plot_components, plot_groups, plot_weights_mean
+from dylam_np.runs.smoothing import curve_on_grid, rolling_std_on_grid
+from dylam_np.figures.dylam_run import plot_dylam_run
+from dylam_np.runs.run_plots import EmptyFigure, check_drawn, run_figures
+from dylam_np.runs.smoothing import rolling_std, running_mean
+from dylam_np.runs.run_dir import load_csv
+from dylam_np.runs.run_writer import RunWriter
 
 NAN = float("nan")
 
@@ -232,7 +233,7 @@ def _episodes_at_each_step(lengths, num_envs):
     """(counted steps, finished episodes) after each vector step of ``num_envs`` lockstep
     sub-environments whose episodes last ``lengths[k]`` transitions in turn, with
     Gymnasium's next-step autoreset: the step after an episode's last transition resets
-    that sub-environment and counts no transition (as ``agent.Agent.global_step``)."""
+    that sub-environment and counts no transition (as ``core.agent.Agent.global_step``)."""
     queue = [list(lengths[k]) for k in range(num_envs)]
     left = [q.pop(0) for q in queue]
     resetting = [False] * num_envs
@@ -465,7 +466,7 @@ def test_plot_dylam_run_panels_share_one_x_range(tmp_path, summary):
 
 def test_plot_dylam_run_refuses_a_run_that_is_not_dylam(tmp_path):
     d = _fake_run(tmp_path / "static", 1)
-    with pytest.raises(ValueError, match="is not a DyLam run"):
+    with pytest.raises(ValueError, match="is not a run of a method with ranges"):
         plot_dylam_run(d)
 
 
@@ -473,7 +474,7 @@ def test_advantage_shares_are_lambda_times_spread_or_lambda_by_the_normalisation
     """Eq. 4.12's Rhat standardised as a whole (or the array jointly): a component's share
     is lambda_i std(A_i) / sum_j lambda_j std(A_j); each A_i standardised first: lambda_i /
     sum_j lambda_j. Advantages of very different spreads, one component constant."""
-    from dylam_np.plots import advantage_shares
+    from dylam_np.figures.dylam_run import advantage_shares
     rng = np.random.default_rng(3)
     spread = np.array([0.01, 0.5, 0.1, 0.0])
     a = rng.normal(size=(400, 4)) * spread + rng.normal(size=4)
@@ -492,7 +493,7 @@ def test_advantage_shares_are_lambda_times_spread_or_lambda_by_the_normalisation
 
 
 def test_plot_bars_draws_one_bar_per_name_and_series():
-    from dylam_np.plots import plot_bars
+    from dylam_np.figures.curves import plot_bars
     fig = plot_bars(["a", "b", "c"], {"x": [1, 2, 3], "y": [0.5, 0.0, 2.0]}, ylabel="share")
     ax = fig.axes[0]
     heights = [[p.get_height() for p in c.patches] for c in ax.containers]

@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0)
-from dylam_np.ppo import (PPO, PPOConfig, _mean, _std, clipped_surrogate, clipped_value_loss,
+from dylam_np.core.ppo import (PPO, PPOConfig, _mean, _std, clipped_surrogate, clipped_value_loss,
                           weighted_advantage)
-from dylam_np.distributions import NonFiniteLogits
+from dylam_np.core.distributions import NonFiniteLogits
 from dylam_np.weighting import StaticWeights
 from envs.vector import make_vector_env
-from dylam_np.gradcheck import numerical_grad, rel_error
+from dylam_np.core.gradcheck import numerical_grad, rel_error
 
 
 def flat_config(**cfg):
@@ -42,7 +42,7 @@ def random_minibatch(agent, rng, B=24, ratio_spread=0.1):
     n = agent.n_components
     clip = agent.config.clip_coef
     obs = rng.normal(size=(B, obs_dim))
-    from dylam_np.distributions import Categorical
+    from dylam_np.core.distributions import Categorical
     dist = Categorical(agent.actor.forward(obs))
     actions = dist.sample(rng)
     # log ratio = new - old: keep it off log(1 +- clip); keep V - V_old off +-clip
@@ -209,7 +209,7 @@ def test_float32_networks_give_the_float64_loss_to_single_precision():
 def test_component_normalisation_standardises_each_advantage_before_weighting():
     """adv_norm="component": Rhat = normalise(sum_i lam_i (A_i - mean A_i) / std A_i), so a
     component's share of Rhat does not depend on the scale of its advantage."""
-    from dylam_np.ppo import weighted_advantage
+    from dylam_np.core.ppo import weighted_advantage
     rng = np.random.default_rng(0)
     a = rng.normal(size=(256, 3))
     lam = np.array([0.2, 0.3, 0.5])
@@ -226,7 +226,7 @@ def test_component_normalisation_standardises_each_advantage_before_weighting():
 
 
 def test_log_heads_adds_each_heads_diagnostics_computed_from_the_rollout():
-    from dylam_np.ppo import head_diagnostics
+    from dylam_np.core.ppo import head_diagnostics
     rng = np.random.default_rng(3)
     data = {"values": rng.normal(size=(200, 3)), "returns": rng.normal(size=(200, 3)),
             "advantages": rng.normal(size=(200, 3)) * [1.0, 2.0, 3.0]}

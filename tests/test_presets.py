@@ -8,9 +8,8 @@ import re
 
 import pytest
 
-from dylam_np import config as cli
-from dylam_np import presets
-from dylam_np.presets import ERRATA, PRESETS, THESIS
+from dylam_np.runs import options, run_config as cli, presets
+from dylam_np.runs.presets import ERRATA, PRESETS, THESIS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -29,7 +28,7 @@ def flat(text):
 
 def option_helps(parser=None):
     """Each option's help as ``--help`` prints it, whitespace folded: dest -> text."""
-    parser = parser or cli.train_parser()
+    parser = parser or options.train_parser()
     text = flat(parser.format_help())
     found = {}
     for action in parser._actions:
@@ -104,7 +103,7 @@ def preset_entries(help_text):
 
 
 def test_the_help_lists_every_preset_with_its_departures_and_errata():
-    entries = preset_entries(cli.train_parser().format_help())
+    entries = preset_entries(options.train_parser().format_help())
     assert sorted(entries) == sorted(PRESETS)
     for name, preset in PRESETS.items():
         entry, table = entries[name], THESIS[preset["env"]]["table"]
@@ -169,9 +168,11 @@ def test_every_departure_has_an_errata_entry_that_names_the_preset(name):
 def test_scalar_runs_of_lunar_are_the_thesis_s_and_static_ones_share_dylam_s_normalisation():
     """Plain PPO under ``lunar`` is Table 3's; a static weighting (and every rival) gets the
     preset's advantage normalisation, so that a comparison with DyLam differs in the weights
-    alone."""
+    alone, and a method that takes a floor (DyLam's rivals) gets the preset's floor too."""
+    from dylam_np.weighting import METHODS
     assert presets.departures(presets.preset_config("lunar", "scalar")) == []
     for method in ("static", "uniform", "dwa", "lagrangian"):
         found = presets.departures(presets.preset_config("lunar", method))
-        assert [(k, v) for k, v, *_ in found] == [("adv_norm", "component")], method
+        floor = [("floor", 0.02)] if "floor" in METHODS[method].options else []
+        assert [(k, v) for k, v, *_ in found] == floor + [("adv_norm", "component")], method
     assert presets.departures(presets.preset_config("soccer", "static"))  # its networks

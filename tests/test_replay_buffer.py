@@ -1,8 +1,8 @@
-"""Tests of DDPG's ReplayBuffer in dylam_np/buffers.py."""
+"""Tests of DDPG's ReplayBuffer in dylam_np/core/buffers.py."""
 import numpy as np
 import pytest
 
-from dylam_np.buffers import ReplayBuffer
+from dylam_np.core.buffers import ReplayBuffer
 
 
 def rows(ids, obs_dim=2, action_dim=1, n=3):

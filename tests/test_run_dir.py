@@ -1,4 +1,4 @@
-"""The run directory (dylam_np/run_dir.py): rows dropped on resume, the run states, reading
+"""The run directory (dylam_np/runs/run_dir.py): rows dropped on resume, the run states, reading
 a checkpoint's step without loading it."""
 import json
 import os
@@ -6,10 +6,10 @@ import os
 import numpy as np
 import pytest
 
-from dylam_np import run_dir
-from dylam_np.nn import save_state
-from dylam_np.run_dir import load_csv
-from dylam_np.run_writer import RunWriter
+from dylam_np.runs import run_dir
+from dylam_np.core.nn import save_state
+from dylam_np.runs.run_dir import load_csv
+from dylam_np.runs.run_writer import RunWriter
 from tests.test_plots import _fake_run
 
 

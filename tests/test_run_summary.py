@@ -1,13 +1,13 @@
-"""Summaries of run directories (dylam_np/run_summary.py), checked against direct
+"""Summaries of run directories (dylam_np/experiments/summaries.py), checked against direct
 computations on a fabricated run."""
 import json
 import os
 
 import numpy as np
 
-from dylam_np import run_summary
-from dylam_np.run_dir import load_csv
-from dylam_np.run_writer import RunWriter
+from dylam_np.experiments import measures, summaries as run_summary
+from dylam_np.runs.run_dir import load_csv
+from dylam_np.runs.run_writer import RunWriter
 
 
 def _run(path, n_episodes=400, n_iters=300):
@@ -87,7 +87,7 @@ def test_facts_hold_each_components_final_mean_and_the_success_rates_first_reach
                                    raw[f"return_{name}"][-100:].mean(), rtol=1e-12)
     landed, steps = raw["landed"], raw["step"]
     np.testing.assert_allclose(facts["auc_success"], landed.mean(), rtol=1e-12)
-    for t in run_summary.SUCCESS_TARGETS:
+    for t in measures.SUCCESS_TARGETS:
         means = [landed[k - 99:k + 1].mean() for k in range(99, landed.size)]
         hit = [steps[k + 99] for k, v in enumerate(means) if v >= t]
         assert facts["first_success"][f"{t:g}"] == (int(hit[0]) if hit else None)

@@ -1,4 +1,4 @@
-"""Tests of dylam_np/stats.py: rliable's IQM, stratified bootstrap CIs and probability of
+"""Tests of dylam_np/experiments/stats.py: rliable's IQM, stratified bootstrap CIs and probability of
 improvement (Agarwal et al., NeurIPS 2021).
 
 Every expected value comes from an independent computation: a hand-sorted slice, a double
@@ -11,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from dylam_np import stats
-from dylam_np.stats import (iqm, mean, probability_of_improvement,
+from dylam_np.experiments import stats
+from dylam_np.experiments.stats import (iqm, mean, probability_of_improvement,
                             probability_of_improvement_ci, stratified_bootstrap_ci)
 
 # ---- IQM and mean -------------------------------------------------------------------------

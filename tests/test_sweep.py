@@ -1,4 +1,4 @@
-"""The sweep runner (dylam_np/sweep.py): real tiny sweeps on the command line, runs skipped,
+"""The sweep runner (dylam_np/experiments/sweep.py): real tiny sweeps on the command line, runs skipped,
 resumed or restarted by their state, Ctrl-C, bad input, the summary table."""
 import json
 import os
@@ -11,12 +11,13 @@ import time
 import numpy as np
 import pytest
 
-from dylam_np import sweep
-from dylam_np.config import preset_algo_config
-from dylam_np.experiments import COMPONENTS, SWEEPS
-from dylam_np.nn import save_state
-from dylam_np.run_dir import read_invocations, run_state
-from dylam_np.run_writer import RunWriter
+from dylam_np.experiments import sweep
+from dylam_np.runs.presets import preset_algo_config
+from dylam_np.experiments.sweeps import SWEEPS
+from dylam_np.experiments.arms import COMPONENTS
+from dylam_np.core.nn import save_state
+from dylam_np.runs.run_dir import read_invocations, run_state
+from dylam_np.runs.run_writer import RunWriter
 from tests.test_run_dir import _soccer_config as _config
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -1,4 +1,4 @@
-"""The sweep's Ray backend (dylam_np/sweep_ray.py) on a real two-node Ray cluster on this
+"""The sweep's Ray backend (dylam_np/experiments/backend_ray.py) on a real two-node Ray cluster on this
 machine: byte-identical CSVs to the local backend, a node lost mid-run, Ctrl-C and a rerun,
 bad input. Skipped without Ray (``pip install -r requirements-ray.txt``); Ray missing is
 tested in test_sweep.py, which runs with or without it."""
@@ -20,7 +20,7 @@ os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
 ray = pytest.importorskip("ray")
 from ray.cluster_utils import Cluster  # noqa: E402
 
-from dylam_np.run_dir import checkpoint_step, has_checkpoint, read_invocations, run_state  # noqa: E402
+from dylam_np.runs.run_dir import checkpoint_step, has_checkpoint, read_invocations, run_state  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CSVS = ("metrics.csv", "weights.csv", "losses.csv")

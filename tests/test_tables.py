@@ -1,7 +1,7 @@
-"""dylam_np.tables.Table: what a notebook's table shows, in Markdown and as plain text."""
+"""dylam_np.figures.tables.Table: what a notebook's table shows, in Markdown and as plain text."""
 import pytest
 
-from dylam_np.tables import Table
+from dylam_np.figures.tables import Table
 
 
 def test_markdown_has_a_header_a_rule_and_one_line_per_row():

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from dylam_np import theory as T
-from dylam_np.gradcheck import numerical_grad
+from dylam_np.core.gradcheck import numerical_grad
 
 # =============================================================================================
 # Theorem 4.1.1, tabular and exact (dylam_np.theory): no sampling, no networks
@@ -31,7 +31,7 @@ def _rel(a, b):
 
 
 def _finite_difference_gradient(mdp, theta, lam):
-    """``gradcheck.numerical_grad`` of J(theta) = sum_i lam_i mu0 @ V_i (policy evaluation only)."""
+    """``core.gradcheck.numerical_grad`` of J(theta) = sum_i lam_i mu0 @ V_i (policy evaluation only)."""
     theta = np.array(theta, dtype=np.float64)
     return numerical_grad(lambda: T.J(mdp, theta, lam), theta)
 
@@ -106,8 +106,8 @@ def test_theorem_4_1_tabular_check_can_fail():
 # =============================================================================================
 
 import tests.toy_envs  # noqa: E402,F401  (registers ToyVec-v0)
-from dylam_np.buffers import gae  # noqa: E402
-from dylam_np.ppo import PPO, PPOConfig  # noqa: E402
+from dylam_np.core.buffers import gae  # noqa: E402
+from dylam_np.core.ppo import PPO, PPOConfig  # noqa: E402
 from dylam_np.weighting import StaticWeights  # noqa: E402
 from envs.vector import make_vector_env  # noqa: E402
 

@@ -2,7 +2,7 @@
 
 The theorem claims that the gradient with the moving weights lambda(Rbar_t) is the static-
 weight gradient of Theorem 4.1.1 when E >> 1 and tau (R_t - R_{t-1}) ~ 0. With a fixed
-policy on Fig. 3's MDP, ``theory.dylam_gap_study`` runs the real ``DyLam`` update on sampled
+policy on Fig. 3's MDP, ``theory.dylam_loop.dylam_gap_study`` runs the real ``DyLam`` update on sampled
 episode returns and measures how far lambda_t, and the gradient it gives, are from lambda*, the
 weights of the true expected returns. These tests check what the conditions predict, with
 seeded streams of episodes (deterministic); the margins were chosen to hold on every one of

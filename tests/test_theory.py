@@ -1,4 +1,4 @@
-"""Tests of dylam_np/theory.py: value functions and the Policy Gradient theorem of Chapter 2.
+"""Tests of dylam_np/theory/: value functions and the Policy Gradient theorem of Chapter 2.
 
 Each exact quantity is checked against an independent computation: explicit loops over the
 Bellman equation, iteration to a fixed point, a power series, Monte Carlo, finite differences.
@@ -316,7 +316,7 @@ def test_weighted_policy_ascent_with_static_weights_is_ascent_on_the_composed_re
 
 
 def test_weighted_policy_ascent_moves_lambda_with_dylam_on_the_sampled_returns():
-    from dylam_np.gradcheck import numerical_grad, rel_error
+    from dylam_np.core.gradcheck import numerical_grad, rel_error
     from dylam_np.weighting import DyLam
     mdp = T.skills_mdp((1, 4))
     hist = T.weighted_policy_ascent(mdp, DyLam([0, 0], [1, 1], queue_len=6, tau=0.5), 30, 3.0,

@@ -1,4 +1,4 @@
-"""The figures of Chapter 5 (dylam_np/thesis_figures.py), drawn from real tiny sweeps and
+"""The figures of Chapter 5 (dylam_np/figures/thesis.py), drawn from real tiny sweeps and
 from fabricated run directories."""
 import os
 import re
@@ -8,10 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-from dylam_np import thesis_figures
-from dylam_np.plots import check_drawn
-from dylam_np.experiments import COMPONENTS, SWEEPS
-from dylam_np.run_writer import RunWriter
+from dylam_np.figures import thesis as thesis_figures
+from dylam_np.runs.run_plots import check_drawn
+from dylam_np.experiments.sweeps import SWEEPS
+from dylam_np.experiments.arms import COMPONENTS
+from dylam_np.runs.run_writer import RunWriter
 from tests.test_sweep import ROOT, run_sweep
 
 
@@ -113,8 +114,8 @@ def test_plot_with_a_missing_directory_is_bad_input(tmp_path):
 
 def test_fig_19_policy_loss_from_tiny_real_ppo_runs(tmp_path):
     """Fig. 19b is drawn from PPO runs: their policy_loss column, not DDPG's actor_loss."""
-    from dylam_np import train
-    from dylam_np.run_dir import load_csv
+    from dylam_np.runs import train
+    from dylam_np.runs.run_dir import load_csv
     groups = {}
     for tau in ("0.995", "0"):
         dirs = []

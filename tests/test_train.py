@@ -10,9 +10,8 @@ import numpy as np
 import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyOne-v0)
-from dylam_np import config as cli
-from dylam_np import train as train_cli
-from dylam_np.nn import load_state
+from dylam_np.runs import options, run_config as cli, train as train_cli
+from dylam_np.core.nn import load_state
 from dylam_np.weighting import METHODS
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -103,7 +102,7 @@ class StopAfter:
 
 def test_interrupt_then_resume_restores_step_weights_and_optimiser(tmp_path, monkeypatch):
     out = str(tmp_path / "run")
-    args = cli.train_parser().parse_args(
+    args = options.train_parser().parse_args(
         ["lunar", "--total-steps", "6000", "--seed", "4", "--out", out, "--checkpoint-every",
          "100000"])
     config = cli.resolve_config(args)
@@ -115,7 +114,7 @@ def test_interrupt_then_resume_restores_step_weights_and_optimiser(tmp_path, mon
     _, rows = read_csv(os.path.join(out, "weights.csv"))
     assert int(rows[-1][0]) == step  # the CSVs were flushed up to the checkpoint
 
-    from dylam_np.ppo import PPO
+    from dylam_np.core.ppo import PPO
     seen = {}
     original = PPO.iterate
 
@@ -153,7 +152,7 @@ def test_interrupt_then_resume_restores_step_weights_and_optimiser(tmp_path, mon
 def test_every_checkpoint_is_written_after_its_csv_rows(tmp_path, monkeypatch):
     """Whoever copies a run directory while it trains (the sweep's Ray backend) finds, with
     any checkpoint on disk, every CSV row up to that checkpoint's step."""
-    from dylam_np.run_writer import RunWriter
+    from dylam_np.runs.run_writer import RunWriter
     seen = []
     original = RunWriter.save_checkpoint
 
@@ -283,8 +282,8 @@ def test_ddpg_progress_shows_updates_per_second(tmp_path, capsys):
 
 
 def test_soccer_table2_preset_is_table_2(tmp_path):
-    from dylam_np.ddpg import table2_preset
-    config = cli.resolve_config(cli.train_parser().parse_args(
+    from dylam_np.core.ddpg import table2_preset
+    config = cli.resolve_config(options.train_parser().parse_args(
         ["soccer-table2", "--out", str(tmp_path / "t2")]))
     assert config["algo_config"] == table2_preset().to_dict()
     assert (config["tau"], config["queue_len"], config["algo"]) == (0.99999, 10, "ddpg")
@@ -392,8 +391,8 @@ def test_an_mo_gymnasium_environment_trains_with_auto_ranges(tmp_path):
     assert header[2:6] == ["return_r0", "return_r1", "return_r2", "return_r3"] and rows
     # MO-Gymnasium passes Lunar Lander's own reward as info["original_reward"]: the return
     # of the figures, the progress line and best.npz is then the task's, not the components' sum
-    from dylam_np.plots import episode_return
-    from dylam_np.run_dir import load_csv
+    from dylam_np.runs.smoothing import episode_return
+    from dylam_np.runs.run_dir import load_csv
     m = load_csv(os.path.join(out, "metrics.csv"))
     assert np.all(np.isfinite(m["original_return"]))
     np.testing.assert_array_equal(episode_return(m), m["original_return"])
@@ -411,7 +410,7 @@ def test_a_missing_optional_environment_package_names_the_install_command(tmp_pa
 
 
 def test_lunar_is_the_study_configuration_and_lunar_thesis_the_thesis(tmp_path):
-    parse = lambda *argv: cli.resolve_config(cli.train_parser().parse_args(  # noqa: E731
+    parse = lambda *argv: cli.resolve_config(options.train_parser().parse_args(  # noqa: E731
         [*argv, "--out", str(tmp_path / "x")]))
     main, thesis = parse("lunar"), parse("lunar-thesis")
     assert (main["floor"], main["algo_config"]["adv_norm"], main["tau"]) == (0.02, "component", 0.0)

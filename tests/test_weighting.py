@@ -12,7 +12,7 @@ import re
 import numpy as np
 import pytest
 
-from dylam_np.nn import load_state, save_state
+from dylam_np.core.nn import load_state, save_state
 from dylam_np.weighting import (AutoRangeDyLam, DyLam, StaticWeights, dynamic_weights, inverse_score,
                                 smooth_returns)
 

@@ -1,4 +1,4 @@
-"""The rival weighting methods (``weighting/rivals.py``) against hand computations, and what
+"""The rival weighting methods (``weighting/dwa.py``, ``weighting/lagrangian.py``) against hand computations, and what
 every registered method must do (``weighting/registry.py``): a new method is one class, and
 the tests at the bottom already run it."""
 import math

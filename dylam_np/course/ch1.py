@@ -1,8 +1,8 @@
 """Chapter 1's demonstration: weights chosen by hand against DyLam's, on two skills.
 
-The problem is ``theory.skills_mdp(lengths=(1, 5), n_actions=3, gamma=0.99)``: an easy skill
+The problem is ``theory.examples.skills_mdp(lengths=(1, 5), n_actions=3, gamma=0.99)``: an easy skill
 (one right decision out of three) and a hard one (five right decisions in a row), each paying
-1 on its own reward component. The learner is ``theory.weighted_policy_ascent``: exact
+1 on its own reward component. The learner is ``theory.dylam_loop.weighted_policy_ascent``: exact
 policy-gradient ascent on the weighted reward, in the order of Algorithm 4 (play
 ``n_episodes`` episodes, hand their returns to the weighting, take one gradient step).
 
@@ -24,8 +24,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..plots import finish
-from ..run_dir import load_csv
+from ..runs.run_plots import finish
+from ..runs.run_dir import load_csv
 from ..theory import skills_mdp, weighted_policy_ascent
 from ..weighting import DyLam, StaticWeights, inverse_score, smooth_returns
 
@@ -42,7 +42,7 @@ LEVEL = 0.9
 
 
 def two_skills(lengths=LENGTHS):
-    """The chapter's MDP (``theory.skills_mdp``), with skills of the given lengths."""
+    """The chapter's MDP (``theory.examples.skills_mdp``), with skills of the given lengths."""
     return skills_mdp(lengths=tuple(lengths), n_actions=N_ACTIONS, gamma=GAMMA)
 
 
@@ -144,13 +144,13 @@ def soccer_grid_goal_scores(data_dir=SOCCER_GRID):
 # ------------------------------------------------------------------------------- figures
 
 def show_dataflow(width=720):
-    """Display the method in one picture, ``dylam_np.diagram.draw_dataflow`` (the figure of
+    """Display the method in one picture, ``dylam_np.figures.diagram.draw_dataflow`` (the figure of
     Chapter 4 and the README), as a PNG ``width`` pixels wide, and return the figure. It is a
-    diagram, not a plot, so ``notebook_display.show``'s check for data does not apply."""
+    diagram, not a plot, so ``figures.notebook.show``'s check for data does not apply."""
     from IPython.display import Image, display
 
-    from ..diagram import draw_dataflow
-    from ..notebook_display import png_bytes
+    from ..figures.diagram import draw_dataflow
+    from ..figures.notebook import png_bytes
 
     fig = draw_dataflow()
     display(Image(data=png_bytes(fig), width=width))

@@ -1,25 +1,25 @@
 """Chapter 2's figures and its two PPO demonstrations, kept out of the notebook's cells.
 
 Every ``plot_*`` function draws what ``notebooks/ch2_background.ipynb`` shows beside an
-equation and takes ``out_path=None`` (``plots.finish``): with None it returns the figure,
-so that ``notebook_display.show(plot_..., ...)`` displays it and a test can read back what
-was drawn (``notebook_display.drawn``). Nothing here implements an equation: the values,
+equation and takes ``out_path=None`` (``runs.run_plots.finish``): with None it returns the figure,
+so that ``figures.notebook.show(plot_..., ...)`` displays it and a test can read back what
+was drawn (``figures.notebook.drawn``). Nothing here implements an equation: the values,
 gradients and losses come from ``theory``, ``buffers``, ``nn`` and ``ppo``, and the notebook
 checks them before they are drawn.
 
 ``kl_under_ppo_epochs`` is the experiment of the notebook's Eq. 2.13 section: one Lunar
-Lander rollout, then epochs of the real ``ppo.PPO`` update on it, with the exact mean KL
+Lander rollout, then epochs of the real ``core.ppo.PPO`` update on it, with the exact mean KL
 divergence from the old policy after each epoch.
 """
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..plots import finish
+from ..runs.run_plots import finish
 
 
 def _figure(figsize, ncols=1):
-    """A figure off pyplot (a notebook shows it through ``notebook_display.show``, once)."""
+    """A figure off pyplot (a notebook shows it through ``figures.notebook.show``, once)."""
     from matplotlib.figure import Figure
     fig = Figure(figsize=figsize)
     axes = fig.subplots(1, ncols, squeeze=False)[0]
@@ -70,7 +70,7 @@ def fig3_transitions(mdp):
     """The transitions ``draw_fig3`` draws, as a table read from ``mdp.P`` and ``mdp.R[0]``:
     one row per (state, action, next state) of positive probability, the terminal state's
     self-loops left out, so that each arrow's direction can be read off in words."""
-    from ..tables import Table
+    from ..figures.tables import Table
 
     names = mdp.state_names
     rows = [(names[s], f"a{a}", names[s2], f"{mdp.P[s, a, s2]:.1f}", f"{mdp.R[0, s, a, s2]:g}")
@@ -176,9 +176,9 @@ def plot_soft_update(gap, gap0, rate, out_path=None):
 # ---- 2.6 ----------------------------------------------------------------------------------
 
 def plot_clipped_objective(eps_clip, out_path=None):
-    """One sample's ``L^CLIP`` (Eq. 2.14, from ``ppo.clipped_surrogate``) against the ratio,
+    """One sample's ``L^CLIP`` (Eq. 2.14, from ``core.ppo.clipped_surrogate``) against the ratio,
     for an advantage of +1 (left) and -1 (right), beside the unclipped ``rho * A``."""
-    from ..ppo import clipped_surrogate
+    from ..core.ppo import clipped_surrogate
 
     r_grid = np.linspace(0.01, 2.0, 400)
     fig, axes = _figure((10, 3.2), ncols=2)
@@ -239,9 +239,9 @@ def kl_under_ppo_epochs(clip_coef, learning_rate=1e-3, n_epochs=30, seed=0, num_
     network and the same rollout, whatever ``clip_coef`` and ``learning_rate``."""
     from envs.vector import make_vector_env
 
-    from ..buffers import gae
-    from ..distributions import Categorical
-    from ..ppo import PPO, PPOConfig
+    from ..core.buffers import gae
+    from ..core.distributions import Categorical
+    from ..core.ppo import PPO, PPOConfig
     from ..theory import kl_divergence
     from ..weighting import StaticWeights
 

@@ -1,19 +1,19 @@
 """Chapter 3's grid-world tasks and figures: the sparse goal reward, the door bonus, an
 independent shortest-path check, and the grids the chapter draws.
 
-Every task here is built on the grid world of Fig. 5 (``theory.grid_world_fig5``, any layout):
+Every task here is built on the grid world of Fig. 5 (``theory.examples.grid_world_fig5``, any layout):
 the same dynamics ``P`` with other rewards. ``goal_reward`` is the task's own reward R (1 on
 entering the goal, nothing else), ``door_bonus`` the bonus that is not a potential difference
 (the reward hacking of the thesis's Chapter 1). The shaping term of Section 2.7 is
-``theory.potential_shaping``; the values are ``theory.value_iteration``'s. The figures are drawn
-with ``grid_drawing.draw_grid`` and return a figure (``out_path=None``) for
-``notebook_display.show``.
+``theory.mdp.potential_shaping``; the values are ``theory.mdp.value_iteration``'s. The figures are drawn
+with ``figures.grid_world.draw_grid`` and return a figure (``out_path=None``) for
+``figures.notebook.show``.
 """
 from collections import deque
 
 import numpy as np
 
-from ..grid_drawing import draw_grid
+from ..figures.grid_world import draw_grid
 from ..theory import GRID_ACTIONS, GRID_WORLD_FIG5, FiniteMDP, grid_cells
 
 #: The "door" of the reward-hacking example: a cell of the bottom row, (x, y).
@@ -87,7 +87,7 @@ def _figure(figsize, ncols=1):
 
 def _done(fig, out_path):
     """The figure itself if ``out_path`` is None (for ``show`` or a test), else save it there
-    and return the path (``plots.finish``'s contract, without its tight layout)."""
+    and return the path (``runs.run_plots.finish``'s contract, without its tight layout)."""
     if out_path is None:
         return fig
     fig.savefig(out_path, dpi=110)

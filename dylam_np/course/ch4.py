@@ -7,12 +7,11 @@ is left here is drawing (``plot_*``, each returning a ``Figure`` off pyplot, sho
 ``lunar_rollout``, ``make_lunar_agent``, ``toy_minibatch``). Nothing here implements an
 equation: every value drawn comes from ``weighting``, ``theory``, ``ppo`` and ``ddpg``.
 """
-import inspect
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..plots import finish
+from ..runs.run_plots import finish
 from ..weighting import DyLam, dynamic_weights, inverse_score, smooth_returns
 
 #: The notebook's two Lunar Lander environments: the ten-component one, and its
@@ -29,12 +28,12 @@ def _figure(figsize, ncols=1, nrows=1, constrained_layout=False, **subplots):
 
 
 def show(fig, width=900):
-    """Display ``fig`` in a notebook as a compact PNG, after ``plots.check_drawn`` has checked
+    """Display ``fig`` in a notebook as a compact PNG, after ``runs.run_plots.check_drawn`` has checked
     that every axes holds data; return the figure."""
     from IPython.display import Image, display
 
-    from ..explorer import png_bytes
-    from ..plots import check_drawn
+    from ..figures.explorer import png_bytes
+    from ..runs.run_plots import check_drawn
     display(Image(data=png_bytes(check_drawn(fig)), width=width))
     return fig
 
@@ -252,7 +251,7 @@ def y_in_lunar_runs(arms=("dylam", "tau0"), seeds=(1, 2, 3)):
     lowest return and the step of the lowest, how many rows have Y below 0, at how many
     logged steps after the first its weight is above 0); returns ``(lowest Y, those counts)``
     keyed by ``(arm, seed)``."""
-    from ..explorer import load_run
+    from ..experiments.replay import load_run
     print(f"{'run':9} {'tau':>6} {'first Y':>8} {'lowest Y':>9} {'at step':>8} {'rows with Y < 0':>16} "
           f"{'logged lambda_Y > 0 (after the first)':>38}")
     low_Y, lam_Y_back = {}, {}
@@ -268,99 +267,6 @@ def y_in_lunar_runs(arms=("dylam", "tau0"), seeds=(1, 2, 3)):
 
 # ---- Algorithms 3 and 4, line by line --------------------------------------------------------
 
-def code_table(rows):
-    """A table of ``(pseudocode line, function, snippet)`` rows, each snippet asserted to be
-    in that function's source (so the table cannot go stale): the line, where, the code."""
-    from ..tables import Table
-    out = []
-    for line, fn, snippet in rows:
-        assert snippet in inspect.getsource(fn), (fn.__qualname__, snippet)
-        where = f"{fn.__module__.removeprefix('dylam_np.')}.{fn.__qualname__}"
-        out.append([line, f"`{where}`", f"`{snippet}`"])
-    return Table(["Algorithm line", "where", "the line of code"], out)
-
-
-def _algorithm_rows():
-    from .. import ddpg, ppo
-    from ..agent import Agent
-    from ..ddpg import DDPG
-    from ..ppo import PPO
-    from ..weighting import StaticWeights
-
-    algorithm_3 = [
-        ("Let NR be the number of reward components", Agent.__init__, "self.n_components = weighting.n"),
-        ("Randomly initialize NR critic networks Q(s,a|w_Qi)", DDPG.__init__,
-         "self.critic = MLP([self.obs_dim + self.action_dim, *config.critic_hidden, N],"),
-        ("... and actor mu(s|theta_mu)", DDPG.__init__,
-         "self.actor = MLP([self.obs_dim, *config.actor_hidden, self.action_dim],"),
-        ("Initialize NR target networks Q'_i and mu'", DDPG.__init__, "self.critic_target = copy.deepcopy(self.critic)"),
-        ("Initialize the replay buffer D", DDPG.__init__,
-         "self.replay = ReplayBuffer(config.buffer_size, self.obs_dim, self.action_dim, N)"),
-        ("static: initialize lambda with the desired weights", StaticWeights.__init__, 'self.weights = _vector("weights", lam)'),
-        ("DyLam: initialize reward queue RQ empty", DyLam.__init__, "self.queue = deque(maxlen=self.queue_len)"),
-        ("DyLam: initialize lambda with the same weights", DyLam.__init__, "self.weights = np.full(self.n, 1.0 / self.n)"),
-        ("for episode = 1, M (really: vector steps, one gradient step per 4 stored transitions)", DDPG.iterate,
-         "for _ in range(cfg.vector_steps_per_iteration):"),
-        ("Initialize a random process N for action exploration", DDPG._env_step, "self.noise.reset(self._autoreset)"),
-        ("Receive initial observation state s_1", DDPG._reset_envs, "self._obs, _ = self.envs.reset(seed=seed)"),
-        ("Run policy mu for T steps, store the transitions in D", DDPG._env_step,
-         "self.replay.add(obs[valid], action[valid], reward[valid], next_obs[valid],"),
-        ("Store the accumulated reward of each component in RQ", Agent.record_steps,
-         'self.weighting.add_episode(episode["train_returns"])'),
-        ("A <- mu'(s_{b+1}|theta_mu')", ddpg.critic_loss_and_grad, "actor_target.forward(next_obs)"),
-        ("y_bj <- r_bj + gamma Q'_j(s_{b+1}, A)   (4.10), all j at once", ddpg.critic_targets,
-         "return reward + gamma * (1.0 - terminated)[:, None] * q_next"),
-        ("Update critic by minimizing L_j   (4.10), mean over j", ddpg.critic_loss_and_grad,
-         "critic.backward(2.0 * diff / diff.size, input_grad=False)"),
-        ("... one Adam step", DDPG.update, "self.critic_opt.step()"),
-        ("DyLam: R_t^i <- mean(RQ_i)", DyLam.update, "r_t = np.mean(self.queue, axis=0)"),
-        ("Update lambda by Eq. 4.7 (after Eqs. 4.5, 4.6)", DyLam.update,
-         "self.weights = with_floor(dynamic_weights(zeta, self.eps), self.floor)"),
-        ("R_{t-1}^i <- R_t^i (the smoothed value, Eq. 4.5)", DyLam.update,
-         "self.r_bar = r_t if self.r_bar is None else smooth_returns(self.r_bar, r_t, self.tau)"),
-        ("... between the critic and the actor step", DDPG.update, "lam = self.weighting.update()"),
-        ("Update the actor with the sampled policy gradient   (4.11)", DDPG.update,
-         'actor_loss = actor_loss_and_grad(self.actor, self.critic, batch["obs"], lam)'),
-        ("Update the target networks w'_Qi (the thesis's tau here: `soft_update_rate`)", DDPG.update,
-         "soft_update(self.critic_target, self.critic, cfg.soft_update_rate)"),
-        ("... and theta_mu'", DDPG.update, "soft_update(self.actor_target, self.actor, cfg.soft_update_rate)"),
-        ("if size of RQ > NR: remove the oldest (read as E)", DyLam.__init__, "self.queue = deque(maxlen=self.queue_len)"),
-    ]
-    algorithm_4 = [
-        ("Randomly initialize NR critic networks (one network, N heads)", PPO.__init__,
-         "self.critic = MLP([obs_dim, *hidden, self.n_components],"),
-        ("... and actor mu(s|theta_mu)", PPO.__init__, "self.actor = MLP([obs_dim, *hidden, n_actions],"),
-        ("Initialize episode buffer D", PPO.__init__, "self.buffer = RolloutBuffer(T, K, obs_dim, self.n_components)"),
-        ("static / DyLam initialisation: as in Algorithm 3", DyLam.__init__, "self.weights = np.full(self.n, 1.0 / self.n)"),
-        ("for episode = 1, M (one rollout of T steps in K envs per call)", PPO.iterate, "self.collect()"),
-        ("Receive initial observation state s_1", PPO.reset_envs, "obs, _ = self.envs.reset(seed=int(seed))"),
-        ("Run policy mu for T steps and store the transitions in D", PPO.collect,
-         "obs, reward, term, trunc, infos = self.envs.step(action)"),
-        ("Store the accumulated reward of each component in RQ", Agent.record_steps,
-         'self.weighting.add_episode(episode["train_returns"])'),
-        ("DyLam: R_t <- mean(RQ); update lambda (Eqs. 4.5-4.7), once per rollout", PPO.iterate,
-         "lam = np.array(self.weighting.update(), dtype=np.float64)"),
-        ("Compute A_hat_t (per component, once per rollout, before the epochs)", PPO.iterate,
-         "advantages, returns = gae(buf.rewards, buf.values, buf.terminated, buf.truncated,"),
-        ("Create random minibatches; for t = 1, Epochs", PPO.learn, "for _ in range(cfg.update_epochs):"),
-        ("for mb = 1, MiniBatches", PPO.learn, "for lo, hi in zip(edges[:-1], edges[1:]):"),
-        ("Compute rho_t(theta)", ppo.clipped_surrogate, "ratio = np.exp(new_log_prob - old_log_prob)"),
-        ("Rhat = sum_i lambda_i A_hat_t,i   (4.12)", PPO.loss_and_grads,
-         'rhat = weighted_advantage(mb["advantages"], lam, cfg.adv_norm)'),
-        ("L^CLIP with Rhat   (4.13)", PPO.loss_and_grads,
-         'pg_loss, d_logp, ratio = clipped_surrogate(new_log_prob, mb["log_probs"], rhat,'),
-        ("Update the critic (clipped value loss, mean over the N heads)", PPO.loss_and_grads,
-         'v_loss, d_values = clipped_value_loss(new_values, mb["values"], mb["returns"],'),
-        ("... actor and critic: one Adam step", PPO.learn, "self.optimizer.step()"),
-        ("if size of RQ > NR: remove the oldest (read as E)", DyLam.__init__, "self.queue = deque(maxlen=self.queue_len)"),
-    ]
-    return algorithm_3, algorithm_4
-
-
-#: Each line of Algorithms 3 and 4 with the function that does it and the line of code that
-#: does it there: ``(pseudocode line, function, snippet)`` rows for ``code_table``.
-ALGORITHM_3, ALGORITHM_4 = _algorithm_rows()
-
 
 # ---- the agents -----------------------------------------------------------------------------
 
@@ -374,7 +280,7 @@ def soccer_ddpg_run(seed=0, n_iterations=8, max_steps=100):
     import envs  # noqa: F401  (registers the dylam/ environments)
     from envs.vector import make_vector_env
 
-    from ..ddpg import DDPG, DDPGConfig
+    from ..core.ddpg import DDPG, DDPGConfig
     ranges = gym.make("dylam/VSSStrat-v0").unwrapped.reward_ranges  # (4, 2): [R_min, R_max]
     small = DDPGConfig(actor_hidden=(64, 64), critic_hidden=(64, 64), batch_size=64, learning_starts=256,
                        buffer_size=20_000, num_envs=2, vector_steps_per_iteration=100, dtype="float64")
@@ -396,7 +302,7 @@ def make_lunar_agent(n_components, weighting, config, scalar=False, seed=0):
     from envs.vector import make_vector_env
     from envs.wrappers import OriginalReward
 
-    from ..ppo import PPO
+    from ..core.ppo import PPO
     make_env = (lambda: OriginalReward(gym.make(LANDER))) if scalar else (lambda: gym.make(LANDER))
     return PPO(make_vector_env(make_env, config.num_envs, n_components), weighting, config, seed=seed,
                total_steps=100_000)
@@ -407,7 +313,7 @@ def toy_minibatch(actor, lam, rng, B=32, n_components=10, obs_dim=8):
     actor, old log-probabilities near the new ones, random per-component values, advantages
     and returns. Returns ``(mb, mb1)``: ``mb1`` is the same batch for one component, its
     values, advantages and returns composed with ``lam``."""
-    from ..distributions import Categorical
+    from ..core.distributions import Categorical
     obs = rng.normal(size=(B, obs_dim))
     dist = Categorical(actor.forward(obs))
     actions = dist.sample(rng)
@@ -439,8 +345,8 @@ def lunar_rollout(seed=0, n_rollouts=30):
     import envs  # noqa: F401  (registers the dylam/ environments)
     from envs.vector import make_vector_env
 
-    from ..buffers import gae
-    from ..ppo import PPO, PPOConfig
+    from ..core.buffers import gae
+    from ..core.ppo import PPO, PPOConfig
     lander = gym.make(LANDER).unwrapped
     table3 = PPOConfig()  # Table 3: 4 envs x 128 steps per rollout, adv_norm "weighted"
     learner = PPO(make_vector_env(lambda: gym.make(LANDER), table3.num_envs, 10),
@@ -460,9 +366,9 @@ def lunar_rollout(seed=0, n_rollouts=30):
 
 
 def plot_clip_per_sample(clip, out_path=None):
-    """One sample's ``L^CLIP`` (Eq. 4.13, ``ppo.clipped_surrogate``) against the ratio, for
+    """One sample's ``L^CLIP`` (Eq. 4.13, ``core.ppo.clipped_surrogate``) against the ratio, for
     ``Rhat = +1`` and ``-1``, with the clip's edges dotted."""
-    from ..ppo import clipped_surrogate
+    from ..core.ppo import clipped_surrogate
     log_ratio = np.linspace(-0.6, 0.6, 241)
     fig, ax = _figure((6.5, 3))
     for r_hat, c in ((1.0, "C0"), (-1.0, "C3")):

@@ -4,7 +4,7 @@ two small training runs drawn from their CSV files, and the numbers the result s
 off the shipped run summaries (``docs/data``).
 
 The drawing functions follow ``dylam_np.plots``: ``out_path=None`` returns the figure, so the
-notebook shows them with ``notebook_display.show`` (which refuses an empty panel). Nothing
+notebook shows them with ``figures.notebook.show`` (which refuses an empty panel). Nothing
 here implements an equation: the environments, ``weighting``, ``experiments`` and
 ``thesis_figures`` do, and these helpers call them.
 """
@@ -15,11 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import experiments
-from ..notebook_display import drawn
-from ..plots import _figure, finish, running_mean
-from ..run_dir import load_csv
-from ..thesis_figures import summary_window_std
+
+from ..experiments import arms
+from ..figures.notebook import drawn
+from ..runs.run_plots import new_figure, finish
+from ..runs.smoothing import running_mean
+from ..runs.run_dir import load_csv
+from ..experiments.measures import summary_window_std
 
 #: The shipped run summaries (``docs/data/README.md``).
 DATA = Path(__file__).resolve().parents[2] / "docs" / "data"
@@ -77,7 +79,7 @@ def attacker_episode(env, seed, frame_at=40):
 
 def plot_frames(frames, titles, out_path=None):
     """Rendered frames side by side, each with its title."""
-    fig, axes = _figure((4.5 * len(frames), 3.6), ncols=len(frames))
+    fig, axes = new_figure((4.5 * len(frames), 3.6), ncols=len(frames))
     for ax, frame, title in zip(axes[0], frames, titles):
         ax.imshow(frame)
         ax.set_title(title)
@@ -113,9 +115,9 @@ def _table2_value(cfg, key):
 def table2_rows():
     """Table 2's rows: ``(row, thesis, table2_preset(), the soccer preset)``, DyLam's two
     settings last (from the ``soccer-table2`` and ``soccer`` presets)."""
-    from ..config import PRESETS
-    from ..ddpg import DDPGConfig
-    from ..hyperparams import table2_preset
+    from ..runs.presets import PRESETS
+    from ..core.ddpg import DDPGConfig
+    from ..core.hyperparams import table2_preset
 
     t2 = asdict(table2_preset())
     soccer = PRESETS["soccer"]
@@ -129,8 +131,8 @@ def table2_rows():
 
 def table3_rows():
     """Table 3's rows: ``(row, thesis, PPOConfig() or the lunar-thesis preset)``."""
-    from ..config import PRESETS
-    from ..ppo import PPOConfig
+    from ..runs.presets import PRESETS
+    from ..core.ppo import PPOConfig
 
     t3, preset = asdict(PPOConfig()), PRESETS["lunar-thesis"]
     return [("Actor / critic units (hidden)", "64x64", "x".join(map(str, t3["hidden"]))),
@@ -176,7 +178,7 @@ def _weights_panel(ax, run_dir, legend):
 def plot_lunar_run(run_dir, out_path=None):
     """A short PPO + DyLam run: its weights (left) and Gymnasium's return of every episode
     with the mean of the last 20 (right), from its CSV files."""
-    fig, axes = _figure((10, 3.2), ncols=2)
+    fig, axes = new_figure((10, 3.2), ncols=2)
     (ax1, ax2) = axes[0]
     _weights_panel(ax1, run_dir, dict(fontsize=7, ncol=2))
     metrics = load_csv(os.path.join(run_dir, "metrics.csv"))
@@ -194,7 +196,7 @@ def plot_soccer_run(run_dir, out_path=None):
     """A short DDPG + DyLam run, from its CSV files, on three axes: its weights (left; the
     components that share a weight are drawn with different dashes so that none hides the
     others), the critic's loss (middle) and the exploration noise's sigma (right)."""
-    fig, axes = _figure((12, 3.2), ncols=3)
+    fig, axes = new_figure((12, 3.2), ncols=3)
     (ax1, ax2, ax3) = axes[0]
     names, steps, lam = read_weights(run_dir)
     for i, n in enumerate(names):
@@ -231,7 +233,7 @@ def below(fig, lower, upper):
 
 def window_std(dirs, column):
     """Each run's policy-loss standard deviation in 50-iteration windows
-    (``thesis_figures.summary_window_std``: the root of the mean, over its summary steps, of
+    (``experiments.measures.summary_window_std``: the root of the mean, over its summary steps, of
     the shipped rolling variance)."""
     return np.array([summary_window_std([d], column) for d in dirs])
 
@@ -246,11 +248,11 @@ def fig18_change(column="actor_loss_rolling_std"):
     """Fig. 18b's numbers from the shipped summaries: per arm (tau = 0, Table 2's tau, the
     rescaled tau) its runs' ``window_std`` and the change against tau = 0
     (``smoothing_change``). Chapter 6 quotes these."""
-    arms = {"tau = 0": ("soccer_grid", "DyLam"),
-            "tau = 0.99999 (Table 2)": ("soccer_tau", "DyLam_smooth"),
-            "tau = 0.9999455 (rescaled)": ("soccer_tau", "DyLam_smooth_scaled")}
+    groups = {"tau = 0": ("soccer_grid", "DyLam"),
+              "tau = 0.99999 (Table 2)": ("soccer_tau", "DyLam_smooth"),
+              "tau = 0.9999455 (rescaled)": ("soccer_tau", "DyLam_smooth_scaled")}
     ws = {label: window_std([DATA / group / f"{name}__{seed}" for seed in (1, 2)], column)
-          for label, (group, name) in arms.items()}
+          for label, (group, name) in groups.items()}
     return {label: (w, smoothing_change(w, ws["tau = 0"])) for label, w in ws.items()}
 
 
@@ -302,13 +304,13 @@ def first_at_least(dirs, column, level, start=0):
 def tau_rescaling_rows():
     """Fig. 18's arithmetic with the code's numbers: ``(run, weight updates, tau)`` for the
     thesis's soccer runs and the 300k-step ablation, with Table 2's tau and the rescaled one."""
-    from ..config import preset_algo_config
+    from ..runs.presets import preset_algo_config
 
-    thesis = experiments.gradient_steps(**experiments.THESIS_SOCCER_RUN)
-    ours = experiments.gradient_steps(experiments.ABLATION_STEPS, **preset_algo_config("soccer"))
-    return [("thesis: ~8M steps, Table 2's tau", thesis, experiments.SMOOTH_TAU),
-            ("here: 300k steps, Table 2's tau", ours, experiments.SMOOTH_TAU),
-            ("here: 300k steps, rescaled tau", ours, experiments.SMOOTH_TAU_SCALED)]
+    thesis = arms.gradient_steps(**arms.THESIS_SOCCER_RUN)
+    ours = arms.gradient_steps(arms.ABLATION_STEPS, **preset_algo_config("soccer"))
+    return [("thesis: ~8M steps, Table 2's tau", thesis, arms.SMOOTH_TAU),
+            ("here: 300k steps, Table 2's tau", ours, arms.SMOOTH_TAU),
+            ("here: 300k steps, rescaled tau", ours, arms.SMOOTH_TAU_SCALED)]
 
 
 def print_tau_rescaling(rows):
@@ -353,7 +355,7 @@ def plot_grid_beside(settings, out_path=None):
     standard error as the error bar. ``settings`` maps a label to ``grid_finals``' dict."""
     labels = list(settings)
     names = list(settings[labels[0]])
-    fig, axes = _figure((11, 0.32 * len(names) + 1.6), ncols=2)
+    fig, axes = new_figure((11, 0.32 * len(names) + 1.6), ncols=2)
     y = np.arange(len(names))[::-1]
     height = 0.8 / len(labels)
     for ax, k, title in zip(axes[0], (0, 1), ("goal score", "Move return")):

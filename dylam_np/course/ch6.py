@@ -1,19 +1,19 @@
 """Chapter 6's demonstrations and figures, so that the notebook's cells read as one idea each:
-Chapter 4's closed loop (``theory.weighted_policy_ascent``) run with other smoothing factors,
+Chapter 4's closed loop (``theory.dylam_loop.weighted_policy_ascent``) run with other smoothing factors,
 other ranges and on Fig. 3's competing components; the first PPO updates of two budgets; a
 few episodes of LunarLanderStrat; and the table of every number the chapter quotes from
 ``docs/results.md`` (``RESULTS_QUOTES``; ``tests/test_ch6_quotes.py`` checks each passage
 against that file, so the chapter cannot drift from it).
 
 The drawing functions follow ``dylam_np.plots``: ``out_path=None`` returns the figure, for
-``notebook_display.show``. The equations live in ``weighting`` and ``theory``.
+``figures.notebook.show``. The equations live in ``weighting`` and ``theory``.
 """
 import warnings
 
 import numpy as np
 
-from ..plots import _figure, finish
-from ..tables import Table
+from ..runs.run_plots import new_figure, finish
+from ..figures.tables import Table
 from ..theory import skills_mdp, weighted_policy_ascent
 from ..weighting import DyLam, StaticWeights
 
@@ -27,7 +27,7 @@ SKILL_NAMES = ("easy", "medium", "hard")
 
 
 def three_skills():
-    """``theory.skills_mdp((1, 3, 6))``: an easy, a medium and a hard skill, returns 0 or 1."""
+    """``theory.examples.skills_mdp((1, 3, 6))``: an easy, a medium and a hard skill, returns 0 or 1."""
     return skills_mdp((1, 3, 6), n_actions=3, gamma=0.99)
 
 
@@ -72,7 +72,7 @@ def first_updates(budget, n=2, seed=1):
     LunarLanderStrat (the thesis's ranges and Table 3) with this step ``budget``."""
     from envs.vector import make_vector_env
 
-    from ..ppo import PPO, PPOConfig
+    from ..core.ppo import PPO, PPOConfig
 
     r = lunar_env().unwrapped.reward_ranges
     vec = make_vector_env(lunar_env, 4, 10)
@@ -115,7 +115,7 @@ def smoothing_table(study):
 
 def plot_smoothing_weights(study, taus=(0.0, 0.9), out_path=None):
     """DyLam's weights in the loop, one panel per smoothing factor."""
-    fig, axes = _figure((12, 3.3), ncols=len(taus))
+    fig, axes = new_figure((12, 3.3), ncols=len(taus))
     for ax, tau in zip(axes[0], taus):
         for i, name in enumerate(SKILL_NAMES):
             ax.plot(study[tau]["run"].lam[:, i], lw=1, label=name)
@@ -140,7 +140,7 @@ def range_runs(mdp, seed=0):
 
 def plot_range_runs(runs, out_path=None):
     """Per range (a column): the skills' success probability (top) and weights (bottom)."""
-    fig, axes = _figure((13, 5), ncols=len(runs), nrows=2)
+    fig, axes = new_figure((13, 5), ncols=len(runs), nrows=2)
     for col, (name, run) in enumerate(runs.items()):
         for i, skill in enumerate(SKILL_NAMES):
             axes[0, col].plot(run.expected_returns[:, i], label=skill)
@@ -217,7 +217,7 @@ def competing_runs(mdp, statics=(0.3, 0.4, 0.5, 0.6), seeds=(0, 1, 2)):
 def plot_competing(runs, out_path=None):
     """E[G^1] of each static weighting (dashed), of DyLam's seeds (black) and of the
     specialist that continues from DyLam's first seed."""
-    fig, axes = _figure((8, 3.4))
+    fig, axes = new_figure((8, 3.4))
     ax = axes[0, 0]
     it = np.arange(MO["n_iterations"] + 1)
     for k, (l1, run) in enumerate(runs["static"].items()):

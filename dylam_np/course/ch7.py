@@ -1,6 +1,6 @@
 """Chapter 7's demonstrations: DyLam against its rivals, read off the shipped run summaries.
 
-The rivals are ``dylam_np.weighting``'s classes (``rivals.py``), the statistics
+The rivals are ``dylam_np.weighting``'s classes (``dwa.py``, ``lagrangian.py``), the statistics
 ``dylam_np.stats``' and the comparison table ``dylam_np.compare``'s; nothing here
 re-implements them. This module drives the student's versions of the rivals as the classes
 are driven (``toy_weights``), shows the written-out solutions (``show_solutions``) and prints
@@ -17,8 +17,8 @@ import os
 
 import numpy as np
 
-from .. import stats
-from ..run_dir import load_csv
+from ..experiments import stats
+from ..runs.run_dir import load_csv
 
 #: The components of each run's last 100 episodes that section 6 prints.
 LAST_COLUMNS = ("length", "return_Land", "return_Power_X", "return_Power_Y", "return_Y")
@@ -71,8 +71,8 @@ def show_solutions(checks, renames=()):
     name of its stub (``renames``: solution -> stub), then run the same check on it."""
     from IPython.display import Markdown, display
 
-    from ..exercise_solutions import SOLUTIONS
-    from ..exercises import attempt, solution_source
+    from .solutions import SOLUTIONS
+    from .exercises import attempt, solution_source
 
     for check in checks:
         name = check.__name__
@@ -85,7 +85,7 @@ def show_solutions(checks, renames=()):
 
 def first_reach(runs, target=200.0):
     """Each run's first step at ``target`` (None: never), sorted, the runs that never reach
-    it last: ``runs`` is ``{seed: facts}`` (``compare.collect``)."""
+    it last: ``runs`` is ``{seed: facts}`` (``experiments.compare.collect``)."""
     firsts = [facts["first_reach"][f"{target:g}"] for facts in runs.values()]
     return sorted(firsts, key=lambda x: (x is None, x or 0))
 
@@ -190,7 +190,7 @@ def print_weight_table(dirs_of, arms, component="Land", at_step=200_000):
 # ------------------------------------------------------------------ sections 9 and 12
 
 def final_returns(runs, key="final_return"):
-    """The runs' ``key`` (``compare.collect``'s ``{seed: facts}``) as an array, in seed order."""
+    """The runs' ``key`` (``experiments.compare.collect``'s ``{seed: facts}``) as an array, in seed order."""
     return np.array([runs[s][key] for s in sorted(runs)], dtype=np.float64)
 
 

@@ -1,10 +1,9 @@
-"""The thesis's weights: static ones (Section 4.1) and DyLam, Eqs. (4.5)-(4.7).
+"""DyLam, Eqs. (4.5)-(4.7): the weights follow the agent's performance (Theorem 4.2.1).
 
 The critic learns one value per reward component; the actor is trained on the weighted sum
 ``sum_i lambda_i Q_i`` (DDPG) or ``sum_i lambda_i A_i`` (PPO). This module decides lambda.
 
-* ``StaticWeights(lam)``: lambda fixed by the designer (Theorem 4.1.1).
-* ``DyLam(r_min, r_max, ...)``: lambda follows the agent's performance (Theorem 4.2.1).
+* ``DyLam(r_min, r_max, ...)``:
   After every episode the agent's per-component undiscounted return goes into a reward queue
   of the last ``E = queue_len`` episodes; ``update()`` then computes
 
@@ -23,73 +22,19 @@ The critic learns one value per reward component; the actor is trained on the we
   1, and to exactly 0 when every component is mastered (see ``docs/errata.md``: the thesis
   prints ``- eps``).
 
+A variant of DyLam is a subclass that overrides ``weights_from_scores(zeta)`` (Eq. 4.7 by
+default), the step from the inverse scores to the weights; the queue, Eq. 4.5, Eq. 4.6, the
+floor and ``--ranges auto`` (``AutoRanges``) stay DyLam's.
+
 Shapes: ``N`` components; ``r_min``, ``r_max``, ``returns``, ``weights``: ``(N,)``.
 """
 from collections import deque
 
 import numpy as np
 
-from ..state_checks import check_array, check_flag, check_int, check_parts
+from ..core.state_dicts import check_array, check_flag, check_int, check_parts
+from .inputs import as_vector, check_floor, check_queue_len, check_ranges, check_rows, finite_vector
 from .registry import register
-
-
-def _vector(name, value, n=None):
-    arr = np.array(value, dtype=np.float64)  # a copy: callers may reuse their array
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"{name} must be a non-empty 1-D sequence, got {value!r}")
-    if n is not None and arr.size != n:
-        raise ValueError(f"{name} must have {n} components, got {arr.size}: {value!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return arr
-
-
-def _finite_vector(n):
-    """A check of a state entry (``nn.check_parts``): ``n`` finite numbers."""
-    return lambda value, where: check_array(value, where, (n,), finite=True)
-
-
-def check_ranges(r_min, r_max):
-    """``(r_min, r_max)`` as arrays, or a one-line ``ValueError``: finite, as many of each,
-    every ``R_max`` above its ``R_min`` (Eq. 4.6 divides by the width)."""
-    r_min = _vector("r_min", r_min)
-    r_max = _vector("r_max", r_max)
-    if r_min.size != r_max.size:
-        raise ValueError(f"r_min has {r_min.size} components ({r_min.tolist()}) but r_max "
-                         f"has {r_max.size} ({r_max.tolist()})")
-    bad = np.flatnonzero(r_max <= r_min)
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(f"component {i}: r_max ({r_max[i]}) must be greater than "
-                         f"r_min ({r_min[i]})")
-    return r_min, r_max
-
-
-def check_queue_len(queue_len):
-    """``queue_len`` as an int, or a one-line ``ValueError`` unless it is an integer >= 1."""
-    if int(queue_len) != queue_len or queue_len < 1:
-        raise ValueError(f"queue_len must be an integer >= 1, got {queue_len!r}")
-    return int(queue_len)
-
-
-def check_rows(value, where, n, most):
-    """A state entry of at most ``most`` episodes of ``n`` finite returns (``ValueError``)."""
-    rows = check_array(value, where, (None, n), finite=True)
-    if len(rows) > most:
-        raise ValueError(f"{where} holds {len(rows)} episodes, more than {most}")
-
-
-def check_floor(floor, n):
-    """``floor`` as a float, or a one-line ``ValueError`` unless it is in [0, 1/N)."""
-    if not (np.isfinite(floor) and 0.0 <= floor * n < 1.0):
-        raise ValueError(f"floor must be in [0, 1/N) = [0, {1.0 / n:.4g}), got {floor!r}")
-    return float(floor)
-
-
-def with_floor(weights, floor):
-    """``(1 - N floor) lam + floor``: every weight at least ``floor``, their order kept
-    (not in the thesis; ``docs/errata.md`` entry 37). ``floor`` 0 returns ``weights``."""
-    return (1.0 - weights.size * floor) * weights + floor if floor else weights
 
 
 def smooth_returns(r_bar_prev, r_t, tau):
@@ -118,71 +63,10 @@ def dynamic_weights(zeta, eps=1e-4):
     return g / (g.sum() + eps)
 
 
-@register
-class StaticWeights:
-    """Fixed weights lambda (Section 4.1, Theorem 4.1.1)."""
-
-    name = "static"
-    about = "fixed weights given with --weights (Section 4.1, Theorem 4.1.1)"
-    options = ("weights",)
-
-    @classmethod
-    def from_config(cls, config):
-        return cls(config["weights"])
-
-    def __init__(self, lam):
-        self.weights = _vector("weights", lam)
-        self.n = self.weights.size
-
-    def add_episode(self, returns):
-        _vector("episode returns", returns, self.n)
-
-    def update(self):
-        return self.weights.copy()
-
-    def pop_range_updates(self):
-        return []
-
-    def state_dict(self):
-        return {"weights": self.weights.copy()}
-
-    def check_state_dict(self, state, where=""):
-        """``ValueError`` (one line) unless ``state`` holds ``n`` finite weights."""
-        check_parts(state, {"weights": _finite_vector(self.n)}, where)
-
-    def load_state_dict(self, state):
-        self.check_state_dict(state)
-        self.weights = _vector("weights", state["weights"], self.n)
-
-
-@register
-class ScalarReward(StaticWeights):
-    """Plain PPO or DDPG: one component, the environment's own reward, weight 1."""
-
-    name = "scalar"
-    about = "plain PPO or DDPG on the environment's original reward (the baseline)"
-    options = ()
-    scalar_reward = "original"
-
-    def __init__(self):
-        super().__init__([1.0])
-
-    @classmethod
-    def from_config(cls, config):
-        return cls()
-
-
-@register
-class SummedReward(ScalarReward):
-    """Plain PPO or DDPG on the sum of the reward components: one critic head, weight 1.
-
-    The control that keeps the reward and changes only the weighting: it learns the very
-    components DyLam weighs, summed with weight 1 each, where ``scalar`` learns the
-    environment's own reward (for Lunar Lander, Gymnasium's, which is not their sum)."""
-
-    name = "scalar_sum"
-    about = "plain PPO or DDPG on the sum of the reward components (one critic head)"
-    scalar_reward = "sum"
+def with_floor(weights, floor):
+    """``(1 - N floor) lam + floor``: every weight at least ``floor``, their order kept
+    (not in the thesis; ``docs/errata.md`` entry 37). ``floor`` 0 returns ``weights``."""
+    return (1.0 - weights.size * floor) * weights + floor if floor else weights
 
 
 @register
@@ -209,11 +93,12 @@ class DyLam:
 
     @classmethod
     def from_config(cls, config):
-        """``DyLam``, or with ``ranges`` "auto" ``AutoRangeDyLam``, as configured."""
+        """This class as configured, its ``params`` passed on; with ``ranges`` "auto" the same
+        rule with its ranges estimated from the run (``with_auto_ranges``)."""
         kw = dict(queue_len=config["queue_len"], tau=config["tau"], keep_history=False,
-                  floor=config.get("floor", 0.0))
+                  floor=config.get("floor", 0.0), **config.get("params", {}))
         if config["ranges"] == "auto":
-            return AutoRangeDyLam(len(config["reward_names"]), **kw)
+            return with_auto_ranges(cls)(len(config["reward_names"]), **kw)
         return cls(*config["ranges"], **kw)
 
     def __init__(self, r_min, r_max, queue_len=10, tau=0.995, eps=1e-4, keep_history=True,
@@ -237,7 +122,7 @@ class DyLam:
     def add_episode(self, returns):
         """Push one finished episode's undiscounted per-component return into the queue;
         the oldest episode drops out once the queue holds ``E``."""
-        self.queue.append(_vector("episode returns", returns, self.n))
+        self.queue.append(as_vector("episode returns", returns, self.n))
 
     def update(self):
         """Recompute lambda from the queue (Algorithms 3 and 4) and return it."""
@@ -246,10 +131,15 @@ class DyLam:
             self.r_bar = r_t if self.r_bar is None else smooth_returns(self.r_bar, r_t, self.tau)
             if self.ranges_known():
                 zeta = inverse_score(self.r_bar, self.r_min, self.r_max)
-                self.weights = with_floor(dynamic_weights(zeta, self.eps), self.floor)
+                self.weights = with_floor(self.weights_from_scores(zeta), self.floor)
         if self.keep_history:
             self.history.append(self.weights.copy())
         return self.weights.copy()
+
+    def weights_from_scores(self, zeta):
+        """The weights from the inverse scores ``zeta``, Eq. (4.7); a DyLam variant changes
+        this step only."""
+        return dynamic_weights(zeta, self.eps)
 
     def ranges_known(self):
         """Whether ``r_min``, ``r_max`` hold ranges yet (always, when they are given)."""
@@ -271,7 +161,7 @@ class DyLam:
         most ``queue_len`` episodes of ``n`` components); changes nothing."""
         check_parts(state, {"queue": lambda v, w: check_rows(v, w, self.n, self.queue_len),
                             "r_bar": lambda v, w: check_array(v, w, (self.n,)),
-                            "weights": _finite_vector(self.n)}, where)
+                            "weights": finite_vector(self.n)}, where)
 
     def load_state_dict(self, state):
         self.check_state_dict(state)  # every entry (a subclass's too) before loading any
@@ -282,8 +172,8 @@ class DyLam:
         self.weights = np.asarray(state["weights"], dtype=np.float64).copy()
 
 
-class AutoRangeDyLam(DyLam):
-    """DyLam whose ranges ``[R_min, R_max]`` are estimated from the episodes it sees.
+class AutoRanges:
+    """A mixin: DyLam (or a variant of it) whose ranges ``[R_min, R_max]`` are estimated from the episodes it sees.
 
     The thesis sets each component's range by hand and lists that as a limitation
     (Section 6.3). Here they come from the run itself (``--ranges auto``):
@@ -303,11 +193,11 @@ class AutoRangeDyLam(DyLam):
     """
 
     def __init__(self, n, queue_len=10, tau=0.995, eps=1e-4, probe=100, window=100,
-                 quantile=0.9, min_width=1e-3, keep_history=True, floor=0.0):
+                 quantile=0.9, min_width=1e-3, keep_history=True, floor=0.0, **params):
         if int(n) != n or n < 1:
             raise ValueError(f"n must be a positive integer, got {n!r}")
-        super().__init__(np.zeros(int(n)), np.ones(int(n)), queue_len, tau, eps, keep_history,
-                         floor)
+        super().__init__(np.zeros(int(n)), np.ones(int(n)), queue_len=queue_len, tau=tau,
+                         eps=eps, keep_history=keep_history, floor=floor, **params)
         for name, value in (("probe", probe), ("window", window)):
             if int(value) != value or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -361,7 +251,7 @@ class AutoRangeDyLam(DyLam):
 
     def check_state_dict(self, state, where=""):
         super().check_state_dict(state, where)
-        vector = _finite_vector(self.n)
+        vector = finite_vector(self.n)
         check_parts(state, {"r_min": vector, "r_max": vector, "probe_sum": vector,
                             "recent": lambda v, w: check_rows(v, w, self.n, self.window),
                             "seen": check_int, "settled": check_flag}, where)
@@ -374,3 +264,17 @@ class AutoRangeDyLam(DyLam):
                             maxlen=self.window)
         self.probe_sum = np.asarray(state["probe_sum"], dtype=np.float64).copy()
         self.seen, self.settled = int(state["seen"]), bool(state["settled"])
+
+
+class AutoRangeDyLam(AutoRanges, DyLam):
+    """DyLam with ``--ranges auto``: its ranges estimated from the run (``AutoRanges``)."""
+
+
+_AUTO = {DyLam: AutoRangeDyLam}
+
+
+def with_auto_ranges(cls):
+    """``cls`` (DyLam or a subclass) with ``AutoRanges`` mixed in, made once per class."""
+    if cls not in _AUTO:
+        _AUTO[cls] = type(f"AutoRange{cls.__name__}", (AutoRanges, cls), {})
+    return _AUTO[cls]

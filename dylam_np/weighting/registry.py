@@ -17,8 +17,12 @@ declares, as class attributes:
 * ``auto_ranges``: whether ``--ranges auto`` applies;
 * ``from_config(config)``: the weighter of a resolved configuration.
 
-``config.py`` reads only this table, so a new method needs no change there.
+The command line, ``--dry-run``, the presets' departures and the figures read only this table,
+so a new method is one module in this package (found by ``__init__.py``) and its test.
+``register`` refuses a class that would silently drop a parameter: every ``from_config`` here
+passes ``params`` on to ``__init__``, which must take each one.
 """
+import inspect
 import math
 
 METHODS = {}
@@ -38,6 +42,13 @@ def register(cls):
         raise ValueError(f"{cls.__name__}.scalar_reward must be None, 'original' or 'sum', "
                          f"got {cls.scalar_reward!r}")
     cls.vector = cls.scalar_reward is None
+    init = inspect.signature(cls.__init__).parameters
+    takes_any = any(p.kind is p.VAR_KEYWORD for p in init.values())
+    dropped = [k for k in cls.params if k not in init and not takes_any]
+    if dropped:
+        raise TypeError(f"weighting method {cls.name!r} declares the parameter {dropped[0]!r}, "
+                        f"but {cls.__name__}.__init__ takes no such argument; from_config "
+                        "passes every parameter to __init__")
     cls.auto_ranges = getattr(cls, "auto_ranges", False)
     METHODS[cls.name] = cls
     return cls

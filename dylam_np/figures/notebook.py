@@ -1,0 +1,87 @@
+"""How the chapter notebooks show a figure of ``dylam_np.plots`` and read results off it.
+
+``show(draw, **kwargs)`` draws a figure with one of ``dylam_np.plots``' functions (called with
+``out_path=None``, so it returns the figure), refuses it if an axes shows nothing
+(``runs.run_plots.check_drawn``), and displays it as a PNG of at most 256 colours: the same picture as
+matplotlib's PNG in about a quarter of the bytes, so that the committed notebooks stay small.
+It returns the figure, and ``drawn(fig)`` reads back the curves it drew, so that a cell can
+state its verdict from what the reader sees. ``report_arms`` prints, per run and per arm of an
+experiment, the numbers Chapter 5 reads off the shipped run summaries.
+
+IPython is imported only when ``show`` displays, so importing this module needs no Jupyter.
+"""
+import io
+import os
+
+import numpy as np
+
+from ..runs.run_plots import check_drawn
+from ..runs.run_dir import METRICS, load_csv
+
+#: The resolution of a displayed figure (dots per inch) and its width on the page (pixels).
+DPI, WIDTH = 100, 560
+
+
+def png_bytes(fig, dpi=DPI, colors=256):
+    """``fig`` as a PNG of at most ``colors`` colours (Pillow's fast octree quantiser): the
+    figures' flat colours survive, and the file is a fraction of matplotlib's."""
+    from PIL import Image  # Pillow, which matplotlib itself requires
+
+    drawn_png, small_png = io.BytesIO(), io.BytesIO()
+    fig.savefig(drawn_png, format="png", dpi=dpi)
+    drawn_png.seek(0)
+    picture = Image.open(drawn_png).convert("RGB")
+    picture.quantize(colors, method=Image.Quantize.FASTOCTREE).save(small_png, "PNG")
+    return small_png.getvalue()
+
+
+def show(draw, dpi=DPI, width=WIDTH, **kwargs):
+    """Draw ``draw(out_path=None, **kwargs)`` (a ``dylam_np.plots`` function), check that it
+    shows data (``check_drawn`` raises ``EmptyFigure`` otherwise), display it as a small PNG
+    ``width`` pixels wide, and return the figure."""
+    from IPython.display import Image, display
+
+    fig = check_drawn(draw(out_path=None, **kwargs))
+    display(Image(data=png_bytes(fig, dpi), width=width))
+    return fig
+
+
+def drawn(fig, k=0):
+    """The curves of ``fig``'s ``k``-th axes as drawn: ``{label: (steps, values)}``."""
+    return {line.get_label(): (np.asarray(line.get_xdata()), np.asarray(line.get_ydata()))
+            for line in fig.axes[k].get_lines()}
+
+
+def run_numbers(run_dir, success="landed", target=200.0):
+    """One run's numbers from its ``metrics.csv`` (a summary's rows are 100-episode means):
+    ``first``, the first step whose return reaches ``target`` (None if none does); ``peak`` and
+    ``final``, the largest and the last return; ``success``, the last value of the column
+    ``success`` (NaN if the run has none)."""
+    m = load_csv(os.path.join(run_dir, METRICS))
+    returns = m["original_return"]
+    hit = np.flatnonzero(returns >= target)
+    return {"first": int(m["step"][hit[0]]) if hit.size else None,
+            "peak": float(np.nanmax(returns)), "final": float(returns[-1]),
+            "success": float(m[success][-1]) if success in m else np.nan}
+
+
+def report_arms(arms, success="landed", target=200.0):
+    """Print, per run and then per arm (``arms``: label -> run directories, ``<arm>__<seed>``),
+    the first step at ``target`` or above, the peak and final return and the success rate, with
+    the arm's mean +- standard error of the final return; return ``{label: [run_numbers]}``."""
+    out = {}
+    print(f"{'arm':22} {'seed':>4} {'first >= ' + f'{target:g}':>13} {'peak':>7} {'final':>7} "
+          f"{success:>7}")
+    for label, dirs in arms.items():
+        rows = [run_numbers(d, success, target) for d in dirs]
+        for d, row in zip(dirs, rows):
+            first = "never" if row["first"] is None else f"~{row['first']:,}"
+            print(f"{label:22} {str(d).rsplit('__', 1)[1]:>4} {first:>13} {row['peak']:7.1f} "
+                  f"{row['final']:7.1f} {row['success']:7.2f}")
+        finals = np.array([r["final"] for r in rows])
+        reached = sum(r["first"] is not None for r in rows)
+        se = finals.std(ddof=1) / np.sqrt(len(finals)) if len(finals) > 1 else np.nan
+        print(f"{label:22} {'all':>4}   reached {target:g} in {reached}/{len(rows)} seeds; final "
+              f"{finals.mean():.1f} +- {se:.1f} (mean +- s.e.)")
+        out[label] = rows
+    return out

@@ -1,0 +1,202 @@
+"""Evaluate a trained run's greedy policy: ``python -m dylam_np.evaluate RUN_DIR``.
+
+    python -m dylam_np.evaluate runs/LunarLanderStrat-v0__ppo__dylam__1 --episodes 100
+    python -m dylam_np.evaluate runs/VSSStrat-v0__ddpg__dylam__1 --gif soccer.gif
+    python -m dylam_np.evaluate runs/LunarLanderStrat-v0__ppo__dylam__1 --checkpoint best
+
+Reports the mean original return (Gymnasium's own reward where the env has one, else the
+sum of the components), its standard error, and the success rate (landing or goal score)
+over ``--episodes`` episodes of the deterministic policy (PPO: the most probable action;
+DDPG: the actor's output, no noise). For a discrete policy it also reports the *sampled*
+policy PPO trained: on Lunar Lander the two differ sharply, because the lander only counts
+as "at rest" once Box2D lets its body sleep, and an argmax policy that keeps one engine
+firing near the ground hovers until the time limit (see docs/errata.md). ``--policy``
+picks one of them; ``--checkpoint best`` evaluates ``best.npz`` (the policy when the
+100-episode mean return was at its best) instead of the final checkpoint; ``--gif FILE``
+saves one episode of the first policy evaluated as an animation with matplotlib's Pillow
+writer.
+
+Before any episode is played, every file it reads is checked (``config.json``, the
+checkpoint and the actor's shapes, ``--gif``'s directory): a damaged or foreign one is one
+line on stderr and exit code 2, and nothing is written.
+"""
+import os
+import sys
+
+import numpy as np
+
+from ..core.blas import one_blas_thread
+from .errors import UsageError
+from .options import ArgumentParser, positive_int, report, seed_int
+from .run_config import build_agent, load_config
+from .run_dir import BEST, CHECKPOINT, CONFIG, NotARunDirectory, load_checkpoint
+
+
+def load_policy(run_dir, checkpoint="final"):
+    """The run's configuration and the agent (``agent.act(obs, greedy)`` is the policy) with
+    the actor of the final checkpoint or of ``best.npz`` (``checkpoint="best"``); every
+    file checked first (``UsageError`` naming the file)."""
+    config = load_config(run_dir)
+    path = os.path.join(run_dir, {"final": CHECKPOINT, "best": BEST}[checkpoint])
+    try:
+        state = load_checkpoint(run_dir, checkpoint, only=("actor", "counters"))
+    except NotARunDirectory as e:  # DamagedRunFile too
+        raise UsageError(str(e))
+    counters = state.get("counters")
+    seed = counters.get("seed") if isinstance(counters, dict) else None
+    if seed is not None and seed != config["seed"]:  # DDPG keeps its seed in the checkpoint
+        raise UsageError(f"{path}: counters/seed is {seed}, but {CONFIG} says seed "
+                         f"{config['seed']}: the checkpoint of another run")
+    # one env is enough to build the networks; only the actor is loaded, because the rest
+    # of a checkpoint (OU noise, replay) is shaped for the training envs
+    try:
+        agent = build_agent(config, num_envs=1)
+    except (ValueError, TypeError, OverflowError) as e:  # a value no dataclass checks
+        raise UsageError(f"{os.path.join(run_dir, CONFIG)}: the agent cannot be built from "
+                         f"its settings ({type(e).__name__}: {' '.join(str(e).split())})")
+    agent.envs.close()
+    try:
+        agent.actor.check_state_dict(state["actor"], "actor")
+    except ValueError as e:
+        raise UsageError(f"{path}: {e} (the checkpoint of another run or environment?)")
+    agent.actor.load_state_dict(state["actor"])
+    return config, agent
+
+
+def check_gif_path(path):
+    """``UsageError`` unless an animated GIF can be written at ``path``: a name ending in
+    .gif, not a directory, in a directory that exists and can be written."""
+    where = os.path.dirname(path) or "."
+    if not path.lower().endswith(".gif"):
+        why = "must be a file name ending in .gif"
+    elif os.path.isdir(path):
+        why = "is a directory; give a file name ending in .gif"
+    elif not os.path.isdir(where):
+        why = f"is in {where!r}, which is " + ("not a directory" if os.path.exists(where)
+                                               else "missing")
+    elif not os.access(where, os.W_OK | os.X_OK) or (os.path.exists(path)
+                                                     and not os.access(path, os.W_OK)):
+        why = "cannot be written (permission denied)"
+    else:
+        return path
+    raise UsageError(f"--gif {path!r} {why}")
+
+
+@one_blas_thread
+def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoint="final",
+             loaded=None):
+    """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate.
+    ``loaded``: what ``load_policy`` returned (default: load it here)."""
+    import gymnasium as gym
+    import envs  # noqa: F401
+    config, agent = loaded or load_policy(run_dir, checkpoint)
+    policy = lambda obs: agent.act(obs, greedy=greedy)  # noqa: E731
+    env = gym.make(config["env"])
+    key = config.get("success_key")
+    returns, successes = [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        total, done, info = 0.0, False, {}
+        while not done:
+            action = policy(np.asarray(obs)[None])[0]
+            obs, reward, term, trunc, info = env.step(action)
+            total += float(info["original_reward"]) if "original_reward" in info else float(np.sum(reward))
+            done = term or trunc
+        returns.append(total)
+        if key:
+            successes.append(float(info.get(key, 0.0)))
+    env.close()
+    r = np.array(returns)
+    result = {
+        "policy": "greedy" if greedy else "sampled",
+        "episodes": episodes,
+        "mean_return": float(r.mean()),
+        "stderr": float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else 0.0,
+        "success_key": key,
+        "success_rate": float(np.mean(successes)) if successes else float("nan"),
+    }
+    if gif:
+        result["gif"] = save_gif(config["env"], policy, gif, seed)
+    return result
+
+
+def save_gif(env_id, policy, path, seed, fps=30, max_frames=1000):
+    """Render one greedy episode to an animated GIF (matplotlib + Pillow)."""
+    import gymnasium as gym
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+    import envs  # noqa: F401
+    env = gym.make(env_id, render_mode="rgb_array")
+    obs, _ = env.reset(seed=seed)
+    frames, done = [env.render()], False
+    while not done and len(frames) < max_frames:
+        obs, _, term, trunc, _ = env.step(policy(np.asarray(obs)[None])[0])
+        frames.append(env.render())
+        done = term or trunc
+    env.close()
+    h, w = frames[0].shape[:2]
+    fig = plt.figure(figsize=(w / 100, h / 100), dpi=100)
+    ax = fig.add_axes([0, 0, 1, 1])
+    ax.axis("off")
+    image = ax.imshow(frames[0])
+    anim = FuncAnimation(fig, lambda k: [image.set_data(frames[k])], frames=len(frames))
+    # written beside PATH and renamed into place: a failed or concurrent write never leaves
+    # half a GIF at PATH
+    tmp = os.path.join(os.path.dirname(os.path.abspath(path)),
+                       f".{os.path.basename(path)}.{os.getpid()}.gif")
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=fps))
+        os.replace(tmp, path)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path
+
+
+def main(argv=None):
+    p = ArgumentParser(prog="python -m dylam_np.evaluate", description=__doc__.split("\n")[0])
+    p.add_argument("run_dir")
+    p.add_argument("--episodes", type=positive_int, default=100)
+    p.add_argument("--seed", type=seed_int, default=10_000,
+                   help="seed of the first episode (an integer >= 0)")
+    p.add_argument("--policy", choices=("greedy", "sampled", "both"), default="both",
+                   help="which policy to evaluate (sampled: discrete actions only)")
+    p.add_argument("--gif", metavar="FILE", help="save one episode as an animated GIF")
+    p.add_argument("--checkpoint", choices=("final", "best"), default="final",
+                   help="the final checkpoint (default) or best.npz, the policy of the best "
+                        "100-episode mean during training")
+    try:
+        args = p.parse_args(argv)
+        if args.gif is not None:  # before any episode is played ('' too)
+            check_gif_path(args.gif)
+        loaded = load_policy(args.run_dir, args.checkpoint)  # every file checked: one line
+        algo = loaded[0]["algo"]
+        modes = {"greedy": [True], "sampled": [False], "both": [True, False]}[args.policy]
+        if algo == "ddpg":
+            if args.policy == "sampled":
+                raise UsageError("--policy sampled needs a discrete (PPO) policy; DDPG's "
+                                 "policy is deterministic")
+            modes = [True]
+        # one agent for both policies: the greedy one draws no random numbers
+        results = [evaluate(args.run_dir, args.episodes, args.seed, args.gif if k == 0 else None,
+                            greedy, args.checkpoint, loaded) for k, greedy in enumerate(modes)]
+    except UsageError as e:
+        return report(p.prog, e)
+    for result in results:
+        line = (f"{result['policy']:>7} policy, {result['episodes']} episodes: mean return "
+                f"{result['mean_return']:.1f} +- {result['stderr']:.1f} (s.e.)")
+        if result["success_key"]:
+            label = {"landed": "landing rate", "goal": "goal score"}.get(
+                result["success_key"], result["success_key"])
+            line += f", {label} {result['success_rate']:.2f}"
+        print(line)
+    if args.gif:
+        print(f"wrote {results[0]['gif']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
