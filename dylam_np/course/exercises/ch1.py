@@ -7,7 +7,8 @@ import copy
 import numpy as np
 
 from ... import theory
-from .checking import REFERENCES, ExerciseError, call_checked, compare_outputs, run_cases
+from .checking import (REFERENCES, ExerciseError, call_checked, compare_outputs, run_cases,
+                       slip_hint)
 from ...weighting import DyLam, inverse_score
 
 from ...course import ch1 as _course_ch1
@@ -207,10 +208,12 @@ def _zeta_variants(sampled_returns, r_min, r_max, tau):
     means = sampled_returns.mean(axis=1)
     so_far = np.cumsum(means, axis=0) / np.arange(1, len(means) + 1)[:, None]
 
-    def smoothed(r_t, first, new_weight):
-        r_bar, out = first, []
+    def smoothed(r_t, first, new_weight, literal=False):
+        r_bar, previous, out = first, None, []
         for row in r_t:
-            r_bar = row if r_bar is None else new_weight * row + (1 - new_weight) * r_bar
+            old = previous if literal else r_bar
+            r_bar = row if old is None else new_weight * row + (1 - new_weight) * old
+            previous = row
             out.append(r_bar)
         return np.array(out)
 
@@ -218,29 +221,23 @@ def _zeta_variants(sampled_returns, r_min, r_max, tau):
         return (r_max - r_bar) / (r_max - r_min)
 
     right = smoothed(means, None, 1 - tau)
-    return [(unclipped(right), "zeta must stay in [0, 1]: Eq. 4.6 is clipped at both ends"),
+    return [(unclipped(right), "the missing clip: zeta must stay in [0, 1]: Eq. 4.6 is clipped "
+             "at both ends, docs/errata.md entry 2"),
+            (np.clip(unclipped(smoothed(means, None, 1 - tau, literal=True)), 0, 1),
+             "the literal Eq. 4.5: you smooth with the previous iteration's raw mean R_{t-1}; "
+             "smooth the previous smoothed value, Rbar_t = R_t + tau (Rbar_{t-1} - R_t), "
+             "docs/errata.md entry 1"),
             (np.clip(unclipped(smoothed(means, None, tau)), 0, 1),
-             "Eq. 4.5 puts tau on the old value: Rbar_t = R_t + tau (Rbar_{t-1} - R_t)"),
+             "tau on the wrong term: Eq. 4.5 puts tau on the old value: Rbar_t = R_t + tau "
+             "(Rbar_{t-1} - R_t)"),
             (np.clip(unclipped(smoothed(means, np.zeros_like(r_min), 1 - tau)), 0, 1),
              "the first smoothed return is the first iteration's mean itself, not a step "
-             "from 0"),
+             "from 0 (docs/errata.md entry 1)"),
             (1 - np.clip(unclipped(right), 0, 1),
-             "that is the score; the inverse score is 1 at R_min and 0 at R_max"),
+             "that is the score; the inverse score is 1 at R_min and 0 at R_max (Eq. 4.6)"),
             (np.clip(unclipped(smoothed(so_far, None, 1 - tau)), 0, 1),
              "R_t is the mean of the queue, this iteration's episodes only, not of every "
              "episode so far")]
-
-
-def _zeta_hint(args, expected, got):
-    """What a wrong zeta most likely means, for the checker's message ("" if unknown)."""
-    if not (isinstance(got, np.ndarray) and got.dtype.kind in "fiu"):
-        return ""
-    for zeta, what in _zeta_variants(**copy.deepcopy(args)):
-        if np.allclose(zeta, expected, rtol=1e-8, atol=1e-10):
-            continue  # not a slip on this case
-        if zeta.shape == got.shape and np.allclose(zeta, got, rtol=1e-8, atol=1e-10):
-            return f" ({what})"
-    return ""
 
 
 def check_zeta_history(fn, seed=0):
@@ -283,5 +280,6 @@ def check_zeta_history(fn, seed=0):
         try:
             compare_outputs(where, ("zeta",), expected, got)
         except ExerciseError as err:
-            raise ExerciseError(f"{err}{_zeta_hint(args, expected, got)}") from None
+            hint = slip_hint(("zeta",), expected, got, _zeta_variants(**copy.deepcopy(args)))
+            raise ExerciseError(f"{err}{hint}") from None
     return f"{check}: passed on {len(cases)} random cases"

@@ -6,9 +6,17 @@ reference on copies) and raises ``ExerciseError`` at the first problem, with one
 function raised, an input it changed, a wrong number of outputs, or the first output that
 differs: its type, its shape, or its first wrong entry (index, expected, got, abs and rel
 error, how many entries differ). Entries agree when ``|got - expected| <= ATOL + RTOL
-|expected|``; a NaN never does.
+|expected|``; a NaN never does. An output that is minus the expected one everywhere says so
+(a sign flip).
+
+When the answer is wrong, a checker can name the slip: ``slip_hint`` holds the outputs of the
+known wrong variants of the exercise (the literal Eq. 4.5, the printed ``- eps``, ...),
+computed on the same inputs, and returns what to say about the one the answer matches
+(``run_cases(..., slips=...)`` does it for every case). A variant that agrees with the
+reference on a case is skipped there, so a right answer is never given a slip.
 """
 import copy
+import warnings
 
 import numpy as np
 
@@ -52,7 +60,32 @@ def _mismatch(name, expected, got, rtol, atol):
         rel = f", rel error {abs(g - e) / abs(e):.3g}" if e else ""
         what = f"is wrong: expected {e:.10g}, got {g:.10g} (abs error {abs(g - e):.3g}{rel})"
     count = f"; {int(bad.sum())} of {bad.size} entries differ" if bad.size > 1 else ""
-    return f"{name}{_at(idx)} {what}{count}"
+    with np.errstate(invalid="ignore"):
+        flipped = (np.all(np.abs(got + exp) <= atol + rtol * np.abs(exp))
+                   and np.any(np.abs(exp) > atol))
+    flip = "; every entry is minus the expected one: a sign flip" if flipped else ""
+    return f"{name}{_at(idx)} {what}{count}{flip}"
+
+
+def matches(names, expected, got, rtol=RTOL, atol=ATOL):
+    """Whether the outputs ``got`` agree with ``expected`` (one per name), as the checkers
+    compare them."""
+    if len(names) > 1:
+        if not isinstance(got, (tuple, list)) or len(got) != len(names):
+            return False
+    else:
+        expected, got = (expected,), (got,)
+    return all(_mismatch(n, e, g, rtol, atol) is None for n, e, g in zip(names, expected, got))
+
+
+def slip_hint(names, expected, got, slips):
+    """What to add to a failure's message: " (<what>)" for the first ``(outputs, what)`` of
+    ``slips`` whose outputs the answer ``got`` has while the reference's ``expected`` differs
+    from them; "" if the answer is none of the known slips."""
+    for outputs, what in slips:
+        if not matches(names, expected, outputs) and matches(names, outputs, got):
+            return f" ({what})"
+    return ""
 
 
 def unchanged(where, args, kept):
@@ -101,14 +134,24 @@ def compare_outputs(where, names, expected, got, rtol=RTOL, atol=ATOL):
             raise ExerciseError(f"{where}: {problem}")
 
 
-def run_cases(check, fn, cases, reference, names, rtol=RTOL, atol=ATOL):
-    """Compare ``fn`` with ``reference`` on ``cases``, a list of ``(label, {arg: value})``."""
+def run_cases(check, fn, cases, reference, names, rtol=RTOL, atol=ATOL, slips=None):
+    """Compare ``fn`` with ``reference`` on ``cases``, a list of ``(label, {arg: value})``;
+    on a mismatch, name the slip of ``slips(**args)`` (``[(outputs, what)]``) it matches."""
     if not callable(fn):
         raise ExerciseError(f"{check} needs your function, got a {type(fn).__name__}")
     for k, (label, args) in enumerate(cases, 1):
         where = f"{check} failed on case {k} of {len(cases)} ({label})"
         expected = reference(*copy.deepcopy(list(args.values())))
-        compare_outputs(where, names, expected, call_checked(where, fn, args), rtol, atol)
+        got = call_checked(where, fn, args)
+        try:
+            compare_outputs(where, names, expected, got, rtol, atol)
+        except ExerciseError as err:
+            if slips is None:
+                raise
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # a variant's std of one row, say
+                hint = slip_hint(names, expected, got, slips(**copy.deepcopy(args)))
+            raise ExerciseError(f"{err}{hint}") from None
     return f"{check}: passed on {len(cases)} random cases"
 
 
