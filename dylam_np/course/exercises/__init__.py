@@ -7,19 +7,23 @@ mid-rollout), and returns ``"check_gae: passed on 7 random cases"``. On the firs
 raises ``ExerciseError`` (an ``AssertionError``) whose one line names the case and what is
 wrong: the type or shape (got vs expected), the first entry that differs (its index,
 expected, got, abs and rel error, and how many entries differ), an input the function
-changed, or the exception it raised (how: ``checking.py``). In a notebook::
+changed, or the exception it raised (how: ``checking.py``); and when the answer makes one of
+the exercise's classic slips (the literal Eq. 4.5, the printed ``- eps``, a sign flip, the clip
+mask of PPO's surrogate, ddof, a queue without a copy, Eq. 4.6 without its clip), which slip it
+is and where it is explained. In a notebook::
 
     from dylam_np.course.exercises import attempt, check_gae
     attempt(check_gae, my_gae)
 
-One module per chapter (``ch1.py`` ... ``ch7.py``; Chapter 4's DDPG losses in ``ch4_ddpg.py``).
+One module per chapter (``ch1.py`` ... ``ch7.py``; Chapter 4's DDPG losses in ``ch4_ddpg.py``,
+the known slips of its DyLam exercises in ``ch4_slips.py``).
 Each docstring says what the student writes. Plainly written solutions are in
 ``course/solutions/``; ``REFERENCES`` maps each checker to the library code, wrapped to the
 student's signature, that it compares with.
 """
 import re as _re
 
-from . import ch1, ch2, ch3, ch4, ch4_ddpg, ch5, ch6, ch7
+from . import ch1, ch2, ch3, ch4, ch4_ddpg, ch4_slips, ch5, ch6, ch7
 from .checking import REFERENCES, ExerciseError  # noqa: F401
 from .ch1 import (check_first_both_mastered, check_simplex_grid,  # noqa: F401
                   check_skill_gradient_norms, check_zeta_history)

@@ -1,14 +1,17 @@
 """Chapter 4's exercises on DyLam: Eqs. 4.5-4.7, the weighted advantage with and without per-component normalisation, DyLam's update and its floor, DyLam in the loop.
 
 Each ``check_*`` runs the student's function and the library's on the same seeded inputs
-(``checking.py`` says how); ``REFERENCES`` maps each to the library code it compares with."""
+(``checking.py`` says how) and, on a mismatch, names the known slip the answer makes
+(``ch4_slips.py``); ``REFERENCES`` maps each to the library code it compares with."""
 import copy
 
 import numpy as np
 
 from ... import theory
 from .checking import (REFERENCES, ExerciseError, call_checked, compare_outputs,
-                               method_of, run_cases)
+                       method_of, run_cases)
+from .ch4_slips import (SlipWatch, advantage_slips, component_slips, inverse_score_slips,
+                        smooth_slips, weights_slips)
 from ...core.ppo import weighted_advantage as _lib_weighted
 from ...weighting import DyLam, dynamic_weights, inverse_score, smooth_returns
 
@@ -31,7 +34,8 @@ def check_smooth_returns(fn, seed=0):
              for n, tau in [(3, 0.995), (1, 0.0), (2, 0.9), (4, 0.3)]]
     same = rng.normal(0, 10, 3)
     cases.append(("N=3, r_bar_prev == r_t", {"r_bar_prev": same, "r_t": same.copy(), "tau": 0.8}))
-    return run_cases("check_smooth_returns", fn, cases, REFERENCES["check_smooth_returns"], ("r_bar",))
+    return run_cases("check_smooth_returns", fn, cases, REFERENCES["check_smooth_returns"], ("r_bar",),
+                     slips=smooth_slips)
 
 
 def check_inverse_score(fn, seed=0):
@@ -51,7 +55,8 @@ def check_inverse_score(fn, seed=0):
     lo, hi = np.array([0.0, -1.0]), np.array([1.0, 2.0])
     cases.append(("N=2, exactly at R_min and at R_max", {"r_bar": np.array([0.0, 2.0]),
                                                           "r_min": lo, "r_max": hi}))
-    return run_cases("check_inverse_score", fn, cases, REFERENCES["check_inverse_score"], ("zeta",))
+    return run_cases("check_inverse_score", fn, cases, REFERENCES["check_inverse_score"], ("zeta",),
+                     slips=inverse_score_slips)
 
 
 def check_dynamic_weights(fn, seed=0):
@@ -67,7 +72,8 @@ def check_dynamic_weights(fn, seed=0):
              ("N=2, nothing learned (zeta = 1)", np.ones(2), 1e-4),
              ("N=4, eps=0.1", rng.uniform(0, 1, 4), 0.1)]
     cases = [(label, {"zeta": z, "eps": eps}) for label, z, eps in cases]
-    return run_cases("check_dynamic_weights", fn, cases, REFERENCES["check_dynamic_weights"], ("lam",))
+    return run_cases("check_dynamic_weights", fn, cases, REFERENCES["check_dynamic_weights"], ("lam",),
+                     slips=weights_slips)
 
 
 def check_weighted_advantage(fn, seed=0):
@@ -85,7 +91,8 @@ def check_weighted_advantage(fn, seed=0):
                                                "lam": np.array([0.0, 1.0])}))
     cases.append(("B=4, N=2, every row the same (std 0)",
                   {"advantages": np.tile([1.0, 2.0], (4, 1)), "lam": np.array([0.25, 0.75])}))
-    return run_cases("check_weighted_advantage", fn, cases, REFERENCES["check_weighted_advantage"], ("rhat",))
+    return run_cases("check_weighted_advantage", fn, cases, REFERENCES["check_weighted_advantage"], ("rhat",),
+                     slips=advantage_slips)
 def check_dylam_update(cls, seed=0):
     """``cls(r_min, r_max, queue_len, tau, eps)``: a DyLam of your own, Eqs. (4.5)-(4.7).
 
@@ -93,7 +100,8 @@ def check_dylam_update(cls, seed=0):
     ``queue_len``; ``obj.update()`` returns the weights ``(N,)``: uniform, 1/N, until the
     queue is full, then from its mean ``R_t``: ``Rbar`` (Eq. 4.5; the first one is ``R_t``
     itself), ``zeta`` (4.6), ``lam`` (4.7). Compared after every ``update()`` with
-    ``weighting.DyLam`` on streams of episodes, with 0 to 2 updates after each.
+    ``weighting.DyLam`` on streams of episodes, with 0 to 2 updates after each; a mismatch
+    names the slip of ``ch4_slips.DYLAM_SLIPS`` whose weights yours have had throughout.
     """
     if not callable(cls):
         raise ExerciseError(f"check_dylam_update needs your class, got a {type(cls).__name__}")
@@ -110,16 +118,18 @@ def check_dylam_update(cls, seed=0):
         args = {"r_min": r_min, "r_max": r_max, "queue_len": E, "tau": tau, "eps": eps}
         ref = REFERENCES["check_dylam_update"](*copy.deepcopy(list(args.values())))
         obj = call_checked(where, cls, args)
-        _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, 1.3, "reuses" in label)
+        _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, 1.3, SlipWatch(args),
+                     "reuses" in label)
     return f"check_dylam_update: passed on {len(cases)} random cases"
 
 
-def _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, top, reuse=False):
-    """Feed the library's DyLam ``ref`` and the student's ``obj`` the same stream of episodes,
-    each component drifting noisily from near ``R_min`` to ``top`` of its range, with 0 to 2
-    ``update()`` calls after each, and compare the weights after every update. With
-    ``reuse`` every episode's returns come in the same array, overwritten (as a caller that
-    reuses its buffer does)."""
+def _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, top, watch, reuse=False):
+    """Feed the library's DyLam ``ref``, the student's ``obj`` and the known slips ``watch``
+    (a ``SlipWatch``) the same stream of episodes, each component drifting noisily from near
+    ``R_min`` to ``top`` of its range, with 0 to 2 ``update()`` calls after each, and compare
+    the weights after every update, naming the slip on a mismatch. With ``reuse`` every
+    episode's returns come in the same array, overwritten (as a caller that reuses its
+    buffer does)."""
     n = len(r_min)
     add, update = method_of(where, obj, "add_episode"), method_of(where, obj, "update")
     start, speed = rng.uniform(-0.3, 0.5, n), rng.uniform(0.5, 2.0, n)
@@ -132,11 +142,21 @@ def _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, top, reuse=Fals
                 buffer[...] = returns
                 returns = buffer
             ref.add_episode(returns.copy())
+            watch.add_episode(returns)
             call_checked(where + f", episode {episode}", add, {"returns": returns})
         for _ in range(1 if episode == 0 else rng.choice(3, p=[0.3, 0.55, 0.15])):
             updates += 1
             step = f"{where}, update {updates} after {episode} episode" + "s" * (episode != 1)
-            compare_outputs(step, ("weights",), ref.update(), call_checked(step, update, {}))
+            _compare_weights(step, ref.update(), call_checked(step, update, {}), watch)
+
+
+def _compare_weights(where, expected, got, watch):
+    """``compare_outputs`` of one update's weights, with the slip ``watch`` names if wrong."""
+    hint = watch.hint(expected, got)
+    try:
+        compare_outputs(where, ("weights",), expected, got)
+    except ExerciseError as err:
+        raise ExerciseError(f"{err}{hint}") from None
 # ---- ch4 exercises ---------------------------------------------------------------------------
 # Chapter 4's build-it exercises beyond Eqs. 4.5-4.7: your DyLam steering the tiny training
 # loop of its section "DyLam in the loop" (theory.weighted_policy_ascent), and Eqs. 4.10-4.11,
@@ -162,21 +182,30 @@ def _first_reaching(values, level=0.9):
 class _InTheLoop:
     """The student's DyLam as ``weighted_policy_ascent`` sees it: each call checked (an
     exception, a changed input), each ``update()`` compared with the reference fed the
-    same episodes, so a wrong weight is reported at the iteration where it first appears."""
+    same episodes, so a wrong weight is reported at the iteration where it first appears,
+    with the known slip it matches (``watch``). Every episode's returns reach the student's
+    ``add_episode`` in one array, overwritten for the next episode, as a caller that reuses
+    its buffer does: a queue that keeps that array instead of a copy is caught."""
 
-    def __init__(self, where, obj, shadow):
-        self.where, self.shadow, self.iteration = where, shadow, 0
+    def __init__(self, where, obj, shadow, watch):
+        self.where, self.shadow, self.watch, self.iteration = where, shadow, watch, 0
         self._add = method_of(where, obj, "add_episode")
         self._update = method_of(where, obj, "update")
+        self.buffer = None
 
     def add_episode(self, returns):
         self.shadow.add_episode(returns.copy())
-        call_checked(f"{self.where}, iteration {self.iteration}", self._add, {"returns": returns})
+        if self.buffer is None:
+            self.buffer = np.array(returns, dtype=np.float64)
+        self.buffer[...] = returns
+        self.watch.add_episode(self.buffer)
+        call_checked(f"{self.where}, iteration {self.iteration}", self._add,
+                     {"returns": self.buffer})
 
     def update(self):
         step = f"{self.where}, iteration {self.iteration}"
         got = call_checked(step, self._update, {})
-        compare_outputs(step, ("weights",), self.shadow.update(), got)
+        _compare_weights(step, self.shadow.update(), got, self.watch)
         self.iteration += 1
         return got
 
@@ -185,33 +214,38 @@ def check_dylam_in_the_loop(cls, seed=0):
     """``cls(r_min, r_max, queue_len, tau, eps)``: your DyLam (the class of
     ``check_dylam_update``) steering the training loop of Chapter 4's "DyLam in the loop".
 
-    ``theory.dylam_loop.weighted_policy_ascent`` on ``theory.examples.skills_mdp`` (ranges [0, 1], 10 sampled
+    ``theory.dylam_loop.weighted_policy_ascent`` on ``theory.examples.skills_mdp`` (10 sampled
     episodes per iteration into ``add_episode``, then ``update()``, then one ascent step
-    with your weights). Each update is compared with ``weighting.DyLam`` fed the same
-    episodes; at the end, the iteration at which each skill's success probability first
-    reaches 0.9 with those of the same loop run with ``weighting.DyLam``. With ``seed=0``
-    case 1 is the notebook's loop, whose skills reach 0.9 at iterations 26, 71 and 135.
+    with your weights), with the ranges [0, 1] of a skill's 0-or-1 return, except in case 3,
+    whose ranges the returns pass at both ends, so that Eq. 4.6's clip binds. Each episode's
+    returns come in one array that the loop overwrites for the next episode (keep a copy).
+    Each update is compared with ``weighting.DyLam`` fed the same episodes; at the end, the
+    iteration at which each skill's success probability first reaches 0.9 with those of the
+    same loop run with ``weighting.DyLam``. With ``seed=0`` case 1 is the notebook's loop,
+    whose skills reach 0.9 at iterations 26, 71 and 135.
     """
     check = "check_dylam_in_the_loop"
     if not callable(cls):
         raise ExerciseError(f"{check} needs your class, got a {type(cls).__name__}")
     cases = [("the notebook's loop: skills (1, 3, 6), E=10, tau=0.9", (1, 3, 6), 10, 0.9, 1e-4,
-              400, seed),
+              400, seed, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)),
              ("skills (1, 3, 6), E=1, tau=0: the weights follow the last episode", (1, 3, 6),
-              1, 0.0, 1e-4, 150, seed + 1),
-             ("skills (1, 2), E=25, tau=0.5, eps=0.01: the queue is full from the third "
-              "iteration on", (1, 2), 25, 0.5, 1e-2, 100, seed + 2)]
-    for k, (label, lengths, E, tau, eps, n_iterations, loop_seed) in enumerate(cases, 1):
+              1, 0.0, 1e-4, 150, seed + 1, (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)),
+             ("skills (1, 2), E=25, tau=0.5, eps=0.01, ranges [0, 0.6] and [0.2, 1], which the "
+              "returns pass: the queue is full from the third iteration on", (1, 2), 25, 0.5,
+              1e-2, 100, seed + 2, (0.0, 0.2), (0.6, 1.0))]
+    for k, (label, lengths, E, tau, eps, n_iterations, loop_seed, r_min, r_max) in enumerate(
+            cases, 1):
         where = f"{check} failed on case {k} of {len(cases)} ({label})"
         mdp = theory.skills_mdp(lengths, n_actions=3, gamma=0.99)
-        n = len(lengths)
-        args = {"r_min": np.zeros(n), "r_max": np.ones(n), "queue_len": E, "tau": tau, "eps": eps}
+        args = {"r_min": np.array(r_min), "r_max": np.array(r_max), "queue_len": E, "tau": tau,
+                "eps": eps}
         loop = dict(_LOOP, n_iterations=n_iterations, seed=loop_seed)
 
         def reference():
             return REFERENCES[check](*copy.deepcopy(list(args.values())))
 
-        yours = _InTheLoop(where, call_checked(where, cls, args), reference())
+        yours = _InTheLoop(where, call_checked(where, cls, args), reference(), SlipWatch(args))
         got = _first_reaching(theory.weighted_policy_ascent(mdp, yours, **loop).expected_returns)
         expected = _first_reaching(theory.weighted_policy_ascent(mdp, reference(), **loop)
                                    .expected_returns)
@@ -256,7 +290,8 @@ def check_component_advantage(fn, seed=0):
               rng.standard_normal((32, 10)) * rng.uniform(0.05, 0.6, 10),
               0.8 * rng.dirichlet(np.ones(10)) + 0.02)]
     cases = [(label, {"advantages": adv, "lam": lam}) for label, adv, lam in cases]
-    return run_cases("check_component_advantage", fn, cases, REFERENCES["check_component_advantage"], ("rhat",))
+    return run_cases("check_component_advantage", fn, cases, REFERENCES["check_component_advantage"], ("rhat",),
+                     slips=component_slips)
 
 
 def check_dylam_floor(cls, seed=0):
@@ -288,5 +323,6 @@ def check_dylam_floor(cls, seed=0):
                 "floor": floor}
         ref = REFERENCES[check](*copy.deepcopy(list(args.values())))
         obj = call_checked(where, cls, args)
-        _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, 1.6)  # well past R_max
+        _drive_dylam(where, ref, obj, rng, r_min, r_max, n_episodes, 1.6,  # well past R_max
+                     SlipWatch(args, floor=floor))
     return f"{check}: passed on {len(cases)} random cases"
