@@ -124,6 +124,42 @@ def check_gae(fn, seed=0):
     return run_cases("check_gae", fn, cases, REFERENCES["check_gae"], ("advantages",))
 
 
+_CLIP = "(Eq. 2.14; Eq. 4.13 with the weighted advantage)"
+
+
+def _surrogate_slips(new_log_prob, old_log_prob, rhat, clip_coef):
+    """The clipped surrogate's known slips: each ``((loss, grad), what)``."""
+    B, c = len(rhat), clip_coef
+    ratio = np.exp(new_log_prob - old_log_prob)
+    a, b = -rhat * ratio, -rhat * np.clip(ratio, 1.0 - c, 1.0 + c)  # unclipped, clipped
+    inside = (ratio > 1.0 - c) & (ratio < 1.0 + c)
+    loss, grad = np.maximum(a, b).mean(), np.where(a >= b, a, 0.0) / B
+    wins = ("where the unclipped term is the larger (r < 1 - c with rhat > 0, r > 1 + c "
+            "with rhat < 0) its gradient flows")
+    return [((b.mean(), np.where(inside, a, 0.0) / B),
+             "the clip without the max: you clip the ratio and drop the unclipped term; the "
+             f"loss is mean(max(-rhat r, -rhat clip(r, 1 - c, 1 + c))) {_CLIP}, and {wins}"),
+            ((np.minimum(a, b).mean(), np.where(a <= b, a, 0.0) / B),
+             "the min for the max: the loss -L^CLIP is the mean of max(-rhat r, -rhat clip(r)), "
+             f"minus the min of L^CLIP's two terms {_CLIP}; the min of the negated terms is "
+             "the optimistic bound"),
+            ((loss, np.where(inside, a, 0.0) / B),
+             "the clip mask from the ratio alone: the gradient is 0 only where the clipped term "
+             f"is the larger (r > 1 + c with rhat > 0, r < 1 - c with rhat < 0); {wins}"),
+            ((loss, np.where(a >= b, a * inside, a) / B),
+             "the clip mask on the wrong side: the gradient is 0 where the clip binds, r > 1 + "
+             f"c with rhat > 0 and r < 1 - c with rhat < 0 {_CLIP}; {wins}"),
+            ((loss, a / B), "the clip mask is missing: the gradient is 0 where the clipped term "
+                            f"is the larger, the clip binds {_CLIP}"),
+            ((loss, grad * B), "the loss is a mean over the batch, so each entry of the "
+                               "gradient carries 1/B"),
+            ((loss, np.where(a >= b, -rhat, 0.0) / B),
+             "that is d loss / d r; d r / d new_log_prob = r, so the gradient with respect to "
+             "new_log_prob carries a factor r"),
+            ((-loss, -grad), "the sign: the loss is -L^CLIP, minus the objective, so that "
+                             "gradient descent climbs it")]
+
+
 def check_clipped_surrogate(fn, seed=0):
     """``fn(new_log_prob, old_log_prob, rhat, clip_coef) -> (loss, grad)``, Eq. (4.13).
 
@@ -145,7 +181,8 @@ def check_clipped_surrogate(fn, seed=0):
         cases.append((label, {"new_log_prob": old + np.log(ratio), "old_log_prob": old,
                               "rhat": sign * rng.uniform(0.1, 2.0, B),
                               "clip_coef": c}))
-    return run_cases("check_clipped_surrogate", fn, cases, REFERENCES["check_clipped_surrogate"], ("loss", "grad"))
+    return run_cases("check_clipped_surrogate", fn, cases, REFERENCES["check_clipped_surrogate"],
+                     ("loss", "grad"), slips=_surrogate_slips)
 def check_q_decomposition(fn, seed=0):
     """``fn(P, R, gamma, pi) -> Q``: policy evaluation per component (Eqs. 2.2, 2.3), and
     the decomposition it gives (Section 4.1): ``Q`` of ``sum_i lam_i r_i`` = ``sum_i lam_i Q_i``.
