@@ -65,6 +65,23 @@ def _ch4_check_net(where, owner, net, kept, ids, expected=None, why=""):
             compare_outputs(where, (name,), e, g)
 
 
+def _name_the_sign(compare, equation):
+    """Run ``compare()``; a failure that reports a sign flip also says where the sign comes
+    from (``equation``)."""
+    try:
+        compare()
+    except ExerciseError as err:
+        if "a sign flip" not in str(err):
+            raise
+        raise ExerciseError(f"{err} ({equation})") from None
+
+
+_CRITIC_SIGN = ("Eq. 4.10: the loss is the mean of (y - Q_j)^2, so dloss/dQ_bj = 2 (Q_bj - "
+                "y_bj) / (B N): Q minus the target, not the target minus Q")
+_ACTOR_SIGN = ("Eq. 4.11: the actor climbs sum_j lam_j Q_j, so its loss is minus the batch mean, "
+               "-(1/B) sum_b sum_j lam_j Q_j(s_b, mu(s_b)), and dloss/dQ_bj = -lam_j / B")
+
+
 def check_critic_loss_and_grad(fn, seed=0):
     """``fn(critic, critic_target, actor_target, batch, gamma) -> loss``, Eq. (4.10) for an
     N-head critic, as ``core.ddpg.critic_loss_and_grad`` computes it (its first output).
@@ -110,8 +127,9 @@ def check_critic_loss_and_grad(fn, seed=0):
         got = call_checked(where, fn, args)
         unchanged(where, {f'batch["{key}"]': v for key, v in batch.items()},
                    {f'batch["{key}"]': v for key, v in kept["batch"].items()})
-        compare_outputs(where, ("loss",), expected, got)
-        _ch4_check_net(where, "critic", critic, kept["critic"], ids["critic"], ref["critic"])
+        _name_the_sign(lambda: compare_outputs(where, ("loss",), expected, got), _CRITIC_SIGN)
+        _name_the_sign(lambda: _ch4_check_net(where, "critic", critic, kept["critic"],
+                                              ids["critic"], ref["critic"]), _CRITIC_SIGN)
         for owner in ("critic_target", "actor_target"):
             _ch4_check_net(where, owner, args[owner], kept[owner], ids[owner],
                            why="the targets y are constants of the loss: the target networks "
@@ -152,8 +170,9 @@ def check_actor_loss_and_grad(fn, seed=0):
         kept = copy.deepcopy(args)
         ids = {name: [id(g) for g in args[name].grads()] for name in ("actor", "critic")}
         got = call_checked(where, fn, args)
-        compare_outputs(where, ("loss",), expected, got)
-        _ch4_check_net(where, "actor", actor, kept["actor"], ids["actor"], ref["actor"])
+        _name_the_sign(lambda: compare_outputs(where, ("loss",), expected, got), _ACTOR_SIGN)
+        _name_the_sign(lambda: _ch4_check_net(where, "actor", actor, kept["actor"], ids["actor"],
+                                              ref["actor"]), _ACTOR_SIGN)
         _ch4_check_net(where, "critic", critic, kept["critic"], ids["critic"],
                        why="Eq. 4.11 trains the actor only: go back through the critic with "
                            "critic.backward(..., param_grads=False)")
