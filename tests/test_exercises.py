@@ -3,10 +3,13 @@
 Each checker must pass the library's reference and the written-out solution of
 dylam_np/course/exercises/solutions.py, and fail the bugs a student plausibly writes (a transposed
 weight gradient, GAE without the done mask, the clip on the wrong side, Eq. 4.7 with
-``- eps``, Eq. 4.5 with ``1 - tau``, ...) with one line that names the case and what is wrong.
+``- eps``, Eq. 4.5 with ``1 - tau``, ...) with one line that names the case and what is wrong;
+and, for the classic slips (the literal Eq. 4.5, the printed - eps, a sign flip, the clip mask,
+ddof, the missing copy, the missing clip), which slip it is and where it is explained.
 """
 import ast
 import inspect
+import re
 
 import numpy as np
 import pytest
@@ -1660,3 +1663,239 @@ def test_the_printed_ranges_solution_runs_on_the_librarys_dylam():
     exec(text, namespace)
     verdict = ex.check_ranges_from_data(namespace["MyRangesFromData"])
     assert verdict.endswith("passed on 5 random cases")
+
+
+# ---- checkers that name the slip (issue 30, item 8)
+# A wrong answer that makes one of the classic slips fails with a message that names the slip
+# and where it is explained (the equation, the errata entry), not only a numeric mismatch:
+# the literal Eq. 4.5, the printed - eps, a sign flip, PPO's clip mask, ddof, the missing copy
+# and the missing clip. Each slip is written here as a student would write it.
+
+def _literal_eq_4_5(r_t, previous, tau):
+    """Eq. 4.5 as printed: Rbar_t = R_t + tau (R_{t-1} - R_t), R_{t-1} the previous raw mean."""
+    return r_t if previous is None else r_t + tau * (previous - r_t)
+
+
+def zeta_literal_eq_4_5(sampled_returns, r_min, r_max, tau):
+    previous, out = None, []
+    for r_t in sampled_returns.mean(axis=1):
+        r_bar = _literal_eq_4_5(r_t, previous, tau)
+        previous = r_t
+        out.append(np.clip((r_max - r_bar) / (r_max - r_min), 0, 1))
+    return np.array(out)
+
+
+class DyLamLiteralEq45(sol.ch4.MyDyLam):
+    r_prev = None
+
+    def update(self):
+        if len(self.queue) == self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_bar, self.r_prev = _literal_eq_4_5(r_t, self.r_prev, self.tau), r_t
+            zeta = sol.ch4.inverse_score(self.r_bar, self.r_min, self.r_max)
+            self.weights = sol.ch4.dynamic_weights(zeta, self.eps)
+        return self.weights.copy()
+
+
+class DyLamWithoutClip(sol.ch4.MyDyLam):
+    def update(self):
+        if len(self.queue) == self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_bar = r_t if self.r_bar is None else sol.ch4.smooth_returns(self.r_bar, r_t,
+                                                                               self.tau)
+            zeta = (self.r_max - self.r_bar) / (self.r_max - self.r_min)  # Eq. 4.6, no clip
+            self.weights = sol.ch4.dynamic_weights(zeta, self.eps)
+        return self.weights.copy()
+
+
+class FloorWithoutClip(sol.ch4.MyFlooredDyLam, DyLamWithoutClip):
+    """The floor on top of DyLamWithoutClip's weights (its super().update())."""
+
+
+class FloorLiteralEq45(sol.ch4.MyFlooredDyLam, DyLamLiteralEq45):
+    """The floor on top of the literal Eq. 4.5."""
+
+
+def critic_gradient_of_y_minus_q(critic, critic_target, actor_target, batch, gamma):
+    loss = sol.ch4.ddpg_critic_loss_and_grad(critic, critic_target, actor_target, batch, gamma)
+    for g in critic.grads():  # as if it went back with 2 (y - Q) / (B N)
+        g *= -1.0
+    return loss
+
+
+def actor_loss_of_plus_q(actor, critic, obs, lam):
+    return -sol.ch4.ddpg_actor_loss_and_grad(actor, critic, obs, lam)
+
+
+def _surrogate_terms(new, old, rhat, c):
+    ratio = np.exp(new - old)
+    inside = (ratio > 1 - c) & (ratio < 1 + c)
+    return ratio, -rhat * ratio, -rhat * np.clip(ratio, 1 - c, 1 + c), inside
+
+
+def surrogate_clip_without_the_max(new, old, rhat, c):
+    ratio, _, clipped, inside = _surrogate_terms(new, old, rhat, c)
+    return clipped.mean(), np.where(inside, -rhat * ratio, 0.0) / len(rhat)
+
+
+def surrogate_mask_from_the_ratio_alone(new, old, rhat, c):
+    ratio, _, _, inside = _surrogate_terms(new, old, rhat, c)
+    loss, _ = sol.ch2.clipped_surrogate(new, old, rhat, c)
+    return loss, np.where(inside, -rhat * ratio, 0.0) / len(rhat)
+
+
+def surrogate_mask_on_the_wrong_side(new, old, rhat, c):
+    ratio, _, _, _ = _surrogate_terms(new, old, rhat, c)
+    loss, _ = sol.ch2.clipped_surrogate(new, old, rhat, c)
+    helps = ((rhat > 0) & (ratio < 1 - c)) | ((rhat < 0) & (ratio > 1 + c))
+    return loss, np.where(helps, 0.0, -rhat * ratio) / len(rhat)
+
+
+def surrogate_grad_wrt_ratio(new, old, rhat, c):
+    _, unclipped, clipped, _ = _surrogate_terms(new, old, rhat, c)
+    loss, _ = sol.ch2.clipped_surrogate(new, old, rhat, c)
+    return loss, np.where(unclipped >= clipped, -rhat, 0.0) / len(rhat)
+
+
+def rhat_std_ddof_1(advantages, lam):
+    rhat = advantages @ lam
+    return (rhat - rhat.mean()) / (rhat.std(ddof=1) + 1e-8)
+
+
+def component_std_ddof_1(advantages, lam):
+    z = (advantages - advantages.mean(axis=0)) / (advantages.std(axis=0, ddof=1) + 1e-8)
+    rhat = z @ lam
+    return (rhat - rhat.mean()) / (rhat.std(ddof=1) + 1e-8)
+
+
+def inverse_score_clipped_at_0_only(r_bar, r_min, r_max):
+    return np.maximum((r_max - r_bar) / (r_max - r_min), 0.0)
+
+
+ENTRY_1, ENTRY_2, ENTRY_3 = (f"docs/errata.md entry {k}" for k in (1, 2, 3))
+LITERAL, MINUS_EPS, NO_CLIP = "the literal Eq. 4.5", "the printed -eps", "the missing clip"
+NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
+    ("check_zeta_history", zeta_literal_eq_4_5,
+     ["case 1 of 7", "zeta[2, 0] is wrong", LITERAL, "previous smoothed value", ENTRY_1]),
+    ("check_zeta_history", zeta_unclipped, ["case 2 of 7", NO_CLIP, ENTRY_2]),
+    ("check_dylam_update", DyLamLiteralEq45, ["case 1 of 5", LITERAL, ENTRY_1]),
+    ("check_dylam_in_the_loop", DyLamLiteralEq45,
+     ["case 1 of 3 (the notebook's loop", "iteration 2: weights[0] is wrong", LITERAL, ENTRY_1]),
+    ("check_dylam_floor", FloorLiteralEq45, ["case 2 of 5", LITERAL, ENTRY_1]),
+    ("check_dynamic_weights", weights_minus_eps,
+     ["case 1 of 6 (N=3)", "rel error 0.000161", MINUS_EPS, "+ eps", ENTRY_3, "not rounding"]),
+    ("check_dylam_update", DyLamPrintedEps, ["case 1 of 5", MINUS_EPS, ENTRY_3]),
+    ("check_dylam_in_the_loop", DyLamPrintedEps,
+     ["case 1 of 3", "rel error 4.7e-05", MINUS_EPS, ENTRY_3]),
+    ("check_actor_loss_and_grad", actor_gradient_of_plus_q,
+     ["case 1 of 6", "actor dW1[0, 0] is wrong", "a sign flip", "Eq. 4.11",
+      "dloss/dQ_bj = -lam_j / B"]),
+    ("check_actor_loss_and_grad", actor_loss_of_plus_q,
+     ["case 1 of 6", "loss is wrong", "a sign flip", "Eq. 4.11"]),
+    ("check_critic_loss_and_grad", critic_gradient_of_y_minus_q,
+     ["case 1 of 5", "critic dW1[0, 0] is wrong", "a sign flip", "Eq. 4.10",
+      "Q minus the target"]),
+    ("check_clipped_surrogate", surrogate_clip_without_the_max,
+     ["case 1 of 4", "loss is wrong", "the clip without the max", "Eq. 2.14"]),
+    ("check_clipped_surrogate", surrogate_wrong_side,  # the min of the negated terms
+     ["case 1 of 4", "loss is wrong", "the min for the max", "Eq. 2.14"]),
+    ("check_clipped_surrogate", surrogate_mask_from_the_ratio_alone,
+     ["case 1 of 4", "grad[0] is wrong", "the clip mask from the ratio alone"]),
+    ("check_clipped_surrogate", surrogate_mask_on_the_wrong_side,
+     ["case 1 of 4", "grad[0] is wrong", "the clip mask on the wrong side", "Eq. 2.14"]),
+    ("check_clipped_surrogate", surrogate_grad_never_zero,
+     ["case 1 of 4", "grad[2] is wrong", "the clip mask is missing"]),
+    ("check_clipped_surrogate", surrogate_grad_wrt_ratio, ["d r / d new_log_prob = r"]),
+    ("check_weighted_advantage", rhat_std_ddof_1,
+     ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong", "ddof", "ddof = 0", "ddof = 1"]),
+    ("check_weighted_advantage", rhat_normalised_before_weighting,
+     ["case 1 of 6", "jointly", "docs/errata.md entry 7"]),
+    ("check_component_advantage", component_std_ddof_1, ["case 1 of 6 (B=8, N=3)", "ddof = 1"]),
+    ("check_inverse_score", inverse_score_unclipped, ["case 3 of 5", NO_CLIP, ENTRY_2]),
+    ("check_inverse_score", inverse_score_clipped_at_0_only,
+     ["case 3 of 5", "zeta[0] is wrong", "clipped at 1 too", ENTRY_2]),
+    ("check_dylam_update", DyLamKeepsTheCallersArray,
+     ["case 5 of 5 (N=3, E=4, tau=0.8, the caller reuses its returns array)",
+      "the missing copy", "store a copy"]),
+    ("check_dylam_update", DyLamWithoutClip, ["case 2 of 5", NO_CLIP, ENTRY_2]),
+    ("check_dylam_floor", FloorWithoutClip, ["case 1 of 5", NO_CLIP, ENTRY_2]),
+    # the loophole: both classes passed the loop checker, whose loop passed each episode in a
+    # fresh array and whose ranges [0, 1] the 0-or-1 returns never leave
+    ("check_dylam_in_the_loop", DyLamKeepsTheCallersArray,
+     ["case 1 of 3 (the notebook's loop", "iteration 0: weights[0] is wrong",
+      "the missing copy", "store a copy"]),
+    ("check_dylam_in_the_loop", DyLamWithoutClip,
+     ["case 3 of 3 (skills (1, 2), E=25", "ranges [0, 0.6] and [0.2, 1], which the returns "
+      "pass", "iteration 2: weights[0] is wrong", NO_CLIP, ENTRY_2]),
+]
+
+
+@pytest.mark.parametrize("check, wrong, parts", NAMED_SLIPS,
+                         ids=[f"{c}-{w.__name__}" for c, w, _ in NAMED_SLIPS])
+def test_a_classic_slip_fails_with_a_message_that_names_it(check, wrong, parts):
+    message = failure(check, wrong)
+    for part in parts:
+        assert part in message, message
+
+
+def test_the_named_slips_cover_the_issues_list():
+    names = " ".join(" ".join(parts) for _, _, parts in NAMED_SLIPS)
+    for slip in (LITERAL, MINUS_EPS, "a sign flip", "the clip mask", "ddof", "the missing copy",
+                 NO_CLIP):
+        assert slip in names, slip
+
+
+@pytest.mark.parametrize("check", ["check_dylam_update", "check_dylam_in_the_loop",
+                                   "check_dylam_floor"])
+def test_the_slip_watch_follows_the_right_class_without_a_slip(check):
+    """Fed a right DyLam, no slip's weights agree with it at every update but a slip that
+    never shows on these inputs; the check passes, as the reference's does."""
+    assert ex.CHECKS[check](sol.SOLUTIONS[check]).startswith(f"{check}: passed on ")
+
+
+def _plus_1e3(fn):
+    def shifted(*args):
+        out = fn(*args)
+        return tuple(o + 1e-3 for o in out) if isinstance(out, tuple) else out + 1e-3
+    return shifted
+
+
+class DyLamOffBy1e3(sol.ch4.MyDyLam):
+    def update(self):
+        return super().update() + 1e-3
+
+
+@pytest.mark.parametrize("check, wrong", [
+    ("check_zeta_history", _plus_1e3(sol.ch1.zeta_history)),
+    ("check_clipped_surrogate", _plus_1e3(sol.ch2.clipped_surrogate)),
+    ("check_smooth_returns", _plus_1e3(sol.ch4.smooth_returns)),
+    ("check_inverse_score", _plus_1e3(sol.ch4.inverse_score)),
+    ("check_dynamic_weights", _plus_1e3(sol.ch4.dynamic_weights)),
+    ("check_weighted_advantage", _plus_1e3(sol.ch4.weighted_advantage)),
+    ("check_component_advantage", _plus_1e3(sol.ch4.component_advantage)),
+    ("check_dylam_update", DyLamOffBy1e3), ("check_dylam_in_the_loop", DyLamOffBy1e3)])
+def test_a_wrong_answer_that_is_no_known_slip_is_given_none(check, wrong):
+    message = failure(check, wrong)
+    assert "abs error 0.001" in message and "errata" not in message, message
+    after = re.sub(r"\(abs error [^)]*\)", "", message.rsplit(" is wrong", 1)[1])
+    assert "(" not in after, message  # no slip named after the mismatch
+
+
+def test_a_sign_flip_is_said_only_when_every_entry_is_flipped():
+    from dylam_np.course.exercises.checking import compare_outputs
+    expected = np.array([1.0, -2.0, 0.0])
+    with pytest.raises(ExerciseError, match="every entry is minus the expected one: a sign flip"):
+        compare_outputs("here", ("x",), expected, -expected)
+    with pytest.raises(ExerciseError) as info:
+        compare_outputs("here", ("x",), expected, np.array([-1.0, -2.0, 0.0]))
+    assert "sign flip" not in str(info.value)
+    compare_outputs("here", ("x",), np.zeros(2), -np.zeros(2))  # 0 is its own minus: passes
+
+
+def test_a_slip_that_agrees_with_the_reference_is_never_named():
+    """On the tolerance's edge an answer can differ from the reference while matching a variant
+    that itself agrees with the reference there; that variant is no slip on this case."""
+    from dylam_np.course.exercises.checking import slip_hint
+    expected, variant, got = 1.0, 1.0 + 0.9e-8, 1.0 + 1.8e-8
+    assert slip_hint(("x",), expected, got, [(variant, "a slip")]) == ""
+    assert slip_hint(("x",), expected, 1.5, [(1.5, "a slip")]) == " (a slip)"
