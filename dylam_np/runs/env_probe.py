@@ -13,8 +13,10 @@ SUCCESS_KEYS = ("landed", "goal")
 INSTALL_HINTS = {"mo_gymnasium": "pip install -r requirements-mo.txt"}
 
 
-def make_env_fn(env_id, scalar=None):
-    """A picklable factory for one training environment. ``scalar``: None trains on the
+def make_env_fn(env_id, scalar=None, success_key=None):
+    """A picklable factory for one training environment, every step of which is checked
+    against the reward contract (``env_contract.ContractWrapper``, with the success flag
+    ``success_key``). ``scalar``: None trains on the
     reward vector; ``"original"`` on the environment's original reward
     (``envs.wrappers.OriginalReward``), ``"sum"`` on the sum of its components
     (``envs.wrappers.SummedReward``)."""
@@ -25,61 +27,128 @@ def make_env_fn(env_id, scalar=None):
         import gymnasium as gym
         import envs  # noqa: F401  (registers dylam/ environments)
         from envs.wrappers import OriginalReward, SummedReward
+        from .env_contract import ContractWrapper, declared_dim
         env = gym.make(env_id)
+        env = ContractWrapper(env, declared_dim(env.unwrapped), success_key)
         if scalar == "original":
             return OriginalReward(env)
         return SummedReward(env) if scalar == "sum" else env
     return make
 
 
-def _install_hint(env_id):
-    """``"; install it with: ..."`` when ``env_id`` names an optional package that is missing."""
+#: pip's name of a module whose name is not its package's.
+PIP_NAMES = {"cv2": "opencv-python", "yaml": "pyyaml", "sklearn": "scikit-learn",
+             "PIL": "pillow", "Box2D": "box2d-py"}
+
+
+def _missing_module(error):
+    """The name of the module whose absence ``error`` (or what it was raised from) reports,
+    or None."""
+    while error is not None:
+        if isinstance(error, ModuleNotFoundError) and error.name:
+            return error.name
+        error = error.__cause__ or error.__context__
+    return None
+
+
+def _install_command(module):
+    root = module.split(".")[0]
+    return INSTALL_HINTS.get(root, f"pip install {PIP_NAMES.get(root, root)}")
+
+
+def _unknown_message(env_id, error):
+    """The one line for an id Gymnasium does not know: the registered namespaces, the
+    ``module:`` form, and the id's module where an optional package registers it."""
     import importlib
-    root = env_id.split(":")[0].split(".")[0] if ":" in env_id else None
-    if root not in INSTALL_HINTS:
-        return ""
+    from gymnasium.envs.registration import registry
+    hint = ""
+    if ":" not in env_id:
+        for package in INSTALL_HINTS:
+            try:
+                importlib.import_module(package)
+            except ImportError:
+                continue
+            if env_id in registry:
+                hint = f"; it is registered by {package}: --env {package}:{env_id}"
+                break
+    spaces = sorted({s.namespace for s in registry.values() if s.namespace})
+    return (f"unknown environment {env_id!r}: {' '.join(str(error).split())}{hint}; "
+            f"registered namespaces: {', '.join(spaces)} (and ids without one, e.g. "
+            "CartPole-v1); an environment a package registers when imported takes the "
+            "module: form, e.g. --env my_package:MyEnv-v0 or --env "
+            "mo_gymnasium:mo-lunar-lander-v3")
+
+
+def make_checked(env_id):
+    """``gym.make(env_id)``, or UsageError telling an unknown id (with the registered
+    namespaces and the ``module:`` form), a missing optional dependency (with its install
+    command) and an environment that fails to build apart."""
+    import gymnasium as gym
+    import envs  # noqa: F401  (registers dylam/ environments)
     try:
-        importlib.import_module(root)
-    except ImportError:
-        return f"; install it with: {INSTALL_HINTS[root]}"
-    return ""
+        return gym.make(env_id)
+    except (gym.error.DependencyNotInstalled, ImportError) as e:
+        missing = _missing_module(e)
+        module = env_id.split(":")[0] if ":" in env_id else None
+        if missing is not None and module is not None and missing == module.split(".")[0] \
+                and missing not in INSTALL_HINTS:
+            raise UsageError(f"unknown environment {env_id!r}: there is no module {module!r} "
+                             "to import (the module: form imports the module before the id "
+                             "is looked up; run from the directory that holds it, or install "
+                             "it)") from None
+        what = f"the module {missing!r}" if missing else "an optional dependency"
+        command = (_install_command(missing) if missing else
+                   "see the message, or the environment's documentation")
+        raise UsageError(f"environment {env_id!r} needs {what}, which is not installed "
+                         f"({' '.join(str(e).split())}); install it with: {command}") from None
+    except gym.error.Error as e:
+        if isinstance(e, gym.error.UnregisteredEnv):
+            raise UsageError(_unknown_message(env_id, e)) from None
+        raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: "
+                         f"{' '.join(str(e).split())}") from None
+    except Exception as e:  # a registered env that fails to build
+        raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: "
+                         f"{' '.join(str(e).split())}") from None
 
 
 def probe_env(env_id):
     """Make one env to learn its reward layout, its spaces and so the algorithm
-    (``algo_for_spaces``); UsageError if it can't."""
-    import gymnasium as gym
-    import envs  # noqa: F401
-    from envs.vector import reward_dim
+    (``algo_for_spaces``), and check its reward contract (``env_contract``: what it
+    declares, then one reset and one step); UsageError naming the field if it can't."""
+    from .env_contract import (ContractError, check_declared, check_obs, check_step,
+                                quiet_reward_warning)
+    env = make_checked(env_id)
+    broken = f"environment {env_id!r} breaks the reward contract"
     try:
-        env = gym.make(env_id)
-    except (gym.error.Error, ImportError, AttributeError) as e:
-        raise UsageError(f"unknown environment {env_id!r}: {e}{_install_hint(env_id)}")
-    except Exception as e:  # a registered env that fails to build
-        raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: {e}")
-    u = env.unwrapped
-    dim = reward_dim(env)
-    try:
-        spaces = algo_for_spaces(env.observation_space, env.action_space)
-    except ValueError as e:
-        raise UsageError(f"environment {env_id!r} has {e}")
-    try:  # one step tells which info key flags success: "landed" (Lunar Lander), "goal" (soccer)
-        env.reset(seed=0)
-        step_info = env.step(env.action_space.sample())[4]
-    except Exception as e:
-        raise UsageError(f"environment {env_id!r} failed its first reset and step: "
-                         f"{type(e).__name__}: {e}")
-    info = {
-        "reward_dim": dim,
-        "reward_names": list(getattr(u, "reward_names", []) or
-                             ([f"r{i}" for i in range(dim)] if dim else [])),
-        "reward_ranges": (np.asarray(u.reward_ranges, dtype=float).tolist()
-                          if getattr(u, "reward_ranges", None) is not None else None),
-        **spaces,  # algo, obs_dim, n_out
-        "success_key": next((k for k in SUCCESS_KEYS if k in step_info), None),
-    }
-    env.close()
-    return info
+        try:
+            declared = check_declared(env.unwrapped)
+        except ContractError as e:
+            raise UsageError(f"{broken}: {e}") from None
+        try:
+            spaces = algo_for_spaces(env.observation_space, env.action_space)
+        except ValueError as e:
+            raise UsageError(f"environment {env_id!r} has {e}")
+        # one step tells which info key flags success: "landed" (Lunar Lander), "goal" (soccer)
+        try:
+            with quiet_reward_warning():
+                obs = env.reset(seed=0)[0]
+                step = env.step(env.action_space.sample())
+        except Exception as e:
+            raise UsageError(f"environment {env_id!r} failed its first reset and step: "
+                             f"{type(e).__name__}: {' '.join(str(e).split())}") from None
+        try:
+            check_obs(obs, env.observation_space)
+        except ContractError as e:
+            raise UsageError(f"{broken} at its first reset: {e}") from None
+        info = step[4] if isinstance(step, tuple) and len(step) == 5 else {}
+        key = next((k for k in SUCCESS_KEYS if isinstance(info, dict) and k in info), None)
+        try:
+            check_step(env.observation_space, declared["reward_dim"], step, key)
+        except ContractError as e:
+            raise UsageError(f"{broken} at its first step: {e}") from None
+    finally:
+        env.close()
+    return {**declared, **spaces, "success_key": key}  # spaces: algo, obs_dim, n_out
 
 
 def algo_for_spaces(obs, act):

@@ -257,7 +257,8 @@ def build_agent(config, num_envs=None):
     from ..core.ppo import PPO
     saved = dict(config["algo_config"], **({"num_envs": num_envs} if num_envs else {}))
     cfg = algo_config(config["algo"], saved=saved)
-    envs = make_vector_env(make_env_fn(config["env"], METHODS[config["weighting"]].scalar_reward),
+    envs = make_vector_env(make_env_fn(config["env"], METHODS[config["weighting"]].scalar_reward,
+                                       config.get("success_key")),
                            cfg.num_envs,
                            len(config["train_reward_names"]))
     agent_class = {"ppo": PPO, "ddpg": DDPG}[config["algo"]]

@@ -40,6 +40,7 @@ from . import options, run_config as cli, dry_run
 from ..core.agent import NonFiniteError
 from ..core.blas import one_blas_thread
 from ..core.distributions import NonFiniteLogits
+from .env_contract import EnvContractError, EnvStepError, broken_env_message
 from .locking import lock_dir, refuse_if_locked, refuse_shipped
 from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, best_so_far, check_run,
                       checkpoint_step, history, load_checkpoint, run_files)
@@ -225,6 +226,13 @@ def _train(config, resume, quiet, stop):
     except KeyboardInterrupt:  # a second Ctrl-C: the state between two updates is sound
         healthy = True
         raise
+    except (EnvContractError, EnvStepError) as e:  # so is it when the env breaks mid-step
+        for ep in agent.pop_episodes():
+            run.log_episode(ep)
+        for step, w in agent.pop_weights():
+            run.log_weights(step, w)
+        e.run_step, healthy = agent.global_step, True
+        raise
     except OSError:  # a full disk or an I/O error: keep the last good checkpoint
         io_error = True
         raise
@@ -263,14 +271,17 @@ def summary(config, progress):
     return "\n".join(lines)
 
 
-def _nonfinite_message(config, error):
-    """One line naming the environment, the reward component or loss, and the step."""
-    out = config["out"]
+def _kept(out):
+    """What a stopped run leaves to continue from."""
     try:
-        kept = (f"the checkpoint at step {checkpoint_step(out):,} is kept (--resume {out} "
+        return (f"the checkpoint at step {checkpoint_step(out):,} is kept (--resume {out} "
                 "continues from it)")
     except (OSError, KeyError, ValueError):
-        kept = "no checkpoint was written yet"
+        return "no checkpoint was written yet"
+
+
+def _nonfinite_message(config, error):
+    """One line naming the environment, the reward component or loss, and the step."""
     if isinstance(error.what, int):
         names = config["train_reward_names"]
         name = names[error.what] if error.what < len(names) else str(error.what)
@@ -278,7 +289,7 @@ def _nonfinite_message(config, error):
                 f"{name!r} ({error})")
     else:
         what = f"training diverged: {error}"
-    return f"{what} at step {error.step:,}; stopped, CSVs flushed, {kept}"
+    return f"{what} at step {error.step:,}; stopped, CSVs flushed, {_kept(config['out'])}"
 
 
 def _refuse_others_run(out):
@@ -296,13 +307,9 @@ def _refuse_others_run(out):
 def _io_message(config, error):
     """One line for a write that failed (a full disk, an I/O error)."""
     out = config["out"]
-    try:
-        kept = f"the checkpoint at step {checkpoint_step(out):,} is kept (--resume {out})"
-    except (OSError, KeyError, ValueError):
-        kept = "no checkpoint was written yet"
     where = f" ({error.filename})" if getattr(error, "filename", None) else ""
     return (f"writing the run directory {out!r} failed: {error.strerror or error}{where}; "
-            f"stopped, {kept}")
+            f"stopped, {_kept(out)}")
 
 
 def check(args):
@@ -352,6 +359,10 @@ def main(argv=None):
         return options.report(parser.prog, e)
     except NonFiniteError as e:
         print(f"{parser.prog}: error: {_nonfinite_message(config, e)}", file=sys.stderr)
+        return 1
+    except (EnvContractError, EnvStepError) as e:  # the environment broke mid-run
+        print(f"{parser.prog}: error: {broken_env_message(config['env'], e)}; stopped, CSVs "
+              f"flushed, {_kept(config['out'])}", file=sys.stderr)
         return 1
     except OSError as e:
         print(f"{parser.prog}: error: {_io_message(config, e)}", file=sys.stderr)

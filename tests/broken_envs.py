@@ -1,0 +1,89 @@
+"""Environments that break the reward contract (``dylam_np/runs/env_contract.py``), one way
+each, for the command-line tests and ``tools/fuzz_cli.py``.
+
+Importing this module registers them, so ``--env tests.broken_envs:NAME-v0`` (the
+``module:Name-v0`` form) works from the repository root. Each is ``toy_envs.ToyWalk`` (two
+components, ``progress`` and ``cost``, Discrete(2) actions; ``continuous=True`` gives a
+Box(1) action and DDPG) with one thing wrong:
+
+* what it declares (``BROKEN_DECLARED``): refused before anything is written;
+* what its ``step`` returns or does from its ``after``-th step on (counted over the
+  instance's life, so the probe's one step is fine): the run stops with a checkpoint
+  (``BROKEN_STEPS``; ``after=1`` breaks at the probe's first step already).
+"""
+import gymnasium as gym
+import numpy as np
+from gymnasium.envs.registration import register, registry
+
+from tests.toy_envs import ToyWalk
+
+#: id -> (attribute, value) set on the env: each a declaration that breaks the contract.
+BROKEN_DECLARED = {
+    "RangesRows-v0": ("reward_ranges", np.array([[0.0, 1.0], [-1.0, 0.0], [0.0, 1.0]])),
+    "Ranges1D-v0": ("reward_ranges", np.array([0.0, 1.0])),
+    "RangesInverted-v0": ("reward_ranges", np.array([[0.0, 1.0], [0.0, -1.0]])),
+    "RangesNaN-v0": ("reward_ranges", np.array([[0.0, np.nan], [-1.0, 0.0]])),
+    "NamesFew-v0": ("reward_names", ("progress",)),
+    "NamesRepeated-v0": ("reward_names", ("progress", "progress")),
+    "NamesEmpty-v0": ("reward_names", ("progress", "")),
+    "RewardSpace2D-v0": ("reward_space", gym.spaces.Box(-1.0, 1.0, (2, 1), np.float64)),
+}
+#: id -> what goes wrong in ``step`` (kwargs of ``BrokenStep``).
+BROKEN_STEPS = {
+    "FloatReward-v0": dict(what="float", after=1),  # a float where (2,) is declared
+    "StrFlag-v0": dict(what="flag", after=1),  # info["landed"] = "yes"
+    "RaisesFirst-v0": dict(what="raise", after=1),
+    "LongerReward-v0": dict(what="longer", after=700),  # the vector grows mid-episode
+    "ObsShape-v0": dict(what="obs", after=700),
+    "FlagLater-v0": dict(what="flag", after=700),
+    "Raises-v0": dict(what="raise", after=700),
+    "FloatLater-v0": dict(what="float", after=700),
+    "LongerRewardCont-v0": dict(what="longer", after=700, continuous=True),
+    "RaisesCont-v0": dict(what="raise", after=700, continuous=True),
+}
+
+
+class BrokenDeclared(ToyWalk):
+    """``ToyWalk`` with one declared attribute replaced."""
+
+    def __init__(self, attribute, value, **kwargs):
+        super().__init__(**kwargs)
+        setattr(self, attribute, value)
+
+
+class BrokenStep(ToyWalk):
+    """``ToyWalk`` whose ``step`` breaks the contract one way (``what``) from its
+    ``after``-th step on: ``float`` returns the reward's sum as a float, ``longer`` a
+    vector of 3, ``obs`` an observation of 4 entries, ``flag`` a string in
+    ``info["landed"]``, ``raise`` raises RuntimeError."""
+
+    def __init__(self, what, after, **kwargs):
+        super().__init__(**kwargs)
+        self.what, self.after, self.steps = what, int(after), 0
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        self.steps += 1
+        info = dict(info, landed=bool(terminated))
+        if self.steps < self.after:
+            return obs, reward, terminated, truncated, info
+        if self.what == "raise":
+            raise RuntimeError("the simulator lost its state (a bug of the user's env)")
+        if self.what == "float":
+            reward = float(reward.sum())
+        elif self.what == "longer":
+            reward = np.append(reward, 0.0)
+        elif self.what == "obs":
+            obs = np.append(obs, np.float32(0.0))
+        elif self.what == "flag":
+            info["landed"] = "yes" if terminated else "no"
+        return obs, reward, terminated, truncated, info
+
+
+for _name, (_attribute, _value) in BROKEN_DECLARED.items():
+    if _name not in registry:
+        register(id=_name, entry_point=BrokenDeclared, disable_env_checker=True,
+                 kwargs={"attribute": _attribute, "value": _value})
+for _name, _kwargs in BROKEN_STEPS.items():
+    if _name not in registry:
+        register(id=_name, entry_point=BrokenStep, kwargs=_kwargs, disable_env_checker=True)

@@ -1,0 +1,152 @@
+"""The reward contract (``dylam_np/runs/env_contract.py``): checked before anything is
+written, and at every step of a run, through the real command line, on the broken
+environments of ``tests/broken_envs.py``."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dylam_np.runs.env_contract import (ContractError, check_declared, check_flag, check_obs,
+                                        check_reward, check_step)
+from tests.broken_envs import BROKEN_DECLARED, BROKEN_STEPS
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PROG = "python -m dylam_np.train: error: "
+
+
+def train(*argv, timeout=180):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    return subprocess.run([sys.executable, "-m", "dylam_np.train", *argv], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def one_line(err):
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(PROG) and "Traceback" not in err, err
+    return lines[0]
+
+
+# ----------------------------------------------------------------------------- the checks
+
+class Declares:
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def test_a_float_where_a_vector_is_declared_is_refused_not_broadcast():
+    with pytest.raises(ContractError, match="reward: must be a 1-D vector of 2"):
+        check_reward(0.5, 2)
+    with pytest.raises(ContractError, match="reward"):
+        check_reward(np.array([0.5]), 2)  # one entry would broadcast into both
+    with pytest.raises(ContractError, match="reward"):
+        check_reward(np.zeros((2, 1)), 2)
+    with pytest.raises(ContractError, match="reward"):
+        check_reward(np.array(["a", "b"]), 2)
+    with pytest.raises(ContractError, match="reward"):
+        check_reward(np.array([True, False]), 2)
+    check_reward(np.array([1, 2]), 2)  # integers are numbers
+    check_reward([0.1, 0.2], 2)
+    check_reward(np.float32(1.0), None)  # a scalar env's reward
+    with pytest.raises(ContractError, match="must be a number"):
+        check_reward(np.zeros(2), None)
+
+
+def test_the_success_flag_is_a_number_or_a_bool():
+    for ok in (True, np.bool_(False), 1, 0.0, np.float32(1), np.array(True)):
+        check_flag({"landed": ok}, "landed")
+    check_flag({}, "landed")
+    for bad in ("yes", None, [1], np.zeros(2)):
+        with pytest.raises(ContractError, match=r'info\["landed"\]'):
+            check_flag({"landed": bad}, "landed")
+
+
+def test_an_observation_of_another_shape_is_refused():
+    import gymnasium as gym
+    space = gym.spaces.Box(-1, 1, (3,))
+    check_obs(np.zeros(3, np.float32), space)
+    with pytest.raises(ContractError, match="observation"):
+        check_obs(np.zeros(4, np.float32), space)
+    check_obs(2, gym.spaces.Discrete(4))
+    with pytest.raises(ContractError, match="step"):
+        check_step(space, 2, (np.zeros(3), np.zeros(2), False, False), None)
+
+
+def test_what_an_env_declares():
+    box = lambda *shape: __import__("gymnasium").spaces.Box(-1, 1, shape)  # noqa: E731
+    got = check_declared(Declares(reward_space=box(2)))
+    assert got == {"reward_dim": 2, "reward_names": ["r0", "r1"], "reward_ranges": None}
+    assert check_declared(Declares())["reward_dim"] is None
+    for kw, field in [(dict(reward_space=box(2, 1)), "reward_space"),
+                      (dict(reward_space=box(2), reward_dim=3), "reward_dim"),
+                      (dict(reward_dim=True), "reward_dim"),
+                      (dict(reward_dim=2, reward_names="ab"), "reward_names"),
+                      (dict(reward_dim=2, reward_names=("a", 3)), "reward_names"),
+                      (dict(reward_dim=2, reward_ranges=[["a", 1], [0, 1]]), "reward_ranges"),
+                      (dict(reward_dim=2, reward_ranges=[[0, 0], [0, 1]]), "reward_ranges"),
+                      (dict(reward_ranges=[[0, 1]]), "reward_ranges")]:
+        with pytest.raises(ContractError, match=field):
+            check_declared(Declares(**kw))
+
+
+# ------------------------------------------------------------- through the command line
+
+DECLARED_FIELD = {"RangesRows-v0": "reward_ranges: has shape (3, 2)",
+                  "Ranges1D-v0": "reward_ranges: has shape (2,)",
+                  "RangesInverted-v0": "reward_ranges: row 1",
+                  "RangesNaN-v0": "reward_ranges: must be finite",
+                  "NamesFew-v0": "reward_names: has 1 names",
+                  "NamesRepeated-v0": "reward_names: 'progress' given twice",
+                  "NamesEmpty-v0": "reward_names: '' is not a non-empty string",
+                  "RewardSpace2D-v0": "reward_space: must be 1-D",
+                  "FloatReward-v0": "at its first step: reward: must be a 1-D vector of 2",
+                  "StrFlag-v0": 'at its first step: info["landed"]',
+                  "RaisesFirst-v0": "failed its first reset and step: RuntimeError"}
+
+
+def test_every_broken_env_has_a_case():
+    first = {k for k, v in BROKEN_STEPS.items() if v["after"] == 1}
+    assert set(DECLARED_FIELD) == set(BROKEN_DECLARED) | first
+
+
+@pytest.mark.parametrize("env_id", sorted(DECLARED_FIELD))
+def test_a_broken_contract_is_one_line_before_anything_is_written(tmp_path, env_id):
+    out = tmp_path / "out"
+    proc = train("--env", f"tests.broken_envs:{env_id}", "--total-steps", "600", "--quiet",
+                 "--out", str(out))
+    assert proc.returncode == 2, proc.stderr
+    line = one_line(proc.stderr)
+    assert f"environment 'tests.broken_envs:{env_id}'" in line
+    assert DECLARED_FIELD[env_id] in line, line
+    assert not out.exists() and not os.listdir(tmp_path)
+
+
+MIDRUN = {"LongerReward-v0": "reward: must be a 1-D vector of 2 numbers",
+          "FloatLater-v0": "reward: must be a 1-D vector of 2 numbers",
+          "ObsShape-v0": "observation: must have the observation space's shape (3,)",
+          "FlagLater-v0": 'info["landed"]: the success flag must be a number or a bool',
+          "Raises-v0": "failed at step",
+          "LongerRewardCont-v0": "reward: must be a 1-D vector of 2 numbers",
+          "RaisesCont-v0": "its step raised RuntimeError: the simulator lost its state"}
+
+
+@pytest.mark.parametrize("env_id", sorted(MIDRUN))
+def test_a_contract_broken_mid_run_stops_it_with_a_checkpoint(tmp_path, env_id):
+    out = str(tmp_path / "out")
+    extra = (["--set", "learning_starts=100", "--set", "batch_size=32"] if "Cont" in env_id
+             else ["--checkpoint-every", "100000"])
+    proc = train("--env", f"tests.broken_envs:{env_id}", "--total-steps", "6000", "--quiet",
+                 "--out", out, *extra)
+    assert proc.returncode == 1, proc.stderr
+    line = one_line(proc.stderr)
+    assert MIDRUN[env_id] in line and "(the environment's step 700)" in line, line
+    # the step of the run is named, and the checkpoint written there (not the first one)
+    step = int(line.split(" of the run")[0].rsplit("at step ", 1)[1].replace(",", ""))
+    assert 700 <= step < 6000
+    assert f"the checkpoint at step {step:,} is kept" in line
+    from dylam_np.runs.run_dir import checkpoint_step
+    assert checkpoint_step(out) == step
+    # and the run continues from it (here to break again at its env's step 700)
+    again = train("--resume", out, "--total-steps", "6000", "--quiet")
+    assert again.returncode == 1 and "of the run (the environment's step 700)" in again.stderr
