@@ -87,3 +87,17 @@ for _name, (_attribute, _value) in BROKEN_DECLARED.items():
 for _name, _kwargs in BROKEN_STEPS.items():
     if _name not in registry:
         register(id=_name, entry_point=BrokenStep, kwargs=_kwargs, disable_env_checker=True)
+
+
+class Unseeded(ToyWalk):
+    """``ToyWalk`` whose reset ignores its seed (one observation entry drawn from an unseeded
+    generator): it keeps the reward contract but fails Gymnasium's ``check_env``."""
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        obs[2] = np.float32(np.random.default_rng().uniform(-1, 1))
+        return obs, info
+
+
+if "Unseeded-v0" not in registry:
+    register(id="Unseeded-v0", entry_point=Unseeded, disable_env_checker=True)

@@ -1,0 +1,235 @@
+"""Check an environment against the vector-reward contract and suggest its DyLam ranges:
+``python -m dylam_np.check_env ID``.
+
+    python -m dylam_np.check_env dylam/LunarLanderStrat-v0 --episodes 50
+    python -m dylam_np.check_env mo_gymnasium:mo-lunar-lander-v3
+    python -m dylam_np.check_env my_package:MyEnv-v0 --episodes 500 --seed 3
+
+In order: Gymnasium's own ``check_env`` (each failure or warning one line; its warning that
+the reward is not a float is silenced, since a vector reward is the contract, and nothing
+else), the project's reward contract (``env_contract``: what the env declares, one reset
+and step), then ``--episodes`` episodes of uniformly random actions, every step checked
+against the contract. It prints each component's per-episode return (min, percentiles,
+max) beside the declared range, a ``--ranges`` string that brackets every observed return,
+what random play can and cannot say about the ranges, and a warning for each declared range
+that random play always exceeds or never reaches. Exit status: 0 checked (warnings
+allowed), 1 a check failed, 2 bad input, 130 Ctrl-C.
+"""
+import math
+import re
+import sys
+import warnings
+
+import numpy as np
+
+from .env_probe import algo_for_spaces, make_checked, probe_env
+from .errors import UsageError
+from .options import ArgumentParser, positive_int, report, seed_int
+
+PROG = "python -m dylam_np.check_env"
+PERCENTILES = (5, 25, 50, 75, 95)
+ANSI = re.compile(r"\x1b\[[0-9;]*m")
+
+
+def gymnasium_check(env):
+    """``(failure or None, [warning lines])`` of Gymnasium's ``check_env`` on the unwrapped
+    env, without its reward-type warning."""
+    from gymnasium.utils.env_checker import check_env
+    from .env_contract import REWARD_WARNING
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.filterwarnings("ignore", message=REWARD_WARNING)
+        try:
+            check_env(env.unwrapped, skip_render_check=True)
+            failure = None
+        except Exception as e:
+            failure = f"{type(e).__name__}: {one_line(str(e)) or '(no message)'}"
+    lines = []
+    for w in caught:
+        text = one_line(ANSI.sub("", str(w.message))).removeprefix("WARN: ")
+        if text not in lines:
+            lines.append(text)
+    return failure, lines
+
+
+def space_name(space):
+    """``Box(8,)``, ``Discrete(4)``: a space in a few characters."""
+    if type(space).__name__ == "Discrete":
+        return str(space)
+    return f"{type(space).__name__}{getattr(space, 'shape', '')}"
+
+
+def one_line(text):
+    return " ".join(ANSI.sub("", text).split())
+
+
+def random_returns(env_id, n, episodes, seed, max_steps, key=None):
+    """``(returns[episodes, n], lengths, truncated by max_steps)`` of uniformly random
+    actions, episode ``i`` reset with ``seed + i`` and the action space seeded with
+    ``seed``; every step checked against the contract (``EnvContractError`` and
+    ``EnvStepError`` propagate)."""
+    from .env_contract import ContractWrapper
+    env = ContractWrapper(make_checked(env_id), n, key)
+    env.action_space.seed(seed)
+    returns, lengths, cut = np.zeros((episodes, n)), [], 0
+    try:
+        for i in range(episodes):
+            env.reset(seed=seed + i)
+            done, t = False, 0
+            while not done:
+                _, reward, term, trunc, _ = env.step(env.action_space.sample())
+                returns[i] += np.asarray(reward, dtype=np.float64)
+                t += 1
+                done = term or trunc
+                if not done and t >= max_steps:
+                    cut, done = cut + 1, True
+            lengths.append(t)
+    finally:
+        env.close()
+    return returns, np.array(lengths), cut
+
+
+def outward(x, down):
+    """``x`` rounded away from the data to two significant digits (down for a lower bound,
+    up for an upper one); 0 stays 0."""
+    if x == 0 or not math.isfinite(x):
+        return float(x)
+    scale = 10.0 ** (math.floor(math.log10(abs(x))) - 1)
+    q = x / scale
+    q = math.floor(q + 1e-9) if down else math.ceil(q - 1e-9)
+    return float(round(q * scale, 12))
+
+
+def suggest_ranges(returns):
+    """``[(lo, hi)]`` per component: the observed min and max of the per-episode returns,
+    rounded outward; a component that never varied gets ``lo - 1 .. hi + 1`` (flagged by
+    ``constant``)."""
+    found = []
+    for lo, hi in zip(returns.min(axis=0), returns.max(axis=0)):
+        a, b = outward(float(lo), True), outward(float(hi), False)
+        if a >= b:
+            a, b = a - 1.0, b + 1.0
+        found.append((a, b))
+    return found
+
+
+def fmt(x):
+    return f"{x:.4g}"
+
+
+def range_warnings(names, returns, declared):
+    """One line per declared range that random play always exceeds or never reaches."""
+    if declared is None:
+        return []
+    lines = []
+    for name, col, (lo, hi) in zip(names, returns.T, declared):
+        if col.min() > hi:
+            lines.append(f"{name}: every random episode's return ({fmt(col.min())} to "
+                         f"{fmt(col.max())}) is above its declared R_max {fmt(hi)}: the range "
+                         "is always exceeded, so DyLam counts it mastered from the start and "
+                         "gives it the least weight")
+        elif col.max() < lo:
+            lines.append(f"{name}: every random episode's return ({fmt(col.min())} to "
+                         f"{fmt(col.max())}) is below its declared R_min {fmt(lo)}: random "
+                         "play never reaches the range (reachable only by a better policy, "
+                         "if at all)")
+        elif col.max() < hi and col.min() > lo:
+            continue  # inside: the usual case
+    return lines
+
+
+RANDOM_PLAY = ("what random play tells: how each component's return varies when nothing has "
+               "been learnt, so the suggested R_min is about where an untrained agent starts. "
+               "What it cannot tell: R_max. A good policy reaches returns random play never "
+               "does (a landing bonus, a goal), so the suggested R_max underestimates what a "
+               "trained agent reaches; raise each to the return you expect a good policy to "
+               "earn, since DyLam gives a component less weight as its mean return nears "
+               "R_max. The ranges are per-episode returns, not the per-step reward_space "
+               "bounds.")
+
+
+def report_env(args, out=print):
+    """The checks and the report; returns the exit status (0 or 1)."""
+    from .env_contract import EnvContractError, EnvStepError, broken_env_message
+    env = make_checked(args.env_id)  # UsageError for an unknown id or a missing package
+    failed = False
+    try:
+        spaces = algo_for_spaces(env.observation_space, env.action_space)
+        kind = f"{space_name(env.action_space)} actions ({spaces['algo'].upper()})"
+    except ValueError as e:
+        kind, spaces = f"{e} (not trainable here)", None
+    out(f"environment {args.env_id}: observation {space_name(env.observation_space)}, {kind}")
+    failure, notes = gymnasium_check(env)
+    env.close()
+    out(f"gymnasium's check_env: {'FAILED: ' + failure if failure else 'passed'}"
+        + (" (its warning that the reward is not a float is silenced: a vector reward is "
+           "the contract)" if not failure else ""))
+    for note in notes:
+        out(f"  gymnasium warns: {note}")
+    failed |= failure is not None
+    try:
+        probe = probe_env(args.env_id)
+    except UsageError as e:
+        out(f"reward contract: FAILED: {e}")
+        return 1
+    n = probe["reward_dim"]
+    if n is None:
+        out("reward contract: FAILED: the environment declares no reward_space (a scalar "
+            "reward); DyLam needs a vector reward (reward_space, a Box of shape (N,))")
+        return 1
+    flag = f", success flag info[{probe['success_key']!r}]" if probe["success_key"] else ""
+    out(f"reward contract: passed: {n} components {', '.join(probe['reward_names'])}{flag}"
+        + ("" if probe["reward_ranges"] else "; no reward_ranges declared"))
+    try:
+        returns, lengths, cut = random_returns(args.env_id, n, args.episodes, args.seed,
+                                               args.max_steps, probe["success_key"])
+    except (EnvContractError, EnvStepError) as e:
+        out(f"random episodes: FAILED: {broken_env_message(args.env_id, e)}")
+        return 1
+    out(f"{args.episodes} random episodes (seed {args.seed}): {int(lengths.sum()):,} steps, "
+        f"lengths {lengths.min()}-{lengths.max()}"
+        + (f"; {cut} cut at --max-steps {args.max_steps}" if cut else ""))
+    declared = probe["reward_ranges"]
+    width = max(10, *(len(x) for x in probe["reward_names"]))
+    head = ["min", *(f"{p}%" for p in PERCENTILES), "max"]
+    out(f"  {'component':<{width}}" + "".join(f"{h:>10}" for h in head) + "   declared range")
+    for i, name in enumerate(probe["reward_names"]):
+        col = returns[:, i]
+        cells = [col.min(), *np.percentile(col, PERCENTILES), col.max()]
+        rng = f"[{fmt(declared[i][0])}, {fmt(declared[i][1])}]" if declared else "-"
+        out(f"  {name:<{width}}" + "".join(f"{fmt(c):>10}" for c in cells) + f"   {rng}")
+    suggested = suggest_ranges(returns)
+    out("suggested (the observed per-episode returns, rounded outward): --ranges="
+        + ",".join(f"{fmt(lo)}:{fmt(hi)}" for lo, hi in suggested))
+    constant = [name for name, col in zip(probe["reward_names"], returns.T) if np.ptp(col) == 0]
+    if constant:
+        out(f"  constant under random play: {', '.join(constant)} (its suggested range is "
+            "the value +- 1: set it by hand)")
+    out(RANDOM_PLAY)
+    for line in range_warnings(probe["reward_names"], returns, declared):
+        out(f"warning: {line}")
+    return 1 if failed else 0
+
+
+def parser():
+    p = ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
+    p.add_argument("env_id", help="any gymnasium id (module:Name-v0 ok)")
+    p.add_argument("--episodes", type=positive_int, default=200,
+                   help="random episodes to play (default 200)")
+    p.add_argument("--seed", type=seed_int, default=0, help="seed of the first episode and "
+                   "of the actions (default 0)")
+    p.add_argument("--max-steps", type=positive_int, default=100_000,
+                   help="cut an episode that has not ended after this many steps")
+    return p
+
+
+def main(argv=None):
+    p = parser()
+    try:
+        args = p.parse_args(argv)
+        return report_env(args)
+    except UsageError as e:
+        return report(p.prog, e)
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,154 @@
+"""``python -m dylam_np.check_env`` (``dylam_np/runs/check_env.py``): Gymnasium's checker,
+the reward contract, random episodes and the ranges they suggest, checked against a direct
+rollout with the same seed."""
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dylam_np.runs.check_env import outward, range_warnings, suggest_ranges
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def check_env(*argv, timeout=180):
+    return subprocess.run([sys.executable, "-m", "dylam_np.check_env", *argv], cwd=ROOT,
+                          capture_output=True, text=True, timeout=timeout,
+                          env=dict(os.environ, MPLBACKEND="Agg"))
+
+
+def direct_returns(env_id, episodes, seed):
+    """Per-episode returns of random actions, computed without the project's code."""
+    import gymnasium as gym
+    import envs  # noqa: F401
+    import tests.broken_envs  # noqa: F401
+    env = gym.make(env_id)
+    env.action_space.seed(seed)
+    returns = []
+    for i in range(episodes):
+        env.reset(seed=seed + i)
+        total, done = 0.0, False
+        while not done:
+            _, r, term, trunc, _ = env.step(env.action_space.sample())
+            total = total + np.asarray(r, dtype=np.float64)
+            done = term or trunc
+        returns.append(total)
+    env.close()
+    return np.array(returns)
+
+
+def suggested(stdout):
+    line = next(x for x in stdout.splitlines() if x.startswith("suggested"))
+    text = line.split("--ranges=")[1]
+    return np.array([[float(v) for v in item.split(":")] for item in text.split(",")])
+
+
+def table(stdout, names):
+    """``{name: [min, 5%, ..., max]}`` from the printed table."""
+    rows = {}
+    for line in stdout.splitlines():
+        parts = line.split()
+        if parts and parts[0] in names and len(parts) >= 8:
+            rows[parts[0]] = [float(v) for v in parts[1:8]]
+    return rows
+
+
+@pytest.mark.parametrize("env_id, episodes, seed", [
+    ("dylam/LunarLanderStrat-v0", 12, 5),
+    ("dylam/GridWorld-v0", 40, 2),
+])
+def test_the_suggested_ranges_bracket_every_random_return(env_id, episodes, seed):
+    proc = check_env(env_id, "--episodes", str(episodes), "--seed", str(seed))
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "gymnasium's check_env: passed" in out and "reward contract: passed" in out
+    assert "The reward returned" not in out + proc.stderr  # the one warning silenced
+    direct = direct_returns(env_id, episodes, seed)
+    ranges = suggested(out)
+    assert ranges.shape == (direct.shape[1], 2)
+    assert np.all(ranges[:, 0] <= direct.min(axis=0)) and np.all(ranges[:, 1] >= direct.max(axis=0))
+    assert np.all(ranges[:, 0] < ranges[:, 1])
+    import gymnasium as gym
+    names = list(gym.make(env_id).unwrapped.reward_names)
+    rows = table(out, names)
+    assert list(rows) == names
+    for i, name in enumerate(names):  # the printed min and max are the direct rollout's
+        np.testing.assert_allclose([rows[name][0], rows[name][-1]],
+                                   [direct[:, i].min(), direct[:, i].max()], rtol=1e-3, atol=1e-3)
+        np.testing.assert_allclose(rows[name][3], np.median(direct[:, i]), rtol=1e-3, atol=1e-3)
+    assert "cannot tell: R_max" in out and "per-episode returns" in out
+
+
+def test_lunar_landers_y_range_is_always_exceeded_by_random_play():
+    # Y is -|y| as a potential difference: the lander starts high and comes down, so every
+    # episode's Y return is > 0, above the thesis's R_max of 0
+    out = check_env("dylam/LunarLanderStrat-v0", "--episodes", "10").stdout
+    assert "warning: Y: every random episode's return" in out and "always exceeded" in out
+
+
+def test_a_broken_env_fails_the_check_in_one_line_each():
+    proc = check_env("tests.broken_envs:NamesFew-v0", "--episodes", "3")
+    assert proc.returncode == 1 and not proc.stderr
+    assert "reward contract: FAILED: environment 'tests.broken_envs:NamesFew-v0' breaks the " \
+           "reward contract: reward_names: has 1 names" in proc.stdout
+    proc = check_env("tests.broken_envs:FlagLater-v0", "--episodes", "200")
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert ("random episodes: FAILED: environment 'tests.broken_envs:FlagLater-v0' broke the "
+            "reward contract at the environment's step 700: info[\"landed\"]") in proc.stdout
+    proc = check_env("tests.broken_envs:RaisesFirst-v0")
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr + proc.stdout
+    assert "FAILED" in proc.stdout
+
+
+def test_gymnasiums_checker_failure_is_one_line_and_the_rest_still_runs():
+    proc = check_env("tests.broken_envs:Unseeded-v0", "--episodes", "5")
+    assert proc.returncode == 1, proc.stderr
+    fails = [x for x in proc.stdout.splitlines() if "FAILED" in x]
+    assert fails == ["gymnasium's check_env: FAILED: AssertionError: Using `env.reset(seed=123)` "
+                     "is non-deterministic as the observations are not equivalent."]
+    assert "reward contract: passed" in proc.stdout and "suggested" in proc.stdout
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["nope-v0"], "unknown environment 'nope-v0'"),
+    (["dylam/GridWorld-v0", "--episodes", "0"], "--episodes: expected a positive integer"),
+    (["dylam/GridWorld-v0", "--seed", "-1"], "--seed: expected an integer >= 0"),
+])
+def test_bad_input_is_one_line_exit_2(argv, message):
+    proc = check_env(*argv)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith("python -m dylam_np.check_env: error: ") and message in proc.stderr
+
+
+def test_mo_gymnasiums_lunar_lander_is_checked():
+    pytest.importorskip("mo_gymnasium")
+    from dylam_np.experiments.arms import MO_LUNAR
+    proc = check_env(MO_LUNAR, "--episodes", "6")
+    assert proc.returncode == 0, proc.stderr
+    assert "reward contract: passed: 4 components" in proc.stdout
+    assert "no reward_ranges declared" in proc.stdout
+    assert "The reward returned" not in proc.stdout + proc.stderr
+    # other warnings are not hidden: MO-Gymnasium's reward_space casts its bounds
+    assert "gymnasium warns: Box low's precision" in proc.stdout
+    direct = direct_returns(MO_LUNAR, 6, 0)
+    ranges = suggested(proc.stdout)
+    assert np.all(ranges[:, 0] <= direct.min(axis=0)) and np.all(ranges[:, 1] >= direct.max(axis=0))
+
+
+def test_outward_rounding_and_a_constant_component():
+    assert outward(-0.01978, False) == -0.019 and outward(-0.01978, True) == -0.02
+    assert outward(1.414, False) == 1.5 and outward(0.2965, True) == 0.29
+    assert outward(0.0, True) == 0.0 and outward(-100.0, True) == -100.0
+    got = suggest_ranges(np.array([[-1.0, 0.3], [-1.0, 0.71]]))
+    assert got == [(-2.0, 0.0), (0.3, 0.71)]
+
+
+def test_range_warnings():
+    returns = np.array([[2.0, -5.0, 0.5], [3.0, -4.0, 0.7]])
+    lines = range_warnings(["a", "b", "c"], returns, [[0, 1], [0, 1], [0, 1]])
+    assert len(lines) == 2
+    assert lines[0].startswith("a: ") and "always exceeded" in lines[0]
+    assert lines[1].startswith("b: ") and "never reaches the range" in lines[1]
+    assert range_warnings(["a"], returns[:, :1], None) == []
