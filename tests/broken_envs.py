@@ -101,3 +101,19 @@ class Unseeded(ToyWalk):
 
 if "Unseeded-v0" not in registry:
     register(id="Unseeded-v0", entry_point=Unseeded, disable_env_checker=True)
+
+
+class NeedsBox2D(ToyWalk):
+    """Raises Gymnasium's DependencyNotInstalled when made, as Gymnasium's Box2D envs do
+    without box2d."""
+
+    def __init__(self, **kwargs):
+        raise gym.error.DependencyNotInstalled(
+            'Box2D is not installed, you can install it by run `pip install swig` followed by '
+            '`pip install "gymnasium[box2d]"`')
+
+
+for _name, _entry in (("NeedsPackage-v0", "tests.missing_dependency:Env"),
+                      ("NeedsBox2D-v0", NeedsBox2D)):
+    if _name not in registry:
+        register(id=_name, entry_point=_entry, disable_env_checker=True)

@@ -61,7 +61,6 @@ def _unknown_message(env_id, error):
     ``module:`` form, and the id's module where an optional package registers it."""
     import importlib
     from gymnasium.envs.registration import registry
-    hint = ""
     if ":" not in env_id:
         for package in INSTALL_HINTS:
             try:
@@ -69,10 +68,10 @@ def _unknown_message(env_id, error):
             except ImportError:
                 continue
             if env_id in registry:
-                hint = f"; it is registered by {package}: --env {package}:{env_id}"
-                break
+                return (f"unknown environment {env_id!r}: it is registered by {package}, "
+                        f"which registers its ids when imported: --env {package}:{env_id}")
     spaces = sorted({s.namespace for s in registry.values() if s.namespace})
-    return (f"unknown environment {env_id!r}: {' '.join(str(error).split())}{hint}; "
+    return (f"unknown environment {env_id!r}: {' '.join(str(error).split()).rstrip('.')}; "
             f"registered namespaces: {', '.join(spaces)} (and ids without one, e.g. "
             "CartPole-v1); an environment a package registers when imported takes the "
             "module: form, e.g. --env my_package:MyEnv-v0 or --env "
@@ -88,19 +87,20 @@ def make_checked(env_id):
     try:
         return gym.make(env_id)
     except (gym.error.DependencyNotInstalled, ImportError) as e:
-        missing = _missing_module(e)
+        missing, said = _missing_module(e), " ".join(str(e).split())
         module = env_id.split(":")[0] if ":" in env_id else None
-        if missing is not None and module is not None and missing == module.split(".")[0] \
-                and missing not in INSTALL_HINTS:
+        if (missing is not None and module is not None and missing not in INSTALL_HINTS
+                and (module == missing or module.startswith(missing + "."))):
             raise UsageError(f"unknown environment {env_id!r}: there is no module {module!r} "
                              "to import (the module: form imports the module before the id "
                              "is looked up; run from the directory that holds it, or install "
                              "it)") from None
-        what = f"the module {missing!r}" if missing else "an optional dependency"
-        command = (_install_command(missing) if missing else
-                   "see the message, or the environment's documentation")
-        raise UsageError(f"environment {env_id!r} needs {what}, which is not installed "
-                         f"({' '.join(str(e).split())}); install it with: {command}") from None
+        if missing is None:
+            raise UsageError(f"environment {env_id!r} needs an optional dependency that is "
+                             f"not installed: {said}") from None
+        raise UsageError(f"environment {env_id!r} needs the module {missing!r}, which is not "
+                         f"installed ({said}); install it with: "
+                         f"{_install_command(missing)}") from None
     except gym.error.Error as e:
         if isinstance(e, gym.error.UnregisteredEnv):
             raise UsageError(_unknown_message(env_id, e)) from None

@@ -26,6 +26,8 @@ import sys
 import numpy as np
 
 from ..core.blas import one_blas_thread
+from .env_contract import EnvContractError, EnvStepError, broken_env_message
+from .env_probe import make_env_fn
 from .errors import UsageError
 from .options import ArgumentParser, positive_int, report, seed_int
 from .run_config import build_agent, load_config
@@ -87,25 +89,28 @@ def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoi
              loaded=None):
     """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate.
     ``loaded``: what ``load_policy`` returned (default: load it here)."""
-    import gymnasium as gym
-    import envs  # noqa: F401
     config, agent = loaded or load_policy(run_dir, checkpoint)
     policy = lambda obs: agent.act(obs, greedy=greedy)  # noqa: E731
-    env = gym.make(config["env"])
     key = config.get("success_key")
-    returns, successes = [], []
-    for i in range(episodes):
-        obs, _ = env.reset(seed=seed + i)
-        total, done, info = 0.0, False, {}
-        while not done:
-            action = policy(np.asarray(obs)[None])[0]
-            obs, reward, term, trunc, info = env.step(action)
-            total += float(info["original_reward"]) if "original_reward" in info else float(np.sum(reward))
-            done = term or trunc
-        returns.append(total)
-        if key:
-            successes.append(float(info.get(key, 0.0)))
-    env.close()
+    env = make_env_fn(config["env"], success_key=key)()  # every step checked: env_contract
+    returns, successes, components = [], [], []
+    try:
+        for i in range(episodes):
+            obs, _ = env.reset(seed=seed + i)
+            total, done, info, parts = 0.0, False, {}, 0.0
+            while not done:
+                action = policy(np.asarray(obs)[None])[0]
+                obs, reward, term, trunc, info = env.step(action)
+                total += (float(info["original_reward"]) if "original_reward" in info
+                          else float(np.sum(reward)))
+                parts = parts + np.atleast_1d(np.asarray(reward, dtype=np.float64))
+                done = term or trunc
+            returns.append(total)
+            components.append(parts)
+            if key:
+                successes.append(float(info.get(key, 0.0)))
+    finally:
+        env.close()
     r = np.array(returns)
     result = {
         "policy": "greedy" if greedy else "sampled",
@@ -114,6 +119,9 @@ def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoi
         "stderr": float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else 0.0,
         "success_key": key,
         "success_rate": float(np.mean(successes)) if successes else float("nan"),
+        # each component's mean return, in the order of config["reward_names"]
+        "component_means": dict(zip(config["reward_names"],
+                                    np.mean(components, axis=0).tolist())),
     }
     if gif:
         result["gif"] = save_gif(config["env"], policy, gif, seed)
@@ -185,6 +193,10 @@ def main(argv=None):
                             greedy, args.checkpoint, loaded) for k, greedy in enumerate(modes)]
     except UsageError as e:
         return report(p.prog, e)
+    except (EnvContractError, EnvStepError) as e:  # the environment broke mid-episode
+        print(f"{p.prog}: error: {broken_env_message(loaded[0]['env'], e)}; nothing written",
+              file=sys.stderr)
+        return 1
     for result in results:
         line = (f"{result['policy']:>7} policy, {result['episodes']} episodes: mean return "
                 f"{result['mean_return']:.1f} +- {result['stderr']:.1f} (s.e.)")
@@ -193,6 +205,8 @@ def main(argv=None):
                 result["success_key"], result["success_key"])
             line += f", {label} {result['success_rate']:.2f}"
         print(line)
+        print("        each component's mean return: " + ", ".join(
+            f"{name} {value:.3g}" for name, value in result["component_means"].items()))
     if args.gif:
         print(f"wrote {results[0]['gif']}")
     return 0

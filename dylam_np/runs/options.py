@@ -125,10 +125,40 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """argparse, raising ``UsageError`` instead of printing usage and exiting."""
+    """argparse, raising ``UsageError`` instead of printing usage and exiting. The options
+    named in ``negative_values`` take a value that may start with a minus sign (``--ranges
+    -1:0,0:1``), which argparse would otherwise read as an option of its own."""
+
+    negative_values = ()
+
+    def parse_known_args(self, args=None, namespace=None):
+        args = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(join_negative_values(args, self.negative_values),
+                                        namespace)
 
     def error(self, message):
         raise UsageError(message)
+
+
+def join_negative_values(args, options):
+    """``["--ranges", "-1:0"]`` -> ``["--ranges=-1:0"]`` for each option in ``options``
+    followed by a value that starts with a minus sign and a digit or a dot (a value, not an
+    option); everything after ``--`` is left alone."""
+    out, i = [], 0
+    while i < len(args):
+        a = args[i]
+        if a == "--":
+            out += args[i:]
+            break
+        nxt = args[i + 1] if i + 1 < len(args) else None
+        if (a in options and isinstance(nxt, str) and len(nxt) > 1 and nxt[0] == "-"
+                and (nxt[1].isdigit() or nxt[1] == ".")):
+            out.append(f"{a}={nxt}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
 
 
 def report(prog, error):
@@ -181,6 +211,7 @@ def train_parser():
     p = ArgumentParser(prog="python -m dylam_np.train",
                        description="Train an agent with static or dynamic reward weights.",
                        epilog=preset_lines(), formatter_class=HelpFormatter)
+    p.negative_values = ("--ranges", "--weights")
     p.add_argument("preset", nargs="?", choices=sorted(PRESETS),
                    help="a ready-made experiment, listed below (may be left out with --env "
                         "or --resume)")
