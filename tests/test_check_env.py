@@ -90,11 +90,16 @@ def test_lunar_landers_y_range_is_always_exceeded_by_random_play():
 
 def test_a_broken_env_fails_the_check_in_one_line_each():
     proc = check_env("tests.broken_envs:NamesFew-v0", "--episodes", "3")
-    assert proc.returncode == 1 and not proc.stderr
+    assert proc.returncode == 1
+    assert proc.stderr == ("python -m dylam_np.check_env: error: reward contract: environment "
+                           "'tests.broken_envs:NamesFew-v0' breaks the reward contract: "
+                           "reward_names: has 1 names but the reward has 2 components: "
+                           "['progress']\n")
     assert "reward contract: FAILED: environment 'tests.broken_envs:NamesFew-v0' breaks the " \
            "reward contract: reward_names: has 1 names" in proc.stdout
     proc = check_env("tests.broken_envs:FlagLater-v0", "--episodes", "200")
     assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.count("\n") == 1 and "random episodes: environment" in proc.stderr
     assert ("random episodes: FAILED: environment 'tests.broken_envs:FlagLater-v0' broke the "
             "reward contract at the environment's step 700: info[\"landed\"]") in proc.stdout
     proc = check_env("tests.broken_envs:RaisesFirst-v0")
@@ -109,6 +114,8 @@ def test_gymnasiums_checker_failure_is_one_line_and_the_rest_still_runs():
     assert fails == ["gymnasium's check_env: FAILED: AssertionError: Using `env.reset(seed=123)` "
                      "is non-deterministic as the observations are not equivalent."]
     assert "reward contract: passed" in proc.stdout and "suggested" in proc.stdout
+    assert proc.stderr == ("python -m dylam_np.check_env: error: gymnasium's check_env: "
+                           + fails[0].split("FAILED: ")[1] + "\n")
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -13,7 +13,8 @@ against the contract. It prints each component's per-episode return (min, percen
 max) beside the declared range, a ``--ranges`` string that brackets every observed return,
 what random play can and cannot say about the ranges, and a warning for each declared range
 that random play always exceeds or never reaches. Exit status: 0 checked (warnings
-allowed), 1 a check failed, 2 bad input, 130 Ctrl-C.
+allowed), 1 a check failed (and one line on stderr naming the first failure), 2 bad input,
+130 Ctrl-C.
 """
 import math
 import re
@@ -149,10 +150,10 @@ RANDOM_PLAY = ("what random play tells: how each component's return varies when 
 
 
 def report_env(args, out=print):
-    """The checks and the report; returns the exit status (0 or 1)."""
+    """The checks and the report on stdout; returns ``(exit status 0 or 1, the first
+    failure or None)``."""
     from .env_contract import EnvContractError, EnvStepError, broken_env_message
     env = make_checked(args.env_id)  # UsageError for an unknown id or a missing package
-    failed = False
     try:
         spaces = algo_for_spaces(env.observation_space, env.action_space)
         kind = f"{space_name(env.action_space)} actions ({spaces['algo'].upper()})"
@@ -166,17 +167,18 @@ def report_env(args, out=print):
            "the contract)" if not failure else ""))
     for note in notes:
         out(f"  gymnasium warns: {note}")
-    failed |= failure is not None
+    first = failure and f"gymnasium's check_env: {failure}"
     try:
         probe = probe_env(args.env_id)
     except UsageError as e:
         out(f"reward contract: FAILED: {e}")
-        return 1
+        return 1, f"reward contract: {e}"
     n = probe["reward_dim"]
     if n is None:
-        out("reward contract: FAILED: the environment declares no reward_space (a scalar "
-            "reward); DyLam needs a vector reward (reward_space, a Box of shape (N,))")
-        return 1
+        why = ("the environment declares no reward_space (a scalar reward); DyLam needs a "
+               "vector reward (reward_space, a Box of shape (N,))")
+        out(f"reward contract: FAILED: {why}")
+        return 1, f"reward contract: {why}"
     flag = f", success flag info[{probe['success_key']!r}]" if probe["success_key"] else ""
     out(f"reward contract: passed: {n} components {', '.join(probe['reward_names'])}{flag}"
         + ("" if probe["reward_ranges"] else "; no reward_ranges declared"))
@@ -185,7 +187,7 @@ def report_env(args, out=print):
                                                args.max_steps, probe["success_key"])
     except (EnvContractError, EnvStepError) as e:
         out(f"random episodes: FAILED: {broken_env_message(args.env_id, e)}")
-        return 1
+        return 1, f"random episodes: {broken_env_message(args.env_id, e)}"
     out(f"{args.episodes} random episodes (seed {args.seed}): {int(lengths.sum()):,} steps, "
         f"lengths {lengths.min()}-{lengths.max()}"
         + (f"; {cut} cut at --max-steps {args.max_steps}" if cut else ""))
@@ -208,7 +210,7 @@ def report_env(args, out=print):
     out(RANDOM_PLAY)
     for line in range_warnings(probe["reward_names"], returns, declared):
         out(f"warning: {line}")
-    return 1 if failed else 0
+    return (1, first) if first else (0, None)
 
 
 def parser():
@@ -227,9 +229,12 @@ def main(argv=None):
     p = parser()
     try:
         args = p.parse_args(argv)
-        return report_env(args)
+        code, failure = report_env(args)
     except UsageError as e:
         return report(p.prog, e)
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return 130
+    if failure:  # the report is on stdout; the command line's one line on stderr
+        print(f"{PROG}: error: {failure}", file=sys.stderr)
+    return code
