@@ -8,8 +8,8 @@
 The promise it counts: whatever a new user types (wrong types, ranges and paths; each file
 of a run damaged in turn; two writers at once; signals), every command ends with no
 traceback, no silent wrong result and no lost or duplicated row. ``CASES`` is data: an entry
-point (``train``, ``evaluate``, ``sweep``, ``run_summary``, ``thesis_figures``, ``execute``
-for notebooks/execute.py), its arguments, setup steps that copy a fixture into the case's
+point (``train``, ``evaluate``, ``sweep``, ``run_summary``, ``thesis_figures``, ``compare``,
+``check_env``, ``execute`` for notebooks/execute.py), its arguments, setup steps that copy a fixture into the case's
 own scratch directory and damage a file of it, and the outcome README.md ("Bad input") and
 docs/experiments.md ("What the files promise") promise: ``refused``, exit 2 with exactly one
 stderr line ``PROG: error: ...`` and no file of the case's directory changed (each hashed
@@ -57,7 +57,7 @@ import numpy as np
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOCS, RUNS = os.path.join(ROOT, "docs", "data"), os.path.join(ROOT, "runs")
 MODULES = {e: "dylam_np." + e for e in ("train", "evaluate", "sweep", "run_summary", "thesis_figures",
-                                        "compare")}
+                                        "compare", "check_env")}
 ENTRIES = (*MODULES, "execute")
 ENV = {k: v for k, v in os.environ.items() if not k.startswith("DYLAM_")}
 ENV.update(MPLBACKEND="Agg", OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1")
@@ -554,6 +554,81 @@ C("execute a failing cell", "execute", ["{W}/fail.ipynb"], "stops", code=1, time
 C("execute works: --check ch1", "execute", ["--check", "ch1"], "works")
 C("execute works: a scratch notebook", "execute", ["{W}/tiny.ipynb"], "works", [("put", "tiny.ipynb", TINY)],
   timeout=120)
+
+
+# A user's own environment (issue 32): tests/broken_envs.py registers one environment per
+# broken reward contract (its names are data here: nothing of the project is imported). What
+# it declares, or its first step, is refused before anything is written; a step that breaks
+# later stops the run with one line, exit 1 and a checkpoint, and the CSVs sound.
+BROKEN = "tests.broken_envs:"
+for name in ("RangesRows", "Ranges1D", "RangesInverted", "RangesNaN", "NamesFew", "NamesRepeated",
+             "NamesEmpty", "RewardSpace2D", "FloatReward", "StrFlag", "RaisesFirst",
+             "NeedsPackage", "NeedsBox2D"):
+    C(f"train own-env: broken {name}", "train", ["--env", f"{BROKEN}{name}-v0", "--total-steps", "600",
+                                              "--quiet", "--out", "{W}/out"])
+    C(f"check_env own-env: broken {name}", "check_env", [f"{BROKEN}{name}-v0", "--episodes", "5"],
+      "refused" if name.startswith("Needs") else "stops", code=1)
+
+
+def checkpointed(rel="out"):
+    """A check: ``rel`` has a checkpoint, and its CSVs are sound."""
+    def check(w, err):
+        if not os.path.isfile(os.path.join(w, rel, "checkpoint.npz")):
+            return "no checkpoint"
+        return sound(rel)(w, err)
+    return check
+
+
+for name in ("LongerReward", "ObsShape", "FlagLater", "Raises", "FloatLater"):
+    C(f"train own-env: {name} mid-run", "train", ["--env", f"{BROKEN}{name}-v0", "--total-steps", "6000",
+                                              "--quiet", "--out", "{W}/out"], "stops", code=1,
+      check=checkpointed(), timeout=120)
+    C(f"check_env own-env: {name} mid-episodes", "check_env", [f"{BROKEN}{name}-v0"], "stops", code=1)
+for name in ("LongerRewardCont", "RaisesCont"):
+    C(f"train own-env: ddpg {name} mid-run", "train",
+      ["--env", f"{BROKEN}{name}-v0", "--total-steps", "3000", "--set", "learning_starts=100",
+       "--set", "batch_size=32", "--quiet", "--out", "{W}/out"], "stops", code=1,
+      check=checkpointed(), timeout=120)
+C("check_env own-env: Gymnasium's checker fails", "check_env", [f"{BROKEN}Unseeded-v0", "--episodes", "5"],
+  "stops", code=1)
+# ids as a user types them: without the module, a module that is not there, a namespace
+# that is not; and --ranges whose value starts with '-' (no '=')
+for env in ("mo-lunar-lander-v3", "resource-gathering-v0", "tests.nosuch:X-v0", "nosuchspace/X-v0",
+            "dylam/Nope-v0", "mo_gymnasium:nope-v0"):
+    C(f"train own-env: --env {env}", "train", LUNAR_[1:] + ["--env", env, "--out", "{W}/out"])
+    C(f"check_env own-env: {env}", "check_env", [env])
+for v in ("", "0", "-1", "x", HUGE):
+    C(f"check_env own-env: --episodes={show(v)}", "check_env", ["dylam/GridWorld-v0", f"--episodes={v}"])
+C("check_env own-env: --seed=-1", "check_env", ["dylam/GridWorld-v0", "--seed=-1"])
+C("check_env own-env: no id", "check_env", [])
+C("check_env own-env works: the grid world", "check_env", ["dylam/GridWorld-v0", "--episodes", "20"], "works")
+C("check_env own-env works: LunarLanderStrat", "check_env", ["dylam/LunarLanderStrat-v0", "--episodes", "5"],
+  "works")
+C("check_env own-env works: MO-Gymnasium's lander", "check_env",
+  ["mo_gymnasium:mo-lunar-lander-v3", "--episodes", "5"], "works")
+C("train own-env works: --ranges -1:0,... without '='", "train", LUNAR + ["--ranges", TEN("-1:1")], "works",
+  check=sound())
+C("train own-env: --ranges -1:0 of the wrong length", "train", LUNAR + ["--ranges", "-1:0"])
+C("train own-env: --weights -1,... without '='", "train", LUNAR + ["--weighting=static", "--weights",
+                                                              TEN("-0.1")])
+
+
+def then(first, second, code):
+    """Run ``first`` (``(entry, argv)``, to work), then ``second``; expect ``code`` and one
+    line from the second."""
+    def go(case, w):
+        rc, err = run(first[0], fill(first[1], w), case.timeout)
+        outcome = verdict(first[0], rc, err, 0, case.timeout)
+        if outcome[0] != "ok":
+            return outcome[0], "the first command: " + outcome[1], last_of(err)
+        rc, err = run(second[0], fill(second[1], w), case.timeout)
+        return (*verdict(second[0], rc, err, code, case.timeout), last_of(err))
+    return go
+
+
+C("evaluate own-env: the env breaks mid-episodes", "evaluate", [], "stops", code=1, timeout=120,
+  special=then(("train", ["--env", f"{BROKEN}Raises-v0", "--total-steps", "600", "--quiet", "--out",
+                          "{W}/out"]), ("evaluate", ["{W}/out", "--episodes", "400"]), 1))
 
 
 # --------------------------------------------------------------------------- concurrency, signals
