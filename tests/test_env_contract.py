@@ -150,3 +150,15 @@ def test_a_contract_broken_mid_run_stops_it_with_a_checkpoint(tmp_path, env_id):
     # and the run continues from it (here to break again at its env's step 700)
     again = train("--resume", out, "--total-steps", "6000", "--quiet")
     assert again.returncode == 1 and "of the run (the environment's step 700)" in again.stderr
+
+
+def test_gymnasiums_reward_type_warning_alone_is_silenced_in_a_run(tmp_path):
+    """A vector reward is the contract, so the passive checker's warning that the reward is
+    not a float is silenced at a run's first step; MO-Gymnasium's other warnings are not."""
+    pytest.importorskip("mo_gymnasium")
+    proc = train("--env", "mo_gymnasium:mo-lunar-lander-v3", "--ranges",
+                 "-100:100,-100:150,-100:0,-100:0", "--total-steps", "600", "--quiet",
+                 "--out", str(tmp_path / "mo"))
+    assert proc.returncode == 0, proc.stderr
+    assert "The reward returned by `step()`" not in proc.stderr
+    assert "Box low's precision lowered" in proc.stderr  # not ours to hide
