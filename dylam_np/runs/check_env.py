@@ -194,12 +194,12 @@ def report_env(args, out=print):
     declared = probe["reward_ranges"]
     width = max(10, *(len(x) for x in probe["reward_names"]))
     head = ["min", *(f"{p}%" for p in PERCENTILES), "max"]
-    out(f"  {'component':<{width}}" + "".join(f"{h:>10}" for h in head) + "   declared range")
+    out(f"  {'component':<{width}}" + "".join(f" {h:>10}" for h in head) + "   declared range")
     for i, name in enumerate(probe["reward_names"]):
         col = returns[:, i]
         cells = [col.min(), *np.percentile(col, PERCENTILES), col.max()]
         rng = f"[{fmt(declared[i][0])}, {fmt(declared[i][1])}]" if declared else "-"
-        out(f"  {name:<{width}}" + "".join(f"{fmt(c):>10}" for c in cells) + f"   {rng}")
+        out(f"  {name:<{width}}" + "".join(f" {fmt(c):>10}" for c in cells) + f"   {rng}")
     suggested = suggest_ranges(returns)
     out("suggested (the observed per-episode returns, rounded outward): --ranges="
         + ",".join(f"{fmt(lo)}:{fmt(hi)}" for lo, hi in suggested))
