@@ -18,6 +18,6 @@ One folder per layer; a module imports its own layer and the ones below, never o
 
 The modules at the top are the command lines, thin entry points into those layers:
 ``python -m dylam_np.train``, ``evaluate``, ``sweep``, ``compare``, ``run_summary``,
-``thesis_figures``, ``explorer`` and ``diagram``.
+``thesis_figures``, ``explorer``, ``diagram`` and ``check_env``.
 """
 __version__ = "0.1.0"

@@ -52,7 +52,8 @@ DOCS = ["README.md"] + sorted(os.path.join("docs", n)
                               for n in os.listdir(os.path.join(ROOT, "docs")) if n.endswith(".md"))
 PROGRAMS = {"dylam_np.train": train_cli.main, "dylam_np.sweep": sweep.main}
 PARSERS = {"dylam_np.train": options.train_parser, "dylam_np.sweep": sweep.build_parser}
-COMMAND = re.compile(r"python -m (dylam_np\.(?:train|sweep))\b(.*)")
+#: A program's name followed by ":" is its output (``python -m dylam_np.train: error: ...``).
+COMMAND = re.compile(r"python -m (dylam_np\.(?:train|sweep))(?![\w.:])(.*)")
 
 RUN = "{run}"
 SUBSTITUTES = {"DIR": RUN, "RUN_DIR": RUN, "SOME_RUN": RUN, "S": "1", "N": "1000", "PRESET": "soccer",
