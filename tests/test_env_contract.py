@@ -162,3 +162,42 @@ def test_gymnasiums_reward_type_warning_alone_is_silenced_in_a_run(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "The reward returned by `step()`" not in proc.stderr
     assert "Box low's precision lowered" in proc.stderr  # not ours to hide
+
+
+def test_the_wrappers_fast_path_refuses_what_check_step_refuses():
+    """ContractWrapper.step takes a quick path for the common case; on each of these steps it
+    must refuse exactly what ``check_step`` refuses."""
+    import gymnasium as gym
+    from dylam_np.runs.env_contract import ContractWrapper, EnvContractError
+    space = gym.spaces.Box(-1, 1, (3,), np.float32)
+    obs, r = np.zeros(3, np.float32), np.zeros(2)
+    steps = [(obs, r, False, False, {}), (obs, r, False, False, {"landed": True}),
+             (obs, r, False, False, {"landed": np.float32(1)}),
+             (obs, r.astype(bool), False, False, {}), (obs, r.astype(np.int64), False, False, {}),
+             (obs, r.astype(complex), False, False, {}), (obs, r[:1], False, False, {}),
+             (obs, np.float64(1.0), False, False, {}), (obs.astype(object), r, False, False, {}),
+             (obs[:2], r, False, False, {}), (obs, r, False, False, {"landed": "yes"}),
+             (obs, r, False, False, []), (obs, r, False, False), [obs, r, False, False, {}]]
+
+    class Replay(gym.Env):
+        observation_space, action_space = space, gym.spaces.Discrete(2)
+
+        def step(self, action):
+            return self.next
+
+    for step in steps:
+        try:
+            check_step(space, 2, step, "landed")
+            want = None
+        except ContractError as e:
+            want = e.field
+        env = Replay()
+        env.next = step
+        wrapped = ContractWrapper(env, 2, "landed")
+        try:
+            wrapped.step(0)
+            got = None
+        except EnvContractError as e:
+            got = e.field
+        assert got == want, (step, got, want)
+    assert want == "step"  # the last one: a list, not a tuple

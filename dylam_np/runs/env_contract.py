@@ -24,6 +24,7 @@ import numpy as np
 #: The start of Gymnasium's passive checker's warning about a reward that is not a number.
 REWARD_WARNING = r".*The reward returned by `step\(\)` must be a float"
 NUMERIC = "iuf"  # the dtype kinds a reward may have: integers and floats (not bool, complex, str)
+PLAIN_FLAGS = (bool, int, float, np.bool_, np.float64, np.float32, np.int64)
 
 
 class ContractError(ValueError):
@@ -201,6 +202,21 @@ class ContractWrapper(gym.Wrapper):
     def __init__(self, env, n, key=None):
         super().__init__(env)
         self.n, self.key, self.steps = n, key, 0
+        self._reward_shape = () if n is None else (n,)
+        self._obs_shape = self.observation_space.shape
+
+    def _sound(self, result):
+        """The common case, checked in a fraction of ``check_step``'s time: a 5-tuple of
+        arrays of the right shapes and kinds and a flag of a plain type."""
+        if type(result) is not tuple or len(result) != 5:
+            return False
+        obs, reward, _, _, info = result
+        key = self.key
+        return (type(reward) is np.ndarray and reward.shape == self._reward_shape
+                and reward.dtype.kind in NUMERIC and type(obs) is np.ndarray
+                and obs.shape == self._obs_shape and obs.dtype.kind in "biuf"
+                and type(info) is dict
+                and (key is None or key not in info or type(info[key]) in PLAIN_FLAGS))
 
     def reset(self, **kwargs):
         try:
@@ -223,6 +239,8 @@ class ContractWrapper(gym.Wrapper):
                 result = self.env.step(action)
         except Exception as e:
             raise EnvStepError("step", e, self.steps) from e
+        if self._sound(result):
+            return result
         try:
             check_step(self.observation_space, self.n, result, self.key)
         except ContractError as e:
