@@ -159,3 +159,23 @@ def test_range_warnings():
     assert lines[0].startswith("a: ") and "always exceeded" in lines[0]
     assert lines[1].startswith("b: ") and "never reaches the range" in lines[1]
     assert range_warnings(["a"], returns[:, :1], None) == []
+
+
+def test_ctrl_c_is_one_line_and_exit_130():
+    import signal
+    p = subprocess.Popen([sys.executable, "-u", "-m", "dylam_np.check_env",
+                          "dylam/LunarLanderStrat-v0", "--episodes", "1000000"], cwd=ROOT,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for line in p.stdout:  # once the random episodes have begun
+        if line.startswith("reward contract: passed"):
+            break
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 130 and err == "python -m dylam_np.check_env: interrupted\n", err
+
+
+def test_an_episode_that_does_not_end_is_cut_and_said_so():
+    proc = check_env("dylam/GridWorld-v0", "--episodes", "10", "--max-steps", "5")
+    assert proc.returncode == 0, proc.stderr
+    assert "10 random episodes (seed 0): 50 steps, lengths 5-5; 10 cut at --max-steps 5" \
+        in proc.stdout

@@ -220,8 +220,9 @@ def parser():
                    help="random episodes to play (default 200)")
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the first episode and "
                    "of the actions (default 0)")
-    p.add_argument("--max-steps", type=positive_int, default=100_000,
-                   help="cut an episode that has not ended after this many steps")
+    p.add_argument("--max-steps", type=positive_int, default=10_000,
+                   help="cut an episode that has not ended after this many steps (default "
+                        "10000; its return is then partial, and the report says how many)")
     return p
 
 
