@@ -1,8 +1,11 @@
 """What the command line learns from an environment before a run: ``probe_env`` makes one
 to read its reward layout (``reward_dim``, names, declared DyLam ranges), its spaces (and so
-the algorithm, ``algo_for_spaces``) and which info key flags success;
-``make_env_fn`` is the picklable factory of the training environments. An environment of an
-optional package that is not installed is refused with the command that installs it.
+the algorithm, ``algo_for_spaces``) and which info key flags success, and checks its reward
+contract (``env_contract.py``) on what it declares and on one reset and step;
+``make_checked`` is ``gym.make`` with one-line errors that tell an unknown id, a missing
+optional dependency (with the command that installs it) and an environment that fails to
+build apart; ``make_env_fn`` is the factory of the training environments, each step of
+which is checked against the contract.
 """
 import numpy as np
 
