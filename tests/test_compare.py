@@ -1,4 +1,6 @@
 """``python -m dylam_np.compare``: each cell of an arm's row against a direct computation."""
+import re
+
 import numpy as np
 import pytest
 
@@ -14,12 +16,23 @@ def _write_run(path, returns, landed):
     run.close()
 
 
+SEEDS = (1, 2, 3, 4, 5)
+
+#: A cell's centre: an IQM with its interval, or with fewer runs their mean or median.
+_CENTRE = re.compile(r"(-?\d+\.\d+) (?:\[[^\]]*\]|\((?:mean|median) of \d\))")
+
+
+def _centres(row):
+    """The three measures of a row (final, landed or Move return, whole run), in order."""
+    return [float(x) for x in _CENTRE.findall(row)]
+
+
 @pytest.fixture
 def arms(tmp_path):
-    """Two arms of four seeds, 150 episodes each: ``good`` climbs past 200, ``bad`` not."""
+    """Two arms of five seeds, 150 episodes each: ``good`` climbs past 200, ``bad`` not."""
     data = {}
     for arm, (low, high) in (("good", (100.0, 300.0)), ("bad", (0.0, 150.0))):
-        for seed in (1, 2, 3, 4):
+        for seed in SEEDS:
             rng = np.random.default_rng(seed + (10 if arm == "bad" else 0))
             ret = np.linspace(low, high, 150) + rng.normal(scale=30.0, size=150)
             land = rng.random(150) < (0.8 if arm == "good" else 0.3)
@@ -33,24 +46,55 @@ def test_each_cell_is_the_iqm_of_the_runs_and_the_improvement_is_over_all_pairs(
     lines = compare.table_lines(compare.collect([str(top)], 200.0), reference="good", reps=300)
     rows = {line.split()[0]: line for line in lines[2:]}
     for arm in ("good", "bad"):
-        final = [data[arm, s][0][-100:].mean() for s in (1, 2, 3, 4)]
-        landed = [data[arm, s][1][-100:].mean() for s in (1, 2, 3, 4)]
-        auc = [data[arm, s][0].mean() for s in (1, 2, 3, 4)]
-        cells = rows[arm].split()
-        assert cells[1] == "4"
-        assert float(cells[2]) == pytest.approx(np.sort(final)[1:3].mean(), abs=0.05)  # n=4: cut 1
-        assert float(cells[5]) == pytest.approx(np.sort(landed)[1:3].mean(), abs=0.005)
-        assert float(cells[8]) == pytest.approx(np.sort(auc)[1:3].mean(), abs=0.05)
-    good = [data["good", s][0][-100:].mean() for s in (1, 2, 3, 4)]
-    bad = [data["bad", s][0][-100:].mean() for s in (1, 2, 3, 4)]
+        final = [data[arm, s][0][-100:].mean() for s in SEEDS]
+        landed = [data[arm, s][1][-100:].mean() for s in SEEDS]
+        auc = [data[arm, s][0].mean() for s in SEEDS]
+        assert rows[arm].split()[1] == "5"
+        got = _centres(rows[arm])
+        # n = 5: rliable's IQM cuts int(0.25 n) = 1 run at each end
+        assert got[0] == pytest.approx(np.sort(final)[1:4].mean(), abs=0.05)
+        assert got[1] == pytest.approx(np.sort(landed)[1:4].mean(), abs=0.005)
+        assert got[2] == pytest.approx(np.sort(auc)[1:4].mean(), abs=0.05)
+    good = [data["good", s][0][-100:].mean() for s in SEEDS]
+    bad = [data["bad", s][0][-100:].mean() for s in SEEDS]
     pairs = np.mean([1.0 if g > b else 0.5 if g == b else 0.0 for g in good for b in bad])
-    assert rows["bad"].split()[-3] == f"{pairs:.2f}"
+    if min(good) > max(bad):   # every good run above every bad one: no interval to give
+        assert rows["bad"].endswith(f"{pairs:.2f}, full separation")
+    else:
+        assert re.search(rf"{pairs:.2f} \[\d\.\d\d, \d\.\d\d\]$", rows["bad"])
     firsts = []
-    for s in (1, 2, 3, 4):
+    for s in SEEDS:
         mean100 = np.convolve(data["good", s][0], np.ones(100) / 100, mode="valid")
         hit = np.flatnonzero(mean100 >= 200)
         firsts.append(10 * (hit[0] + 100) if hit.size else np.inf)
-    assert f"{sum(np.isfinite(firsts))}/4, {np.median(firsts) / 1000:.0f}k" in rows["good"]
+    assert f"{sum(np.isfinite(firsts))}/5, {np.median(firsts) / 1000:.0f}k" in rows["good"]
+
+
+def test_fewer_than_five_runs_give_their_mean_or_median_and_no_interval(arms):
+    top, data = arms
+    for seeds, what in (([1, 2, 3], "mean of 3"), ([1, 2, 3, 4], "median of 4")):
+        lines = compare.table_lines(compare.collect([str(top)], 200.0, seeds=seeds), "good",
+                                    reps=100)
+        row = next(line for line in lines[2:] if line.startswith("bad"))
+        final = [data["bad", s][0][-100:].mean() for s in seeds]
+        centre = np.mean(final) if len(seeds) == 3 else np.median(final)
+        assert f"{centre:.1f} ({what})" in row and "[" not in row.split("/")[0]
+
+
+def test_under_the_table_each_seed_and_the_exact_tests(arms):
+    scipy_stats = pytest.importorskip("scipy.stats")
+    top, data = arms
+    got = compare.collect([str(top)], 200.0)
+    lines = compare.seed_lines(got, reference="good")
+    good = np.array([data["good", s][0][-100:].mean() for s in SEEDS])
+    bad = np.array([data["bad", s][0][-100:].mean() for s in SEEDS])
+    row = next(line for line in lines if line.strip().startswith("bad") and ": " in line
+               and "Mann" not in line)
+    assert row.split()[1:] == [x for s, v in zip(SEEDS, bad) for x in (f"{s}:", f"{v:.1f}")]
+    test = next(line for line in lines if "Mann-Whitney" in line)
+    u = scipy_stats.mannwhitneyu(good, bad, alternative="two-sided", method="exact")
+    assert f"Mann-Whitney U {u.statistic:g} of 25, p = {u.pvalue:.3g}" in test
+    assert f"mean difference {good.mean() - bad.mean():.1f}" in test
 
 
 def test_the_same_files_print_the_same_table(arms):
@@ -112,11 +156,12 @@ def test_a_soccer_row_is_the_goal_score_the_move_return_and_their_improvement(so
         goal = [data[arm, s][0][-100:].mean() for s in (1, 2, 3)]
         move = [data[arm, s][1][-100:].mean() for s in (1, 2, 3)]
         auc = [data[arm, s][0].mean() for s in (1, 2, 3)]
-        cells = rows[arm].split()
-        # n = 3: rliable's IQM cuts int(0.25 n) = 0 runs at each end, the plain mean
-        assert float(cells[2]) == pytest.approx(np.mean(goal), abs=0.005)
-        assert float(cells[5]) == pytest.approx(np.mean(move), abs=0.0005)
-        assert float(cells[8]) == pytest.approx(np.mean(auc), abs=0.005)
+        got = _centres(rows[arm])
+        # n = 3: rliable's IQM would cut int(0.25 n) = 0 runs at each end; the cell says mean
+        assert "(mean of 3)" in rows[arm]
+        assert got[0] == pytest.approx(np.mean(goal), abs=0.005)
+        assert got[1] == pytest.approx(np.mean(move), abs=0.0005)
+        assert got[2] == pytest.approx(np.mean(auc), abs=0.005)
         firsts = []
         for s in (1, 2, 3):
             mean100 = np.convolve(data[arm, s][0], np.ones(100) / 100, mode="valid")
@@ -129,7 +174,8 @@ def test_a_soccer_row_is_the_goal_score_the_move_return_and_their_improvement(so
     fast = [data["fast", s][0][-100:].mean() for s in (1, 2, 3)]
     slow = [data["slow", s][0][-100:].mean() for s in (1, 2, 3)]
     pairs = np.mean([1.0 if f > s else 0.5 if f == s else 0.0 for f in fast for s in slow])
-    assert rows["slow"].split()[-3] == f"{pairs:.2f}"
+    assert re.search(rf"{pairs:.2f}(, full separation| \[\d\.\d\d, \d\.\d\d\])$",
+                     rows["slow"])
 
 
 def test_soccer_and_lunar_runs_are_not_compared_together(arms, soccer, capsys):

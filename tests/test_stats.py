@@ -245,3 +245,60 @@ def test_iqm_curve_is_the_iqm_at_every_point_and_its_interval_the_bootstrap_s():
 def test_iqm_curve_refuses_nan():
     with pytest.raises(ValueError, match="curves: score 1 is nan"):
         stats.iqm_curve_ci([[0.0, np.nan]])
+
+
+# --------------------------------------------------------------------------- exact tests
+
+def test_the_exact_tests_by_hand():
+    """x = [3, 4] against y = [1, 2]: of the C(4, 2) = 6 equal splits, U takes 0, 1, 2, 2, 3, 4
+    and the mean difference -2, -1, 0, 0, 1, 2; both p-values are 2/6."""
+    u, p = stats.mann_whitney_exact([3.0, 4.0], [1.0, 2.0])
+    assert (u, p) == (4.0, pytest.approx(1 / 3, abs=1e-15))
+    d, p = stats.permutation_test([3.0, 4.0], [1.0, 2.0])
+    assert (d, p) == (2.0, pytest.approx(1 / 3, abs=1e-15))
+    assert stats.mann_whitney_exact([1.0, 1.0], [1.0, 1.0]) == (2.0, 1.0)  # all tied
+    assert stats.separation([3.0, 4.0], [1.0, 2.0]) == "x above"
+    assert stats.separation([1.0], [2.0, 3.0]) == "y above"
+    assert stats.separation([1.0, 3.0], [2.0]) is None
+
+
+@pytest.mark.parametrize("n, m, shift", [(3, 3, 2.0), (5, 5, 0.5), (10, 10, 0.8), (4, 7, 1.0),
+                                          (10, 3, -0.3)])
+def test_the_exact_tests_agree_with_scipy(n, m, shift):
+    st = pytest.importorskip("scipy.stats")
+    rng = np.random.default_rng([n, m])
+    x, y = rng.normal(shift, 1.0, n), rng.normal(0.0, 1.0, m)
+    u, p = stats.mann_whitney_exact(x, y)
+    ref = st.mannwhitneyu(x, y, method="exact", alternative="two-sided")
+    assert u == ref.statistic and p == pytest.approx(ref.pvalue, rel=1e-12)
+    d, p = stats.permutation_test(x, y)
+    # two-sided as P(|d| >= |d_observed|) (scipy's "two-sided" doubles the smaller one-sided p)
+    ref = st.permutation_test((x, y), lambda a, b: abs(a.mean() - b.mean()), vectorized=False,
+                              permutation_type="independent", n_resamples=10 ** 7,
+                              alternative="greater")
+    assert d == pytest.approx(x.mean() - y.mean(), rel=1e-15)
+    assert p == pytest.approx(ref.pvalue, rel=1e-12)
+
+
+def test_mann_whitney_with_ties_is_the_exact_permutation_distribution_of_u():
+    """With tied runs scipy's exact Mann-Whitney assumes no ties; the permutation distribution
+    of U itself (scipy.stats.permutation_test, every split) is what this one must be."""
+    st = pytest.importorskip("scipy.stats")
+    x, y = np.array([0.1, 0.5, 0.5, 0.9, 0.9]), np.array([0.0, 0.1, 0.5, 0.5])
+
+    def u(a, b):
+        return np.sum(a[:, None] > b[None, :]) + 0.5 * np.sum(a[:, None] == b[None, :])
+    ref = st.permutation_test((x, y), lambda a, b: abs(u(a, b) - a.size * b.size / 2),
+                              vectorized=False, permutation_type="independent",
+                              n_resamples=10 ** 6, alternative="greater")
+    got_u, got_p = stats.mann_whitney_exact(x, y)
+    assert got_u == u(x, y) and got_p == pytest.approx(ref.pvalue, rel=1e-12)
+
+
+def test_the_exact_tests_refuse_what_they_cannot_do():
+    with pytest.raises(ValueError, match="x is empty"):
+        stats.mann_whitney_exact([], [1.0])
+    with pytest.raises(ValueError, match="y: run 1 is nan"):
+        stats.permutation_test([1.0], [2.0, float("nan")])
+    with pytest.raises(ValueError, match="splits of 20 \\+ 20 runs"):
+        stats.permutation_test(np.arange(20.0), np.arange(20.0))

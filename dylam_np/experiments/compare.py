@@ -18,7 +18,12 @@ prints (docs/experiments.md, "The protocol"):
 * how many runs reach ``--target`` (a 100-episode mean return, or goal score) and the
   median first step (a run that never does counts as later than any);
 * the probability that a run of ``--reference`` ends higher (return, or goal score) than a
-  run of the arm (``experiments.stats.probability_of_improvement``), with its interval.
+  run of the arm (``experiments.stats.probability_of_improvement``), with its interval, or
+  "full separation" where every run of one ends above every run of the other;
+* under the table, each arm's per-seed values, and the exact two-sided p-values of the
+  Mann-Whitney U test and of a permutation test of the mean difference against the
+  reference (``experiments.stats.mann_whitney_exact``, ``permutation_test``), which hold for
+  the handful of seeds an arm has where a bootstrap interval does not.
 
 The numbers are exact, from every episode (a summary's ``facts.json`` holds them); the
 bootstrap is seeded (``--seed``), so the same files print the same table. Writes nothing.
@@ -117,10 +122,55 @@ def collect(dirs, target=None, seeds=None):
     return arms
 
 
+#: Fewer runs than this and the IQM is the mean (3) or the median (4), and a bootstrap
+#: interval is little more than the runs' range: the cell says so instead.
+MIN_RUNS_FOR_CI = 5
+
+
 def _interval(values, reps, seed, fmt):
+    n = len(values)
+    if n < MIN_RUNS_FOR_CI:
+        what = {1: "one run", 4: "median of 4"}.get(n, f"mean of {n}")
+        centre = np.median(values) if n == 4 else np.mean(values)
+        return f"{fmt.format(centre)} ({what})"
     point, low, high = stats.stratified_bootstrap_ci(np.asarray(values)[:, None], stats.iqm,
                                                      reps=reps, seed=seed)
     return f"{fmt.format(point)} [{fmt.format(low)}, {fmt.format(high)}]"
+
+
+def _improvement_cell(ref, mine, reps, seed):
+    """P(reference > arm) with its interval, or "full separation" where every run of one
+    is above every run of the other (the bootstrap interval is then one point)."""
+    p, low, high = stats.probability_of_improvement_ci(ref[:, None], mine[:, None], reps=reps,
+                                                       seed=seed)
+    if stats.separation(ref, mine):
+        return f"{p:.2f}, full separation"
+    return f"{p:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def seed_lines(arms, reference=None, target=None):
+    """Under the table: each arm's per-seed values of the compared measure, and against the
+    reference the exact two-sided p-values of the Mann-Whitney U test and of the permutation
+    test of the mean difference (``experiments.stats``), which hold for a handful of seeds."""
+    m = MEASURES[measure_of(next(iter(next(iter(arms.values())).values())))]
+    key, fmt = m["improve"], {"final_return": "{:.1f}", "final_success": "{:.2f}"}[m["improve"]]
+    lines = [f"per seed ({key}):"]
+    for arm, runs in arms.items():
+        lines.append(f"  {arm:<22}" + "  ".join(f"{seed}: {fmt.format(fact(f, key))}"
+                                               for seed, f in runs.items()))
+    if reference:
+        ref = np.array([fact(f, key) for f in arms[reference].values()])
+        lines.append(f"exact two-sided tests of {reference} against each arm ({key}):")
+        for arm, runs in arms.items():
+            if arm == reference:
+                continue
+            mine = np.array([fact(f, key) for f in runs.values()])
+            u, p_u = stats.mann_whitney_exact(ref, mine)
+            d, p_d = stats.permutation_test(ref, mine)
+            lines.append(f"  {arm:<22}Mann-Whitney U {u:g} of {ref.size * mine.size}, p = "
+                         f"{p_u:.3g}; mean difference {fmt.format(d)}, permutation p = "
+                         f"{p_d:.3g}")
+    return lines
 
 
 def _steps(x):
@@ -136,8 +186,8 @@ def table_lines(arms, reference=None, target=None, reps=2000, seed=0):
     head += f"{f'reached {target:g}':>22}"
     if reference:
         head += f"{f'P({reference} > arm)':>{width}}"
-    lines = [f"IQM over runs [95% stratified-bootstrap CI, {reps} replicates]; final: the last "
-             "100 episodes", head]
+    lines = [f"IQM over runs [95% stratified-bootstrap CI, {reps} replicates; with fewer than "
+             f"{MIN_RUNS_FOR_CI} runs, their mean or median]; final: the last 100 episodes", head]
     ref = None
     if reference:
         if reference not in arms:
@@ -159,9 +209,7 @@ def table_lines(arms, reference=None, target=None, reps=2000, seed=0):
         line += f"{reached:>22}"
         if ref is not None and arm != reference:
             mine = np.array([fact(f, m["improve"]) for f in facts])
-            p, low, high = stats.probability_of_improvement_ci(ref[:, None], mine[:, None],
-                                                               reps=reps, seed=seed)
-            line += f"{f'{p:.2f} [{low:.2f}, {high:.2f}]':>{width}}"
+            line += f"{_improvement_cell(ref, mine, reps, seed):>{width}}"
         lines.append(line)
     return lines
 
@@ -188,6 +236,7 @@ def main(argv=None):
         arms = collect(args.dirs, args.target, args.seeds)
         reference = args.reference or ("dylam" if "dylam" in arms else None)
         lines = table_lines(arms, reference, args.target, args.reps, args.seed)
+        lines += [""] + seed_lines(arms, reference, args.target)
     except (UsageError, ValueError) as e:
         return report(p.prog, e)
     print("\n".join(lines))

@@ -179,3 +179,94 @@ def iqm_curve_ci(curves, reps=1000, confidence=0.95, seed=0):
     alpha = (1.0 - confidence) / 2.0
     low, high = np.quantile(replicates, [alpha, 1.0 - alpha], axis=0)
     return _iqm_along_runs(c[None])[0], low, high
+
+
+# --------------------------------------------------------------------------- exact tests
+
+#: Above this many ways of splitting the pooled runs, ``permutation_test`` refuses to enumerate.
+MAX_SPLITS = 2_000_000
+
+
+def _two_samples(x, y):
+    x = _finite(np.asarray(x, dtype=np.float64).ravel(), "x", "run")
+    y = _finite(np.asarray(y, dtype=np.float64).ravel(), "y", "run")
+    return x, y
+
+
+def midranks(values):
+    """The ranks of ``values`` from 1, ties sharing the mean of their ranks."""
+    order = np.argsort(values, kind="stable")
+    ranks = np.empty(values.size)
+    sorted_values = values[order]
+    i = 0
+    while i < values.size:
+        j = i
+        while j + 1 < values.size and sorted_values[j + 1] == sorted_values[i]:
+            j += 1
+        ranks[order[i:j + 1]] = (i + j) / 2.0 + 1.0
+        i = j + 1
+    return ranks
+
+
+def mann_whitney_exact(x, y):
+    """``(U, p)``: the Mann-Whitney U of ``x`` against ``y`` (pairs where an x is above a y,
+    ties counting half: ``U / (n_x n_y)`` is the probability of improvement) and its exact
+    two-sided p-value, the share of the ``C(n_x + n_y, n_x)`` equally likely splits of the
+    pooled runs whose U is at least as far from ``n_x n_y / 2`` as the observed one.
+
+    Exact at any size, ties included: the distribution is the permutation distribution of the
+    rank sum given the tie pattern, counted by dynamic programming over doubled midranks
+    (integers), so it holds for the handful of seeds a comparison has. Without ties it is
+    ``scipy.stats.mannwhitneyu(x, y, method="exact")``'s p."""
+    x, y = _two_samples(x, y)
+    n, m = x.size, y.size
+    ranks2 = np.rint(2 * midranks(np.concatenate([x, y]))).astype(np.int64)  # doubled
+    total = int(ranks2.sum())
+    # ways[k][s]: how many k-subsets of the pooled runs have doubled rank sum s
+    ways = np.zeros((n + 1, total + 1), dtype=object)
+    ways[0][0] = 1
+    for r in ranks2:
+        ways[1:, r:] = ways[1:, r:] + ways[:-1, :total + 1 - r]
+    counts = ways[n]
+    sums2 = np.arange(total + 1)
+    u2 = sums2 - n * (n + 1)  # doubled U = 2 R - n (n + 1)
+    observed2 = int(ranks2[:n].sum()) - n * (n + 1)
+    centre2 = n * m  # doubled n m / 2
+    extreme = np.abs(u2 - centre2) >= abs(observed2 - centre2)
+    p = sum(counts[extreme]) / sum(counts)
+    return observed2 / 2.0, float(min(1.0, p))
+
+
+def permutation_test(x, y):
+    """``(d, p)``: the difference of means ``mean(x) - mean(y)`` and its exact two-sided
+    permutation p-value, the share of the equally likely splits of the pooled runs into
+    groups of ``n_x`` and ``n_y`` whose difference is at least as large in size (every split
+    enumerated; ``ValueError`` above ``MAX_SPLITS`` of them). Two-sided as ``P(|D| >= |d|)``,
+    where ``scipy.stats.permutation_test`` doubles the smaller one-sided p; the two agree when
+    the groups have one size."""
+    from itertools import combinations
+    from math import comb
+    x, y = _two_samples(x, y)
+    n, m = x.size, y.size
+    if comb(n + m, n) > MAX_SPLITS:
+        raise ValueError(f"{comb(n + m, n):,} splits of {n} + {m} runs; the exact test "
+                         f"enumerates at most {MAX_SPLITS:,}")
+    pooled = np.concatenate([x, y])
+    idx = np.array(list(combinations(range(n + m), n)), dtype=np.int64)
+    first = pooled[idx].sum(axis=1)
+    diffs = first / n - (pooled.sum() - first) / m
+    observed = x.mean() - y.mean()
+    p = np.mean(np.abs(diffs) >= abs(observed) - 1e-12 * max(1.0, abs(observed)))
+    return float(observed), float(p)
+
+
+def separation(x, y):
+    """``"x above"`` when every run of ``x`` is above every run of ``y``, ``"y above"`` for the
+    reverse, else None: the case where a bootstrap interval of the probability of
+    improvement collapses to one point and says nothing of its uncertainty."""
+    x, y = _two_samples(x, y)
+    if x.min() > y.max():
+        return "x above"
+    if y.min() > x.max():
+        return "y above"
+    return None
