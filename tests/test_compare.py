@@ -95,6 +95,23 @@ def test_under_the_table_each_seed_and_the_exact_tests(arms):
     u = scipy_stats.mannwhitneyu(good, bad, alternative="two-sided", method="exact")
     assert f"Mann-Whitney U {u.statistic:g} of 25, p = {u.pvalue:.3g}" in test
     assert f"mean difference {good.mean() - bad.mean():.1f}" in test
+    # the first step at 200, a run that never reaches it ranked after all that do: U and the
+    # exact p by enumerating every split of the ten runs into two arms of five
+    firsts = {arm: [] for arm in ("good", "bad")}
+    for arm in firsts:
+        for s in SEEDS:
+            mean100 = np.convolve(data[arm, s][0], np.ones(100) / 100, mode="valid")
+            hit = np.flatnonzero(mean100 >= 200)
+            firsts[arm].append(10 * (hit[0] + 100) if hit.size else 10 ** 9)
+    g, b = np.array(firsts["good"], float), np.array(firsts["bad"], float)
+    u_of = lambda x, y: sum(1.0 if a > c else 0.5 if a == c else 0.0 for a in x for c in y)
+    u = u_of(g, b)
+    pooled = np.concatenate([g, b])
+    import itertools
+    splits = [u_of(pooled[list(i)], np.delete(pooled, list(i)))
+              for i in itertools.combinations(range(10), 5)]
+    p = np.mean([abs(x - 12.5) >= abs(u - 12.5) - 1e-9 for x in splits])
+    assert f"first step later in {u:g} of 25 pairs, p = {p:.3g}" in test
 
 
 def test_the_same_files_print_the_same_table(arms):

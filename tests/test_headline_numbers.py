@@ -77,7 +77,8 @@ def test_the_readme_bullets_are_what_the_shipped_facts_print():
                                                      headline_numbers.vss3v3_line(),
                                                      headline_numbers.soccer_vss_grid_line(),
                                                      headline_numbers.vss3v3_diagnosis_line(),
-                                                     headline_numbers.mo_lunar_standing_line()]:
+                                                     headline_numbers.mo_lunar_standing_line()] \
+            + headline_numbers.tuned_ppo_lines():
         assert _flat(line) in readme, line
 
 

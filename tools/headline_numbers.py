@@ -385,6 +385,12 @@ def compare_block(group=COMPARE):
     return compare.table_lines(compare.collect([group], 200.0), reference="dylam")
 
 
+def compare_seed_block(group=COMPARE):
+    """What ``compare`` prints under that table: each seed and the exact tests."""
+    from dylam_np.experiments import compare
+    return compare.seed_lines(compare.collect([group], 200.0), reference="dylam")
+
+
 def standing_line(group=COMPARE):
     """The README's sentence on DyLam against each arm, on the report seeds."""
     from dylam_np.experiments import compare
@@ -411,8 +417,61 @@ def _standing(arms, key, rivals, fmt, reference="dylam"):
     for arm in rivals:
         p, lo, hi = stats.probability_of_improvement_ci(final[reference], final[arm], reps=2000,
                                                         seed=0)
-        parts.append(f"{arm} {p:.2f} [{lo:.2f}, {hi:.2f}]")
+        if stats.separation(final[reference][:, 0], final[arm][:, 0]):
+            parts.append(f"{arm} {p:.2f} (full separation)")
+        else:
+            parts.append(f"{arm} {p:.2f} [{lo:.2f}, {hi:.2f}]")
     return _iqm_ci(final[reference], fmt), len(arms[reference]), ", ".join(parts)
+
+
+def tuned_ppo_lines(group=COMPARE):
+    """The README's sentences on DyLam against plain PPO with RL Baselines3 Zoo's settings,
+    DyLam on those settings, and DyLam's mean weights fixed: IQMs, reach counts and the exact
+    two-sided p-values ``compare`` prints under its table."""
+    import numpy as np
+    from dylam_np.experiments import compare, stats
+    arms = compare.collect([group], 200.0)
+    m = compare.MEASURES["lunar"]
+
+    def final(arm):
+        return np.array([f["final_return"] for f in arms[arm].values()])
+
+    def iqm(arm):
+        return f"{stats.iqm(final(arm)):.1f}"
+
+    def p_final(a, b):
+        return stats.mann_whitney_exact(final(a), final(b))[1]
+
+    def p_first(a, b):
+        x, y = compare.ranked_last(compare.first_steps(arms[a], m, 200.0),
+                                   compare.first_steps(arms[b], m, 200.0))
+        return stats.mann_whitney_exact(x, y)[1]
+
+    def reach(arm):
+        firsts = [f["first_reach"]["200"] for f in arms[arm].values()]
+        return sum(f is not None for f in firsts), len(firsts), firsts
+
+    (kd, n, fd), (kz, _, fz), (kdz, _, fdz) = reach("dylam"), reach("scalar_zoo"), reach("dylam_zoo")
+    earliest = _k(min(f for f in fz if f is not None))
+    return [
+        f"plain PPO with RL Baselines3 Zoo's LunarLander settings (`scalar_zoo`) ends at an IQM "
+        f"of {iqm('scalar_zoo')} against DyLam's {iqm('dylam')}: the final returns are not "
+        f"separated (exact Mann-Whitney p = {p_final('dylam', 'scalar_zoo'):.2f} over the "
+        f"{n} report seeds)",
+        f"it reaches 200 in {kz} of {n} seeds, none before {earliest} steps, against "
+        f"DyLam's {kd} of {n} at a median of {_median_k(fd)} (p = "
+        f"{p_first('dylam', 'scalar_zoo'):.2g}, a run that never reaches 200 ranked last)",
+        f"DyLam given the same settings (`dylam_zoo`) ends level with it ({iqm('dylam_zoo')}, "
+        f"p = {p_final('dylam_zoo', 'scalar_zoo'):.2f}) and reaches 200 in {kdz} of {n} "
+        f"(median {_median_k(fdz)}; p = {p_first('dylam_zoo', 'scalar_zoo'):.2g})",
+        f"DyLam's own mean weights, fixed (`dylam_mean_weights`), end at an IQM of "
+        f"{iqm('dylam_mean_weights')} (p = {p_final('dylam', 'dylam_mean_weights'):.2g} "
+        f"against DyLam)",
+        f"plain PPO with RL Zoo's settings on the plain sum of the ten components "
+        f"(`scalar_sum_zoo`) ends at {iqm('scalar_sum_zoo')} and lands in "
+        + ("none" if max(f["final_success"] for f in arms["scalar_sum_zoo"].values()) == 0
+           else "some") + " of its last episodes",
+    ]
 
 
 VSS_RIVALS = ("scalar", "uniform", "static_tuned", "dylam_auto", "dwa", "lagrangian")
@@ -439,19 +498,26 @@ def vss3v3_block(group=VSS3V3_COMPARE):
 
 
 def vss3v3_line(group=None):
-    """The README's sentence on DyLam against Balanced in the 3-against-3 setting: both arms'
-    IQM final goal score and Move return, and the probability that DyLam's goal score is higher."""
+    """The README's sentence on DyLam against Balanced in the 3-against-3 setting: with three
+    seeds an arm, each arm's mean final goal score and Move return, and the exact two-sided
+    Mann-Whitney p of the goal scores (whose smallest possible value, at full separation, is
+    2 / C(6, 3) = 0.10)."""
     import numpy as np
     from dylam_np.experiments import compare, stats
     arms = compare.collect([group or VSS3V3_COMPARE])
-    iqm, n, p = _standing(arms, "final_success", ("Balanced",), "{:.2f}", reference="DyLam")
-    balanced = _iqm_ci([[f["final_success"]] for f in arms["Balanced"].values()], "{:.2f}")
-    move = {a: [[f["final_components"]["Move"]] for f in runs.values()] for a, runs in arms.items()}
-    lower = stats.iqm(np.array(move["DyLam"])) < stats.iqm(np.array(move["Balanced"]))
-    return (f"DyLam's final 100-episode goal score has an IQM of {iqm} over the {n} report "
-            f"seeds against Balanced's {balanced} (probability that a DyLam run ends higher: "
-            f"{p.split(' ', 1)[1]}), and its Move return is {'lower' if lower else 'not lower'} "
-            f"({_iqm_ci(move['DyLam'], '{:.3f}')} against {_iqm_ci(move['Balanced'], '{:.3f}')})")
+    goal = {a: np.array([f["final_success"] for f in runs.values()]) for a, runs in arms.items()}
+    move = {a: np.array([f["final_components"]["Move"] for f in runs.values()])
+            for a, runs in arms.items()}
+    n = len(goal["DyLam"])
+    u, p = stats.mann_whitney_exact(goal["DyLam"], goal["Balanced"])
+    floor = stats.mann_whitney_exact(np.arange(n) + 10.0, np.arange(n))[1]
+    lower = move["DyLam"].mean() < move["Balanced"].mean()
+    return (f"DyLam's final 100-episode goal score is {goal['DyLam'].mean():.2f} on average "
+            f"over the {n} report seeds against Balanced's {goal['Balanced'].mean():.2f} (DyLam's "
+            f"run is the higher in {u:g} of {n * n} pairs; exact Mann-Whitney p = {p:.2f}, where "
+            f"{n} seeds a side can give no less than {floor:.2f}), and its Move return is "
+            f"{'lower' if lower else 'not lower'} ({move['DyLam'].mean():.3f} against "
+            f"{move['Balanced'].mean():.3f})")
 
 
 VSS3V3_DIAGNOSIS = os.path.join(DATA, "vss3v3_diagnosis")
@@ -652,6 +718,7 @@ def results_blocks():
             "main_2m_text": [main_2m_line()],
             "ablation": ablation_block(), "auto_ranges": auto_ranges_block(),
             "agents_1m": [agents_1m_line()], "compare": compare_block(),
+            "compare_seeds": compare_seed_block(),
             "compare_text": compare_facts(), "ranges": ranges_block(), "fig16": [fig16_line()], "thesis_2m_eval": thesis_2m_eval_lines(),
             "static_search": static_search_block(),
             **_optional("vss_compare", vss_compare_block, VSS_COMPARE),

@@ -148,28 +148,54 @@ def _improvement_cell(ref, mine, reps, seed):
     return f"{p:.2f} [{low:.2f}, {high:.2f}]"
 
 
+def first_steps(runs, m, target):
+    """Each run's first step at ``target``, a run that never reaches it as ``inf``."""
+    return np.array([np.inf if (x := f[m["reach"]][f"{target:g}"]) is None else x
+                     for f in runs.values()], dtype=float)
+
+
+def ranked_last(*samples):
+    """The samples with every ``inf`` replaced by one value above every finite step, so that
+    a rank test counts a run that never reaches the target as later than any that does (the
+    nevers tie among themselves)."""
+    finite = np.concatenate([s[np.isfinite(s)] for s in samples] + [np.zeros(1)])
+    return [np.where(np.isfinite(s), s, finite.max() + 1.0) for s in samples]
+
+
 def seed_lines(arms, reference=None, target=None):
     """Under the table: each arm's per-seed values of the compared measure, and against the
     reference the exact two-sided p-values of the Mann-Whitney U test and of the permutation
-    test of the mean difference (``experiments.stats``), which hold for a handful of seeds."""
+    test of the mean difference (``experiments.stats``), which hold for a handful of seeds;
+    then the Mann-Whitney test of the first step at ``target``, where a run that never
+    reaches it ranks after every run that does."""
     m = MEASURES[measure_of(next(iter(next(iter(arms.values())).values())))]
+    target = m["target"] if target is None else target
     key, fmt = m["improve"], {"final_return": "{:.1f}", "final_success": "{:.2f}"}[m["improve"]]
     lines = [f"per seed ({key}):"]
     for arm, runs in arms.items():
         lines.append(f"  {arm:<22}" + "  ".join(f"{seed}: {fmt.format(fact(f, key))}"
                                                for seed, f in runs.items()))
     if reference:
+        if reference not in arms:
+            raise UsageError(f"--reference {reference!r} is not an arm here "
+                             f"(arms: {', '.join(arms)})")
         ref = np.array([fact(f, key) for f in arms[reference].values()])
-        lines.append(f"exact two-sided tests of {reference} against each arm ({key}):")
+        ref_first = first_steps(arms[reference], m, target)
+        lines.append(f"exact two-sided tests of {reference} against each arm: {key} (U: the "
+                     f"pairs of runs where {reference}'s is higher), and the first step at "
+                     f"{target:g} (a run that never reaches it counts as later than any):")
         for arm, runs in arms.items():
             if arm == reference:
                 continue
             mine = np.array([fact(f, key) for f in runs.values()])
             u, p_u = stats.mann_whitney_exact(ref, mine)
             d, p_d = stats.permutation_test(ref, mine)
+            a, b = ranked_last(ref_first, first_steps(runs, m, target))
+            u_first, p_first = stats.mann_whitney_exact(a, b)
             lines.append(f"  {arm:<22}Mann-Whitney U {u:g} of {ref.size * mine.size}, p = "
                          f"{p_u:.3g}; mean difference {fmt.format(d)}, permutation p = "
-                         f"{p_d:.3g}")
+                         f"{p_d:.3g}; first step later in {u_first:g} of {ref.size * mine.size} "
+                         f"pairs, p = {p_first:.3g}")
     return lines
 
 
@@ -181,8 +207,9 @@ def table_lines(arms, reference=None, target=None, reps=2000, seed=0):
     """The comparison table (see the module docstring), one line per arm."""
     m = MEASURES[measure_of(next(iter(next(iter(arms.values())).values())))]
     target = m["target"] if target is None else target
-    width = 26
-    head = f"{'arm':<15}{'runs':>5}" + "".join(f"{h:>{width}}" for _, h, _ in m["shown"])
+    width, name_width = 26, max([15] + [len(a) + 1 for a in arms])
+    head = f"{'arm':<{name_width}}{'runs':>5}"
+    head += "".join(f"{h:>{width}}" for _, h, _ in m["shown"])
     head += f"{f'reached {target:g}':>22}"
     if reference:
         head += f"{f'P({reference} > arm)':>{width}}"
@@ -205,7 +232,8 @@ def table_lines(arms, reference=None, target=None, reps=2000, seed=0):
         median = np.median([x if x is not None else np.inf for x in firsts])
         reached = (f"{sum(x is not None for x in firsts)}/{len(firsts)}, "
                    + (_steps(median) if np.isfinite(median) else "never"))
-        line = f"{arm:<15}{len(facts):>5}" + "".join(f"{c:>{width}}" for c in cells)
+        line = f"{arm:<{name_width}}{len(facts):>5}"
+        line += "".join(f"{c:>{width}}" for c in cells)
         line += f"{reached:>22}"
         if ref is not None and arm != reference:
             mine = np.array([fact(f, m["improve"]) for f in facts])

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..runs.presets import PRESETS, preset_algo_config
 from .arms import (ABLATION_STEPS, DWA_TEMPERATURES, DYLAM_MEAN_WEIGHTS, LAGRANGIAN_LRS,
-                   MO_LUNAR, MO_LUNAR_RANGES, RANGE_SHIFTS, REPORT_SEEDS, RIVAL_FLOORS,
+                   MO_LUNAR, MO_LUNAR_RANGES, PPO_ZOO, RANGE_SHIFTS, REPORT_SEEDS, RIVAL_FLOORS,
                    SMOOTH_TAU, SMOOTH_TAU_SCALED, SOCCER_TUNED_STATIC, TABLE_1, TUNED_STATIC,
                    TUNING_SEEDS, VSS3V3_MOVE1, ppo_candidates, shifted_ranges, static_candidates)
 
@@ -153,7 +153,14 @@ SWEEPS = {
                             Experiment("dylam_auto", "dylam", ranges="auto"),
                             Experiment("dwa", "dwa", floor=0.0),
                             Experiment("lagrangian", "lagrangian", floor=0.0),
-                            Experiment("dylam_mean_weights", "static", DYLAM_MEAN_WEIGHTS)),
+                            Experiment("dylam_mean_weights", "static", DYLAM_MEAN_WEIGHTS),
+                            # plain PPO with RL Baselines3 Zoo's published LunarLander
+                            # settings (chosen by that project, not on these seeds), on
+                            # Gymnasium's reward and on the sum of the ten components, and
+                            # DyLam given the same settings
+                            Experiment("scalar_zoo", "scalar", sets=PPO_ZOO),
+                            Experiment("scalar_sum_zoo", "scalar_sum", sets=PPO_ZOO),
+                            Experiment("dylam_zoo", "dylam", sets=PPO_ZOO)),
                            ("lunar",), os.path.join("runs", "sweep_lunar_compare"),
                            measure="lunar", seeds=REPORT_SEEDS, total_steps=1_000_000),
     # Section 6.3's limitation measured: DyLam with every range shifted by a share of its width
