@@ -192,10 +192,10 @@ def test_every_documented_command_is_valid(where, program, args, tiny_run, liste
 
 def test_a_broken_documented_command_fails(tiny_run, listening_port, tmp_path, capsys,
                                            monkeypatch):
-    """The check can fail: README with one option's name changed, and with a preset that
-    does not exist, gives commands whose dry run is refused."""
+    """The check can fail: docs/commands.md with one option's name changed, and with a
+    preset that does not exist, gives commands whose dry run is refused."""
     monkeypatch.chdir(tmp_path)
-    with open(os.path.join(ROOT, "README.md")) as f:
+    with open(os.path.join(ROOT, "docs", "commands.md")) as f:
         readme = f.read()
     for old, new in (("--queue-len 1", "--queue-length 1"), ("train soccer-table2 ",
                                                               "train soccer-table3 ")):

@@ -14,13 +14,55 @@ def _flat(text):
     return re.sub(r"\s+", " ", text)
 
 
-def test_every_headline_sentence_is_in_the_readme_word_for_word():
+def _readme():
     with open(os.path.join(ROOT, "README.md")) as f:
-        readme = _flat(f.read())
+        return f.read()
+
+
+def _in_short():
+    """docs/results.md's "In short": every comparison in a few sentences, moved there from the
+    README, which keeps a table of them (``readme_table``)."""
+    text = "\n".join(_results_lines())
+    start = text.index("## In short")
+    return text[start:text.index("\n## ", start + 1)]
+
+
+def test_every_headline_sentence_is_in_the_readme_word_for_word():
+    readme = _flat(_readme())
     lines = headline_numbers.headline_lines()
     assert len(lines) >= 4
-    for line in lines:
+    for line in lines[:4]:
         assert _flat(line).strip() in readme, line
+    for line in lines[4:]:
+        assert _flat(line).strip() in _flat(_in_short()), line
+
+
+def test_the_readme_table_is_what_the_shipped_facts_print():
+    readme = _readme().splitlines()
+    for row in headline_numbers.readme_table():
+        assert row in readme, row
+
+
+def test_the_readme_table_changes_when_a_shipped_number_does(tmp_path, monkeypatch):
+    """A report-seed final return moved changes the table (so it is read, not typed)."""
+    import json
+    import shutil
+    group = tmp_path / "lunar_compare"
+    shutil.copytree(headline_numbers.COMPARE, group)
+    for seed in (1001, 1002, 1003):
+        path = group / f"scalar_zoo__{seed}" / "facts.json"
+        facts = json.loads(path.read_text())
+        facts["final_return"] += 50.0
+        path.write_text(json.dumps(facts))
+    before = headline_numbers.readme_table()
+    monkeypatch.setattr(headline_numbers, "COMPARE", str(group))
+    assert headline_numbers.readme_table()[1] != before[1]
+
+
+def test_the_readme_fits_on_two_screens():
+    """The README is the front door: set-up, the main job, the course, the results table and
+    where to read more; the rest lives in docs/."""
+    assert len(_readme().splitlines()) < 150
 
 
 def test_the_headline_numbers_come_from_the_files(tmp_path):
@@ -36,21 +78,17 @@ def test_the_headline_numbers_come_from_the_files(tmp_path):
     assert headline_numbers.headline_lines(str(group)) != headline_numbers.headline_lines()
 
 
-def test_the_soccer_table_is_in_the_readme():
-    """benchmarks/ddpg_soccer.py's three rows (DyLam, Balanced, Move_null) as the README quotes
+def test_the_soccer_table_is_in_the_results_in_short():
+    """benchmarks/ddpg_soccer.py's three rows (DyLam, Balanced, Move_null) as results.md quotes
     them, from docs/data/soccer's summaries (the steps per second that follow are machine facts)."""
-    with open(os.path.join(ROOT, "README.md")) as f:
-        readme = f.read()
     for line in headline_numbers.soccer_lines():
-        assert line in readme, line
+        assert line in _in_short(), line
 
 
-def test_the_main_jobs_1m_result_is_in_the_readme():
+def test_the_main_jobs_1m_result_is_in_the_results_in_short():
     """The lunar preset at 1M steps, seeds 1-5: every first step at 200 and their median, from
     docs/data/ppo_lunar_main's facts (exact, from every episode)."""
-    with open(os.path.join(ROOT, "README.md")) as f:
-        readme = _flat(f.read())
-    assert _flat(headline_numbers.main_1m_line()) in readme
+    assert _flat(headline_numbers.main_1m_line()) in _flat(_in_short())
 
 
 def _results_lines():
@@ -67,9 +105,8 @@ def test_every_table_of_results_md_is_what_the_shipped_facts_print():
             assert line in lines or _flat(line) in flat, (name, line)
 
 
-def test_the_readme_bullets_are_what_the_shipped_facts_print():
-    with open(os.path.join(ROOT, "README.md")) as f:
-        readme = _flat(f.read())
+def test_the_results_in_short_are_what_the_shipped_facts_print():
+    readme = _flat(_in_short())
     for line in headline_numbers.readme_bullets() + [headline_numbers.soccer_tau_line(),
                                                      headline_numbers.standing_line(),
                                                      headline_numbers.compare_reach_line(),

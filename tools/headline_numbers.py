@@ -74,7 +74,7 @@ def headline_lines(group=GROUP, thesis=THESIS):
 
 
 def main_1m_line(group=MAIN_1M):
-    """The README's 1M-step sentence about the lunar preset, from ``group``'s facts."""
+    """The 1M-step sentence of docs/results.md's "In short" about the lunar preset, from ``group``'s facts."""
     import numpy as np
     firsts = [load(s, group)["first_reach"]["200"] for s in SEEDS]
     reached = [f for f in firsts if f is not None]
@@ -88,7 +88,7 @@ SOCCER = os.path.join(ROOT, "docs", "data", "soccer")  # the soccer preset, 3 se
 
 
 def soccer_lines(group=SOCCER, arms=("DyLam", "Balanced", "Move_null")):
-    """``benchmarks/ddpg_soccer.py``'s table as the README quotes it (without the machine's
+    """``benchmarks/ddpg_soccer.py``'s table as docs/results.md's "In short" quotes it (without the machine's
     steps per second): each arm's goal score and Move return at the end, the last 100
     episodes' means, mean +- s.e. over its 3 seeds, from the summaries' last row."""
     from dylam_np.experiments.measures import mean_stderr
@@ -252,10 +252,10 @@ def agents_1m_line():
     return "The three 1M-step agents, 100 episodes each: " + ", ".join(parts)
 
 
-# ----------------------------------------------------------------------- the README's bullets
+# ------------------------------------------------ the bullets of docs/results.md's "In short"
 
 def readme_bullets():
-    """The README's sentences on Fig. 15, the tau 0.995 variant and Figs. 17 and 19."""
+    """The sentences of docs/results.md's "In short" on Fig. 15, the tau 0.995 variant and Figs. 17 and 19."""
     d = [row("ppo_lunar", "dylam", s) for s in (1, 2, 3)]
     p = [row("ppo_lunar", "scalar", s) for s in (1, 2, 3)]
     reached = [r["first_200"] for r in d if r["first_200"] is not None]
@@ -315,7 +315,7 @@ def soccer_vss_grid_block(group=SOCCER_VSS_GRID, reduced=os.path.join(DATA, "soc
 
 
 def soccer_vss_grid_line(group=SOCCER_VSS_GRID, seeds=(1, 2)):
-    """The README's sentence on Table 1's grid in the 3-against-3 setting, from its summaries:
+    """The sentence of docs/results.md's "In short" on Table 1's grid in the 3-against-3 setting, from its summaries:
     the range of every run's final goal score, Move_null's Move return, and DyLam's Move
     return against the rows that weight Move."""
     import numpy as np
@@ -356,7 +356,7 @@ def fig7_line(group=SOCCER):
 
 
 def soccer_tau_line():
-    """The README's reading of Fig. 18, from the shipped summaries (ch5's numbers)."""
+    """The reading in docs/results.md's "In short" of Fig. 18, from the shipped summaries (ch5's numbers)."""
     from dylam_np.experiments.measures import mean_stderr
     from dylam_np.runs.run_dir import load_csv
     from dylam_np.experiments.measures import summary_window_std
@@ -392,7 +392,7 @@ def compare_seed_block(group=COMPARE):
 
 
 def standing_line(group=COMPARE):
-    """The README's sentence on DyLam against each arm, on the report seeds."""
+    """The sentence of docs/results.md's "In short" on DyLam against each arm, on the report seeds."""
     from dylam_np.experiments import compare
     iqm, n, parts = _standing(compare.collect([group], 200.0), "final_return", RIVALS, "{:.1f}")
     return (f"the final 100-episode return of the lunar preset's DyLam has an IQM of "
@@ -401,7 +401,7 @@ def standing_line(group=COMPARE):
 
 
 def _iqm_ci(final, fmt):
-    """The IQM of one arm's runs with its 95% stratified-bootstrap CI, as the README writes it."""
+    """The IQM of one arm's runs with its 95% stratified-bootstrap CI, as docs/results.md writes it."""
     from dylam_np.experiments import stats
     point, low, high = stats.stratified_bootstrap_ci(final, stats.iqm, reps=2000, seed=0)
     return f"{fmt.format(point)} [95% CI {fmt.format(low)}, {fmt.format(high)}]"
@@ -409,7 +409,7 @@ def _iqm_ci(final, fmt):
 
 def _standing(arms, key, rivals, fmt, reference="dylam"):
     """The IQM of ``key`` over ``reference``'s runs with its CI, and for each rival the
-    probability that a ``reference`` run ends higher, as the README writes them."""
+    probability that a ``reference`` run ends higher, as docs/results.md writes them."""
     import numpy as np
     from dylam_np.experiments import stats
     final = {a: np.array([f[key] for f in runs.values()])[:, None] for a, runs in arms.items()}
@@ -425,7 +425,7 @@ def _standing(arms, key, rivals, fmt, reference="dylam"):
 
 
 def tuned_ppo_lines(group=COMPARE):
-    """The README's sentences on DyLam against plain PPO with RL Baselines3 Zoo's settings,
+    """The sentences of docs/results.md's "In short" on DyLam against plain PPO with RL Baselines3 Zoo's settings,
     DyLam on those settings, and DyLam's mean weights fixed: IQMs, reach counts and the exact
     two-sided p-values ``compare`` prints under its table."""
     import numpy as np
@@ -478,7 +478,7 @@ VSS_RIVALS = ("scalar", "uniform", "static_tuned", "dylam_auto", "dwa", "lagrang
 
 
 def vss_standing_line(group=None):
-    """The README's sentence on DyLam against each arm on the reduced robot soccer."""
+    """The sentence of docs/results.md's "In short" on DyLam against each arm on the reduced robot soccer."""
     from dylam_np.experiments import compare
     arms = compare.collect([group or VSS_COMPARE])
     iqm, n, parts = _standing(arms, "final_success", VSS_RIVALS, "{:.2f}")
@@ -498,7 +498,7 @@ def vss3v3_block(group=VSS3V3_COMPARE):
 
 
 def vss3v3_line(group=None):
-    """The README's sentence on DyLam against Balanced in the 3-against-3 setting: with three
+    """The sentence of docs/results.md's "In short" on DyLam against Balanced in the 3-against-3 setting: with three
     seeds an arm, each arm's mean final goal score and Move return, and the exact two-sided
     Mann-Whitney p of the goal scores (whose smallest possible value, at full separation, is
     2 / C(6, 3) = 0.10)."""
@@ -531,7 +531,7 @@ def vss3v3_diagnosis_block(group=VSS3V3_DIAGNOSIS):
 
 
 def vss3v3_diagnosis_line(group=None):
-    """The README's sentence on the diagnosis: each arm's mean final goal score over the
+    """The sentence of docs/results.md's "In short" on the diagnosis: each arm's mean final goal score over the
     tuning seeds 1-2, the variants of DyLam in the order of the sweep."""
     import numpy as np
     from dylam_np.experiments import compare
@@ -551,7 +551,7 @@ MO_LUNAR_RIVALS = ("scalar", "uniform", "uniform_thesis", "dylam_thesis", "dylam
 
 
 def mo_lunar_standing_line(group=None):
-    """The README's sentence on DyLam against each arm on MO-Gymnasium's Lunar Lander."""
+    """The sentence of docs/results.md's "In short" on DyLam against each arm on MO-Gymnasium's Lunar Lander."""
     from dylam_np.experiments import compare
     arms = compare.collect([group or MO_LUNAR_COMPARE], 200.0)
     iqm, n, parts = _standing(arms, "final_return", MO_LUNAR_RIVALS, "{:.1f}")
@@ -574,7 +574,7 @@ def ranges_block(group=RANGES, compare_group=COMPARE):
 
 
 def compare_reach_line(group=COMPARE):
-    """The README's count of report seeds reaching 200, DyLam's preset and as printed."""
+    """The count in docs/results.md's "In short" of report seeds reaching 200, DyLam's preset and as printed."""
     from dylam_np.experiments.arms import REPORT_SEEDS
     out = {}
     for arm in ("dylam", "dylam_thesis"):
@@ -709,6 +709,63 @@ def kernels_line(runs=KERNEL_RUNS):
     return (f"the main job's seed 1 on {len(facts)} machine settings ends with a greedy return of "
             f"{min(greedy):.1f} to {max(greedy):.1f}, first reaching 200 at {_k(min(first))} to "
             f"{_k(max(first))} steps")
+
+
+def readme_table():
+    """The README's table of results: per comparison, DyLam's number, the rival's and the
+    reading, each computed from docs/data (the exact tests as ``compare`` prints them)."""
+    import numpy as np
+    from dylam_np.experiments import compare, stats
+
+    def finals(arms, key):
+        return {a: np.array([f[key] for f in runs.values()]) for a, runs in arms.items()}
+
+    lunar = compare.collect([COMPARE], 200.0)
+    fl = finals(lunar, "final_return")
+    iqm = {a: stats.iqm(v) for a, v in fl.items()}
+    firsts = {a: [f["first_reach"]["200"] for f in r.values()] for a, r in lunar.items()}
+    reach = {a: f"{sum(x is not None for x in v)}/{len(v)}" for a, v in firsts.items()}
+    table3 = [a for a in RIVALS if a != "dylam_thesis"]
+    separated = all(stats.separation(fl["dylam"], fl[a]) == "x above" for a in table3)
+    best = max(table3, key=lambda a: iqm[a])
+    p_zoo = stats.mann_whitney_exact(fl["dylam"], fl["scalar_zoo"])[1]
+    m = compare.MEASURES["lunar"]
+    x, y = compare.ranked_last(compare.first_steps(lunar["dylam"], m, 200.0),
+                               compare.first_steps(lunar["scalar_zoo"], m, 200.0))
+    p_first = stats.mann_whitney_exact(x, y)[1]
+    p_mean = stats.mann_whitney_exact(fl["dylam"], fl["dylam_mean_weights"])[1]
+    soccer = finals(compare.collect([VSS_COMPARE]), "final_success")
+    p_soccer = [stats.mann_whitney_exact(soccer["dylam"], soccer[a])[1] for a in VSS_RIVALS]
+    three = finals(compare.collect([VSS3V3_COMPARE]), "final_success")
+    p_three = stats.mann_whitney_exact(three["DyLam"], three["Balanced"])[1]
+    mo = finals(compare.collect([MO_LUNAR_COMPARE], 200.0), "final_return")
+    mo_best = max((a for a in mo if a != "dylam"), key=lambda a: stats.iqm(mo[a]))
+    mo_sep = stats.separation(mo[mo_best], mo["dylam"]) == "x above"
+    n = len(fl["dylam"])
+    return [
+        f"| Lunar Lander, Table 3's PPO ({n} seeds) | {iqm['dylam']:.1f}, 200 in "
+        f"{reach['dylam']} | best fixed or rival weighting: {best} {iqm[best]:.1f}, "
+        f"{reach[best]}; plain PPO {iqm['scalar']:.1f} | "
+        + ("every run above every run of theirs" if separated else "not separated") + " |",
+        f"| Lunar Lander, plain PPO tuned (RL Zoo's settings) | {iqm['dylam']:.1f}, 200 in "
+        f"{reach['dylam']} | {iqm['scalar_zoo']:.1f}, 200 in {reach['scalar_zoo']} | level at "
+        f"the end (p = {p_zoo:.2f}); DyLam reaches 200 sooner (p = {p_first:.2g}) |",
+        f"| Lunar Lander, DyLam's mean weights fixed | {iqm['dylam']:.1f} | "
+        f"{iqm['dylam_mean_weights']:.1f}, 200 in {reach['dylam_mean_weights']} | moving the "
+        f"weights is what helps (p = {p_mean:.2g}) |",
+        f"| Robot soccer alone, DDPG ({len(soccer['dylam'])} seeds) | goal score "
+        f"{stats.iqm(soccer['dylam']):.2f} | six rivals, "
+        f"{min(stats.iqm(soccer[a]) for a in VSS_RIVALS):.2f} to "
+        f"{max(stats.iqm(soccer[a]) for a in VSS_RIVALS):.2f} | "
+        + ("no arm separated" if min(p_soccer) > 0.05 else "separated from some")
+        + f" (p >= {min(p_soccer):.2f}) |",
+        f"| Robot soccer, 3 against 3 ({len(three['DyLam'])} seeds) | "
+        f"{three['DyLam'].mean():.2f} (mean) | Balanced {three['Balanced'].mean():.2f} | "
+        f"DyLam trails; not separated (p = {p_three:.2f}) |",
+        f"| MO-Gymnasium's Lunar Lander ({len(mo['dylam'])} seeds) | "
+        f"{stats.iqm(mo['dylam']):.1f} | {mo_best} {stats.iqm(mo[mo_best]):.1f} | DyLam loses"
+        + (" (every run below every run of theirs)" if mo_sep else "") + " |",
+    ]
 
 
 def results_blocks():

@@ -11,7 +11,7 @@ train with every core, and the command line with one.
 ``one_blas_thread`` wraps a function or method: its body runs under the limit, which is
 lifted when the last wrapped call running (in any thread) returns, so the caller's own numpy
 keeps its threads. A nested call only counts itself in. Another machine's BLAS kernels (``OPENBLAS_CORETYPE``)
-can still move the last bit; README's "Same seed, same numbers" says what is exact where.
+can still move the last bit; docs/reproducibility.md says what is exact where.
 """
 import functools
 import threading
