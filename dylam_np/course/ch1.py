@@ -129,8 +129,9 @@ SOCCER_GRID = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "data"
 
 
 def soccer_grid_goal_scores(data_dir=SOCCER_GRID):
-    """The last 100-episode mean of the goal score of each arm of the soccer grid sweep (the
-    run summaries shipped in ``docs/data/soccer_grid``), averaged over its seeds: ``(goal,
+    """The last 100-episode mean of the goal score of each arm of a soccer sweep (the run
+    summaries shipped in ``data_dir``: by default the grid's, ``docs/data/soccer_grid``; Chapter
+    1 reads ``docs/data/vss3v3_compare`` too), averaged over its seeds: ``(goal,
     n_runs, steps)``, with ``goal`` ``{arm: score}`` and ``steps`` the largest step a run
     reached."""
     goal_at_end, steps = {}, []
