@@ -10,6 +10,7 @@ experiment, the numbers Chapter 5 reads off the shipped run summaries.
 
 IPython is imported only when ``show`` displays, so importing this module needs no Jupyter.
 """
+import base64
 import io
 import os
 
@@ -85,3 +86,54 @@ def report_arms(arms, success="landed", target=200.0):
               f"{finals.mean():.1f} +- {se:.1f} (mean +- s.e.)")
         out[label] = rows
     return out
+
+
+class folded:
+    """``with folded("..."):`` runs its block with what it prints and displays held back, then
+    displays all of it folded, under a ``<details>`` title a reader clicks to open: the printed
+    lines and any Markdown table in one Markdown display, each figure in an HTML one. So a
+    worked answer's numbers stay hidden until the student asks for them, in every renderer that
+    honours HTML's ``<details>`` (JupyterLab, the classic Notebook, VS Code, a repository
+    browser), and the printed numbers are still a ``text/markdown`` output that
+    ``tests/test_notebooks.py`` compares and the prose may quote. If the block raises, what it
+    printed is printed unfolded first, so the failure can be read."""
+
+    def __init__(self, summary="The numbers behind this answer"):
+        self.summary = summary
+
+    def __enter__(self):
+        from IPython.utils.capture import capture_output
+
+        self._capture = capture_output(stdout=True, stderr=False, display=True)
+        self._captured = self._capture.__enter__()
+        return self
+
+    def __exit__(self, kind, error, traceback):
+        self._capture.__exit__(kind, error, traceback)
+        captured = self._captured
+        if kind is not None:
+            print(captured.stdout, end="")
+            return False
+        from IPython.display import HTML, Markdown, display
+
+        tables, figures = [], []
+        for out in captured.outputs:
+            if "image/png" in out.data:
+                figures.append((out.data["image/png"], (out.metadata or {}).get("image/png", {})))
+            elif "text/markdown" in out.data:
+                tables.append(out.data["text/markdown"])
+            else:
+                tables.append("```text\n" + out.data.get("text/plain", "") + "\n```")
+        parts = [f"<details><summary>{self.summary}</summary>\n"]
+        if captured.stdout:
+            parts.append("```text\n" + captured.stdout.rstrip("\n") + "\n```\n")
+        parts += [table.rstrip("\n") + "\n" for table in tables]
+        if len(parts) > 1:
+            display(Markdown("\n".join(parts) + "\n</details>"))
+        for png, meta in figures:
+            if isinstance(png, bytes):
+                png = base64.b64encode(png).decode("ascii")
+            width = f' width="{meta["width"]}"' if "width" in meta else ""
+            display(HTML(f"<details><summary>{self.summary}: the figure</summary>"
+                         f'<img src="data:image/png;base64,{png}"{width}/></details>'))
+        return False
