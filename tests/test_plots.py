@@ -332,6 +332,23 @@ def test_plot_weights_mean_and_plot_components_draw_the_mean_over_runs(tmp_path)
     assert plot_components([], str(tmp_path / "none.png")) is None
 
 
+def test_plot_weights_mean_draws_small_multiples_for_many_weights(tmp_path):
+    """``legend="panels"``: one panel per weight, titled with its component, on shared axes,
+    the same mean curve as the single axes draws (Fig. 16's ten curves on one axes cannot be
+    told apart)."""
+    dirs = [_fake_run(tmp_path / f"r{s}", s) for s in range(1, 4)]
+    one = check_drawn(plot_weights_mean(dirs, None))
+    panels = check_drawn(plot_weights_mean(dirs, None, legend="panels"))
+    shown = [ax for ax in panels.axes if ax.get_visible()]
+    assert [ax.get_title() for ax in shown] == ["a", "b"]
+    for k, ax in enumerate(shown):
+        (line,) = ax.get_lines()
+        x, y = one.axes[0].get_lines()[k].get_data()
+        np.testing.assert_allclose(line.get_xdata() * 1e6, x)
+        np.testing.assert_array_equal(line.get_ydata(), y)
+    assert shown[0].get_ylim() == shown[1].get_ylim()
+
+
 def test_plot_weights_mean_puts_its_legend_where_it_hides_no_curve(tmp_path):
     """By default the legend stands to the right of the axes (Fig. 16's ten names once sat on
     the curves' start); "inside" keeps it within the axes; anything else is refused."""
@@ -348,7 +365,7 @@ def test_plot_weights_mean_puts_its_legend_where_it_hides_no_curve(tmp_path):
             assert box.x0 >= frame.x1 and box.x1 <= fig.bbox.x1   # beside the axes, on the figure
         else:
             assert frame.contains(box.x0, box.y0) and frame.contains(box.x1, box.y1)
-    with pytest.raises(ValueError, match="legend must be 'outside' or 'inside'"):
+    with pytest.raises(ValueError, match="legend must be 'outside', 'inside' or 'panels'"):
         plot_weights_mean(dirs, None, legend="top")
     path = plot_components(dirs, str(tmp_path / "c.png"), window=10)  # saving still works
     assert path == str(tmp_path / "c.png") and os.path.isfile(path)

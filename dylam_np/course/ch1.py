@@ -148,13 +148,11 @@ def show_dataflow(width=720):
     """Display the method in one picture, ``dylam_np.figures.diagram.draw_dataflow`` (the figure of
     Chapter 4 and the README), as a PNG ``width`` pixels wide, and return the figure. It is a
     diagram, not a plot, so ``figures.notebook.show``'s check for data does not apply."""
-    from IPython.display import Image, display
-
     from ..figures.diagram import draw_dataflow
-    from ..figures.notebook import png_bytes
+    from ..figures.notebook import display_png
 
     fig = draw_dataflow()
-    display(Image(data=png_bytes(fig), width=width))
+    display_png(fig, width)
     return fig
 
 

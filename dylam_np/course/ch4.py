@@ -30,11 +30,10 @@ def _figure(figsize, ncols=1, nrows=1, constrained_layout=False, **subplots):
 def show(fig, width=900):
     """Display ``fig`` in a notebook as a compact PNG, after ``runs.run_plots.check_drawn`` has checked
     that every axes holds data; return the figure."""
-    from IPython.display import Image, display
-
     from ..figures.explorer import png_bytes
+    from ..figures.notebook import display_png
     from ..runs.run_plots import check_drawn
-    display(Image(data=png_bytes(check_drawn(fig)), width=width))
+    display_png(fig, width, png=png_bytes(check_drawn(fig)))
     return fig
 
 
@@ -96,7 +95,7 @@ def plot_weights_of_zeta(Z1, Z2, lam3, zeta_3=0.5, out_path=None):
     (dotted: the proportional rule ``zeta_1 / (zeta_1 + zeta_2)`` for two of them). Right:
     each of three weights over the plane ``(zeta_1, zeta_2)`` (``weights_on_a_plane``)."""
     z = Z1[0]
-    fig, axes = _figure((14, 3.2), ncols=4, gridspec_kw={"width_ratios": [1.3, 1, 1, 1]},
+    fig, axes = _figure((12, 3.2), ncols=4, gridspec_kw={"width_ratios": [1.3, 1, 1, 1]},
                         constrained_layout=True)
     ax = axes[0]
     for z2 in (0.0, 0.25, 0.5, 1.0):
@@ -222,7 +221,7 @@ def lambda_traces(mdp, pi, settings, seed, n_episodes=450, skip=300):
 def plot_gap_study(study, predicted, traces, lam_star_1, out_path=None):
     """Theorem 4.2.1's study: left, the weight traces around lambda*_1; middle and right, the
     measured mean gradient gap (dots) and its prediction (lines) against E and 1/(1 - tau)."""
-    fig, axes = _figure((14, 3.6), ncols=3)
+    fig, axes = _figure((12, 3.6), ncols=3)
     for ((E, tau), trace), c in zip(traces.items(), ("C3", "C1", "C2")):
         axes[0].plot(np.arange(len(trace)), trace, color=c, lw=1, label=fr"E = {E}, $\tau$ = {tau}")
     axes[0].axhline(lam_star_1, color="k", ls="--", label=r"$\lambda^*_1$")

@@ -139,18 +139,23 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200, legend="outsi
 
     ``legend`` "outside" (the default) puts the components' names in one column to the right
     of the axes, where they hide no curve (the weights start together near 1/N, where a
-    legend inside would sit on them); "inside" lets matplotlib pick the emptiest corner.
+    legend inside would sit on them); "inside" lets matplotlib pick the emptiest corner;
+    "panels" draws small multiples instead, one panel per component titled with its name, on
+    shared axes (for many components, ten curves on one axes cannot be told apart).
     """
-    if legend not in ("outside", "inside"):
-        raise ValueError(f"legend must be 'outside' or 'inside', got {legend!r}")
+    if legend not in ("outside", "inside", "panels"):
+        raise ValueError(f"legend must be 'outside', 'inside' or 'panels', got {legend!r}")
     data = [load_csv(os.path.join(d, WEIGHTS)) for d in distinct_runs(dirs)]
     data = [d for d in data if d["step"].size]
     if not data:
         return None
     grid = np.linspace(0, min(d["step"][-1] for d in data), grid_points)
+    names = [k for k in data[0] if k.startswith("lambda_")]
+    if legend == "panels":
+        return _weights_panels(data, names, grid, title, out_path)
     fig, ax = new_figure((8.2, 4) if legend == "outside" else (7, 4))
     ax = ax[0, 0]
-    for name in [k for k in data[0] if k.startswith("lambda_")]:
+    for name in names:
         mean, se = mean_and_stderr([curve_on_grid(d["step"], d[name], grid, 1) for d in data])
         ax.plot(grid, mean, label=name[len("lambda_"):])
         ax.fill_between(grid, mean - se, mean + se, alpha=0.2)
@@ -164,6 +169,40 @@ def plot_weights_mean(dirs, out_path, title=None, grid_points=200, legend="outsi
     else:
         ax.legend(fontsize=7, ncol=2, loc="best")
     ax.grid(alpha=0.3)
+    return finish(fig, out_path)
+
+
+def _weights_panels(data, names, grid, title, out_path, ncols=5):
+    """``plot_weights_mean``'s small multiples: one panel per weight, shared axes, steps in
+    millions, each curve labelled with its component (``drawn`` reads it back)."""
+    from matplotlib.ticker import MaxNLocator
+
+    nrows = -(-len(names) // ncols)
+    fig, axes = new_figure((8.6, 1.9 * nrows + 0.6), ncols=ncols, nrows=nrows)
+    top = max(float(np.nanmax(d[n])) for d in data for n in names)
+    for k, ax in enumerate(axes.flat):
+        if k >= len(names):
+            ax.set_visible(False)
+            continue
+        name = names[k]
+        mean, se = mean_and_stderr([curve_on_grid(d["step"], d[name], grid, 1) for d in data])
+        ax.plot(grid / 1e6, mean, color=f"C{k % 10}", label=name[len("lambda_"):])
+        ax.fill_between(grid / 1e6, mean - se, mean + se, color=f"C{k % 10}", alpha=0.2)
+        ax.set_title(name[len("lambda_"):], fontsize=10)
+        ax.set_ylim(0, 1.05 * top)
+        ax.xaxis.set_major_locator(MaxNLocator(3))
+        ax.yaxis.set_major_locator(MaxNLocator(3))
+        ax.grid(alpha=0.3)
+        if k % ncols:
+            ax.tick_params(labelleft=False)
+        else:
+            ax.set_ylabel("lambda")
+        if k < len(names) - ncols:
+            ax.tick_params(labelbottom=False)
+        else:
+            ax.set_xlabel("steps (M)")
+    if title:
+        fig.suptitle(title, fontsize=10)
     return finish(fig, out_path)
 
 
@@ -230,7 +269,7 @@ def plot_bars(names, series, out_path=None, ylabel=None, title=None):
         if values.shape != (len(names),):
             raise ValueError(f"series {label!r} has {values.size} values for {len(names)} names")
         ax.bar(x + (j - (k - 1) / 2) * width, values, width, label=label, color=f"C{j}")
-    ax.set_xticks(x, names, fontsize=8)
+    ax.set_xticks(x, names, fontsize=10)
     if ylabel:
         ax.set_ylabel(ylabel)
     if title:

@@ -5,7 +5,11 @@
 (``runs.run_plots.check_drawn``), and displays it as a PNG of at most 256 colours: the same picture as
 matplotlib's PNG in about a quarter of the bytes, so that the committed notebooks stay small.
 It returns the figure, and ``drawn(fig)`` reads back the curves it drew, so that a cell can
-state its verdict from what the reader sees. ``report_arms`` prints, per run and per arm of an
+state its verdict from what the reader sees. ``display_png`` is the one way a figure is displayed:
+it records with the PNG the figure's width and its smallest tick label, so
+``tests/test_figure_text.py`` can check that the labels are readable at the width shown.
+``with folded(...):`` shows what its block prints and displays inside a ``<details>`` block, so a
+worked answer's numbers stay hidden until the student opens them. ``report_arms`` prints, per run and per arm of an
 experiment, the numbers Chapter 5 reads off the shipped run summaries.
 
 IPython is imported only when ``show`` displays, so importing this module needs no Jupyter.
@@ -36,14 +40,47 @@ def png_bytes(fig, dpi=DPI, colors=256):
     return small_png.getvalue()
 
 
+#: The widest a notebook shows a figure, in pixels: JupyterLab's and a repository browser's
+#: column on an ordinary screen; a wider ``width`` is shrunk to it.
+MAX_SHOWN = 860
+#: The smallest tick label a reader can read on screen, in pixels (a font's em height).
+MIN_TEXT_PX = 9
+
+
+def smallest_tick_label_pt(fig):
+    """The size in points of the smallest visible, non-empty tick label of ``fig`` (None if it
+    has none: a diagram). The figure is drawn first, so the labels are the ones shown."""
+    fig.draw_without_rendering()
+    sizes = [label.get_fontsize() for ax in fig.axes if ax.get_visible()
+             for axis in (ax.xaxis, ax.yaxis) if axis.get_visible()
+             for label in axis.get_ticklabels() if label.get_visible() and label.get_text()]
+    return min(sizes) if sizes else None
+
+
+def text_record(fig):
+    """What ``tests/test_figure_text.py`` needs to know of a figure shown as a PNG: its width in
+    inches and its smallest tick label in points. Shown ``w`` pixels wide, that label is
+    ``pt / 72 * w / inches`` pixels high, whatever the PNG's dpi."""
+    return {"figure_inches": round(float(fig.get_figwidth()), 4),
+            "tick_label_pt": smallest_tick_label_pt(fig)}
+
+
+def display_png(fig, width=WIDTH, dpi=DPI, png=None):
+    """Display ``fig`` (or its already rendered ``png``) ``width`` pixels wide, with
+    ``text_record(fig)`` in the output's metadata, so a test can tell how big its text is on
+    screen."""
+    from IPython.display import Image, display
+
+    png = png_bytes(fig, dpi) if png is None else png
+    display(Image(data=png, width=width, metadata={"dylam_np": text_record(fig)}))
+
+
 def show(draw, dpi=DPI, width=WIDTH, **kwargs):
     """Draw ``draw(out_path=None, **kwargs)`` (a ``dylam_np.plots`` function), check that it
     shows data (``check_drawn`` raises ``EmptyFigure`` otherwise), display it as a small PNG
-    ``width`` pixels wide, and return the figure."""
-    from IPython.display import Image, display
-
+    ``width`` pixels wide (``display_png``), and return the figure."""
     fig = check_drawn(draw(out_path=None, **kwargs))
-    display(Image(data=png_bytes(fig, dpi), width=width))
+    display_png(fig, width, dpi)
     return fig
 
 
@@ -134,6 +171,8 @@ class folded:
             if isinstance(png, bytes):
                 png = base64.b64encode(png).decode("ascii")
             width = f' width="{meta["width"]}"' if "width" in meta else ""
+            record = "".join(f' data-{key.replace("_", "-")}="{value}"'
+                             for key, value in meta.get("dylam_np", {}).items())
             display(HTML(f"<details><summary>{self.summary}: the figure</summary>"
-                         f'<img src="data:image/png;base64,{png}"{width}/></details>'))
+                         f'<img src="data:image/png;base64,{png}"{width}{record}/></details>'))
         return False
