@@ -78,7 +78,7 @@ def test_fewer_than_five_runs_give_their_mean_or_median_and_no_interval(arms):
         row = next(line for line in lines[2:] if line.startswith("bad"))
         final = [data["bad", s][0][-100:].mean() for s in seeds]
         centre = np.mean(final) if len(seeds) == 3 else np.median(final)
-        assert f"{centre:.1f} ({what})" in row and "[" not in row.split("/")[0]
+        assert f"{centre:.1f} ({what})" in row and "[" not in row
 
 
 def test_under_the_table_each_seed_and_the_exact_tests(arms):
@@ -191,8 +191,8 @@ def test_a_soccer_row_is_the_goal_score_the_move_return_and_their_improvement(so
     fast = [data["fast", s][0][-100:].mean() for s in (1, 2, 3)]
     slow = [data["slow", s][0][-100:].mean() for s in (1, 2, 3)]
     pairs = np.mean([1.0 if f > s else 0.5 if f == s else 0.0 for f in fast for s in slow])
-    assert re.search(rf"{pairs:.2f}(, full separation| \[\d\.\d\d, \d\.\d\d\])$",
-                     rows["slow"])
+    # three runs a side: the probability alone (a bootstrap of three runs is their range)
+    assert re.search(rf"  {pairs:.2f}(, full separation)?$", rows["slow"])
 
 
 def test_soccer_and_lunar_runs_are_not_compared_together(arms, soccer, capsys):

@@ -297,10 +297,12 @@ RESULTS_QUOTES = [
      ["against DyLam_tau0: variance +1%, standard deviation +0% (whole run)",
       "against DyLam_tau0: variance -88%, standard deviation -65% (50-iteration windows)"]),
     ("Robot soccer, 3 against 3 (the thesis's setting), DDPG, 2M steps, 3 seeds: goal score",
-     "DyLam 0.21 [0.07, 0.40], Balanced 0.41 [0.30, 0.56] (IQM over the seeds [95% CI]); "
+     "DyLam 0.21, Balanced 0.41 (the mean of the 3 seeds; exact Mann-Whitney p = 0.40, where "
+     "three seeds a side can give no less than 0.10); "
      "per seed DyLam 0.07, 0.16 and 0.40 against Balanced's 0.56, 0.30 and 0.37",
-     ["IQM over runs [95% stratified-bootstrap CI, 2000 replicates]",
-      "Balanced 3 0.41 [0.30, 0.56]", "DyLam 3 0.21 [0.07, 0.40]",
+     ["Balanced 3 0.41 (mean of 3)", "DyLam 3 0.21 (mean of 3)",
+      "the exact two-sided Mann-Whitney p of the goal scores is 0.40, and three seeds a side can "
+      "give no less than 0.10",
       "Per seed, DyLam ends at 0.07, 0.16 and 0.40 against Balanced's 0.56, 0.30 and 0.37"]),
     ("Fig. 14, soccer: when Goal's weight is 0",
      "at 39-47% of the updates, once nearly every episode ends in a goal",

@@ -140,11 +140,14 @@ def _interval(values, reps, seed, fmt):
 
 def _improvement_cell(ref, mine, reps, seed):
     """P(reference > arm) with its interval, or "full separation" where every run of one
-    is above every run of the other (the bootstrap interval is then one point)."""
+    is above every run of the other (the bootstrap interval is then one point), or no
+    interval where either arm has fewer than ``MIN_RUNS_FOR_CI`` runs."""
     p, low, high = stats.probability_of_improvement_ci(ref[:, None], mine[:, None], reps=reps,
                                                        seed=seed)
     if stats.separation(ref, mine):
         return f"{p:.2f}, full separation"
+    if min(ref.size, mine.size) < MIN_RUNS_FOR_CI:   # a bootstrap of 3 runs is their range
+        return f"{p:.2f}"
     return f"{p:.2f} [{low:.2f}, {high:.2f}]"
 
 
@@ -214,7 +217,8 @@ def table_lines(arms, reference=None, target=None, reps=2000, seed=0):
     if reference:
         head += f"{f'P({reference} > arm)':>{width}}"
     lines = [f"IQM over runs [95% stratified-bootstrap CI, {reps} replicates; with fewer than "
-             f"{MIN_RUNS_FOR_CI} runs, their mean or median]; final: the last 100 episodes", head]
+             f"{MIN_RUNS_FOR_CI} runs, their mean or median and no interval]; final: the last 100 "
+             "episodes", head]
     ref = None
     if reference:
         if reference not in arms:
