@@ -38,11 +38,7 @@ COLLAPSED = ("jp-MarkdownHeadingCollapsed", "heading_collapsed")
 
 #: Notebooks this test cannot hold yet, each with the reason; the xfail is strict, so the day the
 #: notebook is fixed the test says to remove it from here.
-NOT_YET = {
-    "ch7_dylam_against_its_rivals.ipynb": "ch7 is being rewritten on another branch (issue 30); "
-                                          "its answers are to be folded with "
-                                          "dylam_np.figures.notebook.folded there",
-}
+NOT_YET = {}
 
 
 def answer_sections(nb):

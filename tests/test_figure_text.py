@@ -25,10 +25,7 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 _IMG = re.compile(r"<img\b[^>]*>")
 
 #: Notebooks this test cannot hold yet, with the reason (a strict xfail: fixed, it must go).
-NOT_YET = {
-    "ch7_dylam_against_its_rivals.ipynb": "ch7 is being rewritten on another branch (issue 30); "
-                                          "its figures are to be shown with display_png there",
-}
+NOT_YET = {}
 
 
 def _png_width(b64):
