@@ -1,7 +1,11 @@
 """``python -m dylam_np.evaluate``: the command line of ``dylam_np/runs/evaluate.py``."""
 import sys
 
-from .runs.evaluate import main
+from .runs.errors import ctrl_c
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # Ctrl-C, while the libraries load too: one line, exit 130
+    with ctrl_c("python -m dylam_np.evaluate"):
+        from .runs.evaluate import main
+        sys.exit(main())
+else:
+    from .runs.evaluate import main  # noqa: F401

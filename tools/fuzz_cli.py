@@ -81,7 +81,12 @@ def spawn(entry, argv):
     head = [os.path.join(ROOT, "notebooks", "execute.py")] if entry == "execute" else ["-m", MODULES[entry]]
     return subprocess.Popen([sys.executable, *head, *argv], cwd=ROOT, env=ENV, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
-                            preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_AS, (MEMORY,) * 2))
+                            preexec_fn=_limits)
+
+
+def _limits():
+    resource.setrlimit(resource.RLIMIT_AS, (MEMORY,) * 2)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)  # as at a terminal, if our shell ignores it
 
 
 def finish(p, timeout):
@@ -731,6 +736,53 @@ for name, entry, go, setup in (
         ("sweep: kill -9 then rerun", "sweep",
          signalled("sweep", KILL_SW, [signal.SIGKILL], 0, rerun=KILL_SW, rel=SWD), [])):
     C(name, entry, [], "works", setup, special=go, timeout=150)
+
+
+
+
+def ctrl_c(entry, argv, lib="numpy", after=0.0):
+    """Start ``argv``; once its process has mapped a shared library whose path holds ``lib``
+    (numpy: its imports have begun; Box2D: Lunar Lander is made) and ``after`` seconds more,
+    Ctrl-C: exit 130 and one line, ``PROG: interrupted``, wherever it came."""
+    def go(case, w):
+        p, t = spawn(entry, fill(argv, w)), time.time()
+        while p.poll() is None and time.time() < t + 60:
+            try:
+                with open(f"/proc/{p.pid}/maps") as f:
+                    if lib in f.read():
+                        break
+            except OSError:
+                pass
+            time.sleep(0.01)
+        time.sleep(after)
+        p.send_signal(signal.SIGINT)
+        rc, err = finish(p, case.timeout)
+        outcome = verdict(entry, rc, err, 130, case.timeout)
+        if outcome[0] == "ok" and not err.startswith(prog(entry) + ": interrupted"):
+            outcome = "WRONG", "not PROG: interrupted"
+        return (*outcome, last_of(err))
+    return go
+
+
+# Ctrl-C in every command (issue 32): while the libraries load, and amid its work
+for entry, argv, setup in (("train", LUNAR, []), ("evaluate", EVAL, [PPO]), ("sweep", SW, []),
+                           ("compare", ["{DOCS}/lunar_compare"], []),
+                           ("run_summary", ["--out", "{W}/sum", "{W}/run"], [PPO]),
+                           ("thesis_figures", ["--out", "{W}/figs", "{W}/sw"], [SWEEP]),
+                           ("check_env", ["dylam/LunarLanderStrat-v0"], [])):
+    C(f"{entry}: Ctrl-C while loading", entry, [], "stops", setup, code=130, special=ctrl_c(entry, argv))
+for name, entry, argv, setup, lib, after in (
+        ("evaluate: Ctrl-C mid-episodes", "evaluate", ["{W}/run", "--episodes", "100000"], [PPO], "Box2D", 0.5),
+        ("evaluate: ddpg Ctrl-C mid-episodes", "evaluate", ["{W}/run", "--episodes", "100000"], [DDPG],
+         "numpy", 4),
+        ("run_summary: Ctrl-C mid --evaluate", "run_summary", ["--out", "{W}/sum", "--evaluate", "100000",
+                                                             "{W}/run"], [PPO], "Box2D", 0.5),
+        ("compare: Ctrl-C mid-bootstrap", "compare", ["{DOCS}/lunar_compare"], [], "numpy", 1.2),
+        ("thesis_figures: Ctrl-C mid-drawing", "thesis_figures", ["--out", "{W}/figs", "{W}/sw"], [SWEEP],
+         "numpy", 2.5),
+        ("check_env: Ctrl-C mid-episodes", "check_env", ["dylam/LunarLanderStrat-v0", "--episodes", "100000"],
+         [], "Box2D", 1)):
+    C(name, entry, [], "stops", setup, code=130, special=ctrl_c(entry, argv, lib, after))
 
 
 # --------------------------------------------------------------------------- running
