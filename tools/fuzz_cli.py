@@ -77,9 +77,9 @@ def prog(entry):
     return "python notebooks/execute.py" if entry == "execute" else f"python -m {MODULES[entry]}"
 
 
-def spawn(entry, argv):
+def spawn(entry, argv, env=None):
     head = [os.path.join(ROOT, "notebooks", "execute.py")] if entry == "execute" else ["-m", MODULES[entry]]
-    return subprocess.Popen([sys.executable, *head, *argv], cwd=ROOT, env=ENV, text=True,
+    return subprocess.Popen([sys.executable, *head, *argv], cwd=ROOT, env={**ENV, **(env or {})}, text=True,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
                             preexec_fn=_limits)
 
@@ -99,8 +99,8 @@ def finish(p, timeout):
         return None, p.communicate()[1]
 
 
-def run(entry, argv, timeout):
-    return finish(spawn(entry, argv), timeout)
+def run(entry, argv, timeout, env=None):
+    return finish(spawn(entry, argv, env), timeout)
 
 
 def fill(argv, w):
@@ -259,6 +259,7 @@ class Case:
     shared: bool = False  # may write the repository's docs/data or runs/: hash them, run alone
     special: object = None  # concurrency and signals: f(case, w) -> (outcome, why, last line)
     timeout: float = 60
+    env: dict = None  # environment variables of this case (the shell's settings)
 
 
 CASES = []
@@ -636,6 +637,23 @@ C("evaluate own-env: the env breaks mid-episodes", "evaluate", [], "stops", code
                           "{W}/out"]), ("evaluate", ["{W}/out", "--episodes", "400"]), 1))
 
 
+# The shell's MPLBACKEND (issue 32): one matplotlib does not know is refused at once by every
+# command that draws (nothing trained, no episode played); one it knows but cannot show (no
+# display), or a command that draws nothing, works
+BAD_MPL = {"MPLBACKEND": "nonsense"}
+for name, entry, argv, setup in (
+        ("train", "train", LUNAR, []), ("train --dry-run", "train", LUNAR + ["--dry-run"], []),
+        ("train --resume", "train", RESUME + ["--total-steps=14000"], [PPO]),
+        ("evaluate --gif", "evaluate", EVAL + ["--gif={W}/ep.gif"], [PPO]),
+        ("thesis_figures", "thesis_figures", ["--out", "{W}/figs", "{W}/sw"], [SWEEP])):
+    C(f"{name}: MPLBACKEND=nonsense", entry, argv, setup=setup, env=BAD_MPL)
+C("evaluate works: MPLBACKEND=nonsense without --gif", "evaluate", EVAL, "works", [PPO], env=BAD_MPL)
+C("run_summary works: MPLBACKEND=nonsense", "run_summary", ["--out", "{W}/sum", "{W}/run"], "works", [PPO],
+  env=BAD_MPL)
+C("train works: MPLBACKEND=tkagg without a display", "train", LUNAR, "works", check=sound(),
+  env={"MPLBACKEND": "tkagg", "DISPLAY": ""})
+
+
 # --------------------------------------------------------------------------- concurrency, signals
 
 def one_line(entry, err, refusal):
@@ -811,7 +829,7 @@ def run_case(case, scratch):
         return case.special(case, w)
     tops = {t: set(os.listdir(t)) for t in (ROOT, DOCS, RUNS) if case.shared and os.path.isdir(t)}
     before = snapshot([w] + [DOCS] * case.shared)
-    rc, err = run(case.entry, fill(case.argv, w), case.timeout)
+    rc, err = run(case.entry, fill(case.argv, w), case.timeout, case.env)
     after = snapshot([w] + [DOCS] * case.shared)
     left = [os.path.join(t, n) for t, names in tops.items() if os.path.isdir(t)
             for n in os.listdir(t) if n not in names]  # what it left in the repository: removed

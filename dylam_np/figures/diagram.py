@@ -24,7 +24,7 @@ import numpy as np
 
 from ..runs.options import ArgumentParser, nonblank, positive_int, report
 from ..runs.errors import UsageError
-from ..runs.run_plots import new_figure, finish
+from ..runs.run_plots import check_backend, new_figure, finish
 
 FIGURE = os.path.join("docs", "figures", "dylam_dataflow.png")
 
@@ -285,6 +285,7 @@ def main(argv=None):
                    help="write this number of reward components in place of the symbol N")
     try:
         args = p.parse_args(argv)
+        check_backend()
         kind = os.path.splitext(args.out)[1].lstrip(".").lower()
         if kind not in ("png", "svg", "pdf"):
             raise UsageError(f"--out must end in .png, .svg or .pdf, got {args.out!r}")

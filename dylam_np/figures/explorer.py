@@ -37,7 +37,7 @@ import sys
 import numpy as np
 
 from ..experiments.replay import load_run, recompute_run
-from ..runs.run_plots import new_figure, finish
+from ..runs.run_plots import check_backend, new_figure, finish
 from ..runs.smoothing import running_mean
 
 FIGURE = os.path.join("docs", "figures", "dylam_explorer.png")
@@ -265,6 +265,7 @@ def main(argv=None):
                    help=f"the run or summary to explore (default {DEFAULT_RUN})")
     try:
         args = p.parse_args(argv)
+        check_backend()
         if not args.out.lower().endswith(".png"):
             raise UsageError(f"--out must end in .png, got {args.out!r}")
         try:

@@ -24,7 +24,6 @@ import re
 import sys
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from ..runs.presets import PRESETS
 from ..runs.errors import UsageError
@@ -35,7 +34,7 @@ from ..experiments.measures import GOAL_WINDOW, actor_loss_series, policy_loss_v
 from ..runs.locking import DirLock, refuse_shipped
 from .curves import mean_and_stderr, plot_components, plot_groups, plot_weights_mean
 from ..runs.smoothing import on_grid, rolling_std_on_grid
-from ..runs.run_plots import finish
+from ..runs.run_plots import check_backend, finish
 from ..runs.run_dir import (CONFIG, METRICS, NotARunDirectory, is_summary, read_config, read_table, read_tables)
 
 RUN_DIR = re.compile(r"^(?P<experiment>.+)__(?P<seed>\d+)$")
@@ -127,6 +126,7 @@ def plot_policy_loss(groups, out_path, window, grid_points=200,
     ``window`` iterations (right) of each group, mean over seeds with the standard error
     shaded. ``loss`` names it on the axes (PPO's is the clipped surrogate, Eq. 4.13).
     Returns ``out_path``, or the figure if it is None (``runs.run_plots.finish``)."""
+    from matplotlib.figure import Figure  # here: main checks MPLBACKEND first
     fig = Figure(figsize=(11, 4))  # off-screen, without pyplot's global state
     axes = fig.subplots(1, 2, sharex=True)
     for label, dirs in groups.items():
@@ -280,6 +280,7 @@ def main(argv=None):
                    help="iterations per window of the rolling policy-loss deviation (default 50)")
     try:
         args = p.parse_args(argv)
+        check_backend()
         for d in args.sweep_dirs:
             if not os.path.isdir(d):
                 raise UsageError(f"{d!r} is not a directory")

@@ -32,6 +32,7 @@ from .errors import UsageError
 from .options import ArgumentParser, positive_int, report, seed_int
 from .run_config import build_agent, load_config
 from .run_dir import BEST, CHECKPOINT, CONFIG, NotARunDirectory, load_checkpoint
+from .run_plots import check_backend
 
 
 def load_policy(run_dir, checkpoint="final"):
@@ -180,6 +181,7 @@ def main(argv=None):
         args = p.parse_args(argv)
         if args.gif is not None:  # before any episode is played ('' too)
             check_gif_path(args.gif)
+            check_backend()
         loaded = load_policy(args.run_dir, args.checkpoint)  # every file checked: one line
         algo = loaded[0]["algo"]
         modes = {"greedy": [True], "sampled": [False], "both": [True, False]}[args.policy]

@@ -12,8 +12,28 @@ import os
 
 import numpy as np
 
+from .errors import UsageError
 from .run_dir import METRICS, WEIGHTS, load_csv, success_column
 from .smoothing import episode_return, running_mean
+
+
+def check_backend():
+    """``UsageError`` unless matplotlib loads under this process's ``MPLBACKEND``: a name it
+    does not know makes ``import matplotlib`` itself fail, which a command would otherwise
+    meet only when it draws, after its work (a run's PNGs, a GIF after its episodes). Every
+    command that draws calls this before it starts; the figures themselves are drawn
+    off-screen, so any backend matplotlib knows will do."""
+    try:
+        import matplotlib  # noqa: F401  (it reads and checks MPLBACKEND as it is imported)
+    except ValueError:
+        name = os.environ.pop("MPLBACKEND")  # matplotlib's own list, read without it
+        try:
+            from matplotlib.backends import backend_registry
+            valid = ", ".join(backend_registry.list_builtin())
+        finally:
+            os.environ["MPLBACKEND"] = name
+        raise UsageError(f"MPLBACKEND={name!r} is not a matplotlib backend; valid: {valid} "
+                         "(or unset MPLBACKEND: the figures are drawn off-screen)") from None
 
 
 def new_figure(figsize, ncols=1, nrows=1):

@@ -44,6 +44,7 @@ from .env_contract import EnvContractError, EnvStepError, broken_env_message
 from .locking import lock_dir, refuse_if_locked, refuse_shipped
 from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, best_so_far, check_run,
                       checkpoint_step, history, load_checkpoint, run_files)
+from .run_plots import check_backend
 from .run_writer import RunWriter
 from .stopping import EXIT_SIGINT, EXIT_SIGTERM, PARENT_ENV, Stop, watch_parent  # noqa: F401
 
@@ -315,6 +316,7 @@ def _io_message(config, error):
 def check(args):
     """Every check a run makes before it writes anything, ``--dry-run``'s too: the resolved
     configuration, or ``UsageError`` / ``DamagedRunFile``. Creates nothing."""
+    check_backend()  # the run draws its PNGs at its end: a backend that fails, at once
     if args.resume or args.out:
         refuse_if_locked(args.resume or args.out)
     config = cli.resolve_config(args)
