@@ -54,6 +54,7 @@ def runs(tmp_path_factory):
                                "--set", "actor_hidden=64,64", *BALANCED),
         "soccer_seed2": _train(base / "soccer_seed2", *SOCCER[:2], "400", *SOCCER[3:],
                                *BALANCED[:-1], "2"),
+        "lunar_seed2": _train(base / "lunar_seed2", *lunar, "--total-steps", "512", "--seed", "2"),
     }
     assert os.path.isfile(os.path.join(made["lunar"], run_dir.BEST))
     for name in ("lunar", "soccer"):
@@ -125,7 +126,7 @@ def damage_npz(path, kind, runs, which):
         np.savez(path, weights=np.zeros(3), bias=np.ones(2))  # a .npz, not save_state's
     elif kind in ("another env's", "another run's", "another seed's"):
         source = {"another env's": other, "another run's": f"{which}_other",
-                  "another seed's": "soccer_seed2"}[kind]
+                  "another seed's": f"{which}_seed2"}[kind]
         checkpoint = os.path.join(runs[source], run_dir.CHECKPOINT)
         if os.path.basename(path) == run_dir.BEST:
             _save_actor(path, checkpoint)
@@ -233,8 +234,6 @@ def no_episodes(monkeypatch):
 @pytest.mark.parametrize("kind", NPZ_DAMAGE + ["another seed's"])
 def test_evaluate_refuses_a_damaged_or_foreign_checkpoint(runs, tmp_path, capsys, no_episodes,
                                                           which, kind):
-    if kind == "another seed's" and which == "lunar":
-        pytest.skip("a PPO checkpoint does not record its seed: same shapes, not detectable")
     d = copy_run(runs, which, tmp_path)
     path = os.path.join(d, run_dir.CHECKPOINT)
     damage_npz(path, kind, runs, which)

@@ -67,6 +67,7 @@ OUTCOMES = ("TRACEBACK", "WRONG", "CHANGED", "MULTILINE", "TIMEOUT")
 FIX = {}  # fixture name -> its directory
 FIXTURES = {  # what the cases copy: the real CLI with tiny budgets (ppo has 129 episodes: best.npz)
     "ppo": ("train", "lunar --total-steps 12000 --checkpoint-every 4096 --quiet"),
+    "ppo2": ("train", "lunar --total-steps 12000 --checkpoint-every 4096 --seed 2 --quiet"),  # same shapes
     "ddpg": ("train", "soccer --total-steps 2000 --set learning_starts=200 --set batch_size=64 "
                       "--checkpoint-every 1000 --quiet"),
     "sweep": ("sweep", "soccer-grid --only Balanced,DyLam --seeds 1 --total-steps 1600 "
@@ -630,6 +631,25 @@ def then(first, second, code):
         rc, err = run(second[0], fill(second[1], w), case.timeout)
         return (*verdict(second[0], rc, err, code, case.timeout), last_of(err))
     return go
+
+
+def _without_seed(data):
+    """A checkpoint as PPO wrote it before it stored its seed."""
+    with np.load(io.BytesIO(data)) as z:
+        return _npz(**{k: z[k] for k in z.files if k != "json:counters/seed"})
+
+
+# Whose checkpoint (issue 32): another seed's PPO run has the same shapes; its seed tells it
+OTHER_SEED = {n: ("graft", "ppo2", n, f"run/{n}") for n in ("checkpoint.npz", "best.npz")}
+C("train --resume, checkpoint of another seed's run", "train", RESUME + ["--total-steps=14000"],
+  setup=[PPO, OTHER_SEED["checkpoint.npz"]])
+C("evaluate, checkpoint of another seed's run", "evaluate", EVAL, setup=[PPO, OTHER_SEED["checkpoint.npz"]])
+C("evaluate --checkpoint best, best.npz of another seed's run", "evaluate", EVAL + ["--checkpoint=best"],
+  setup=[PPO, OTHER_SEED["best.npz"]])
+NO_SEED = ("mut", "run/checkpoint.npz", _without_seed)
+C("train --resume works: a checkpoint without its seed (older PPO)", "train", RESUME + ["--total-steps=14000"],
+  "works", [PPO, NO_SEED], check=sound("run", "ppo"))
+C("evaluate works: a checkpoint without its seed (older PPO)", "evaluate", EVAL, "works", [PPO, NO_SEED])
 
 
 C("evaluate own-env: the env breaks mid-episodes", "evaluate", [], "stops", code=1, timeout=120,

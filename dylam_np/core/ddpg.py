@@ -55,7 +55,7 @@ import numpy as np
 
 from .buffers import ReplayBuffer
 from .nn import MLP, soft_update
-from .state_dicts import check_int, check_parts, check_rng
+from .state_dicts import check_int, check_parts, check_rng, check_seed
 from .noise import OrnsteinUhlenbeckNoise, SigmaSchedule
 from .optim import Adam, clip_grad_norm
 from .agent import Agent
@@ -336,10 +336,7 @@ class DDPG(Agent):
 
     def _check_counters(self, counters, where):
         check_parts(counters, {"n_updates": check_int, "update_credit": check_int}, where)
-        if "seed" in counters and check_int(counters["seed"], f"{where}/seed",
-                                            -2**63) != self.seed:
-            raise ValueError(f"{where}/seed is {counters['seed']}, this agent's is "
-                             f"{self.seed}: the checkpoint of another run")
+        check_seed(counters, where, self.seed)
 
     def load_state_dict(self, state):
         """Restore what ``state_dict`` saved, after ``check_state_dict`` (a wrong checkpoint

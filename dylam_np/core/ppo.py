@@ -32,7 +32,7 @@ import numpy as np
 from .buffers import RolloutBuffer, gae
 from .distributions import Categorical, NonFiniteLogits, sample_actions
 from .nn import MLP, SQRT2, flatten_params
-from .state_dicts import check_int, check_parts, check_rng
+from .state_dicts import check_int, check_parts, check_rng, check_seed
 from .optim import Adam, clip_grad_norm
 from .agent import Agent
 from .blas import one_blas_thread
@@ -354,11 +354,16 @@ class PPO(Agent):
             "batch_rng": self.batch_rng.bit_generator.state,
             "global_step": self.global_step,
             "iteration": self.iteration,
+            "counters": {"seed": self.seed},  # whose checkpoint it is, as DDPG's says
         }
 
     def check_state_dict(self, state):
         """``ValueError`` (one line, naming the entry) unless ``state`` is a ``state_dict`` of
-        this agent: every part there, every array of its shape. Changes nothing."""
+        this agent: every part there, every array of its shape, its seed this agent's (a
+        checkpoint written before PPO stored its seed has none, and is accepted). Changes
+        nothing."""
+        if isinstance(state, dict) and "counters" in state:
+            check_seed(state["counters"], "counters", self.seed)
         check_parts(state, {
             "actor": self.actor.check_state_dict, "critic": self.critic.check_state_dict,
             "optimizer": self.optimizer.check_state_dict,

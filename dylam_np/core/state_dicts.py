@@ -78,3 +78,22 @@ def check_rng(bit_generator, state, where):
     except (ValueError, TypeError, KeyError) as e:
         raise ValueError(f"{where} is not a {type(bit_generator).__name__} state "
                          f"({type(e).__name__}: {' '.join(str(e).split())[:60]})") from None
+
+
+def check_seed(counters, where, seed):
+    """The seed a checkpoint's agent was built with (``counters/seed``, any integer >= 0 as
+    the command line takes it, however large) must be ``seed``: ``ValueError`` naming the
+    other run's seed otherwise. A checkpoint without one (PPO's, before it stored its seed)
+    is accepted: nothing tells whose it is."""
+    if not isinstance(counters, dict):
+        raise ValueError(f"{where} is a {type(counters).__name__}, expected a dict")
+    if "seed" not in counters:
+        return
+    value = counters["seed"]
+    if isinstance(value, np.ndarray) and value.shape == () and value.dtype.kind in "iu":
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"{where}/seed is {_brief(value)}, expected an integer >= 0")
+    if int(value) != seed:
+        raise ValueError(f"{where}/seed is {int(value)}, this agent's is {seed}: the "
+                         "checkpoint of another run")

@@ -47,7 +47,7 @@ def load_policy(run_dir, checkpoint="final"):
         raise UsageError(str(e))
     counters = state.get("counters")
     seed = counters.get("seed") if isinstance(counters, dict) else None
-    if seed is not None and seed != config["seed"]:  # DDPG keeps its seed in the checkpoint
+    if seed is not None and seed != config["seed"]:  # PPO and DDPG keep their seed there
         raise UsageError(f"{path}: counters/seed is {seed}, but {CONFIG} says seed "
                          f"{config['seed']}: the checkpoint of another run")
     # one env is enough to build the networks; only the actor is loaded, because the rest

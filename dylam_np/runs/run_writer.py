@@ -83,6 +83,7 @@ class RunWriter:
     def __init__(self, out_dir, config, reward_names, loss_names, success_key=None,
                  resume_step=None, weight_names=None, log_ranges=False):
         self.dir = out_dir
+        self.seed = config.get("seed")  # best.npz says whose policy it is, as a checkpoint does
         os.makedirs(out_dir, exist_ok=True)
         self.success_key = success_key
         self.loss_names = list(loss_names)
@@ -125,8 +126,10 @@ class RunWriter:
 
     def save_best(self, actor_state, mean_return, step):
         """Keep the policy of the best 100-episode mean so far (``best.npz``)."""
-        save_state(os.path.join(self.dir, BEST), {"actor": actor_state, "step": int(step),
-                                                  "mean_return": float(mean_return)})
+        state = {"actor": actor_state, "step": int(step), "mean_return": float(mean_return)}
+        if self.seed is not None:
+            state["counters"] = {"seed": self.seed}
+        save_state(os.path.join(self.dir, BEST), state)
 
     def flush(self):
         for f in self._files:
