@@ -652,6 +652,28 @@ C("train --resume works: a checkpoint without its seed (older PPO)", "train", RE
 C("evaluate works: a checkpoint without its seed (older PPO)", "evaluate", EVAL, "works", [PPO, NO_SEED])
 
 
+def _actor_times(factor):
+    """A checkpoint whose actor's weight matrices are multiplied by ``factor`` (nan: NaN)."""
+    def how(data):
+        with np.load(io.BytesIO(data)) as z:
+            state = {k: z[k] for k in z.files}
+        for k in [k for k in state if k.startswith("actor/") and k.endswith(".W")]:
+            state[k] = (state[k] * factor).astype(state[k].dtype)
+        return _npz(**state)
+    return how
+
+
+# A NaN policy (issue 32): NaN weights are refused before any episode (a damaged checkpoint);
+# finite weights whose action overflows mid-episode stop with one line, exit 1
+for algo, fixture in (("", PPO), (" ddpg", DDPG)):
+    C(f"evaluate{algo}, an actor of NaN weights", "evaluate", ["{W}/run", "--episodes=1"],
+      setup=[fixture, ("mut", "run/checkpoint.npz", _actor_times(np.nan))])
+C("run_summary --evaluate, an actor of NaN weights", "run_summary", ["--out", "{W}/sum", "--evaluate=1", "{W}/run"],
+  setup=[PPO, ("mut", "run/checkpoint.npz", _actor_times(np.nan))])
+C("evaluate ddpg, an action that overflows mid-episode", "evaluate", ["{W}/run", "--episodes=1"], "stops",
+  [DDPG, ("mut", "run/checkpoint.npz", _actor_times(1e20))], code=1)
+
+
 C("evaluate own-env: the env breaks mid-episodes", "evaluate", [], "stops", code=1, timeout=120,
   special=then(("train", ["--env", f"{BROKEN}Raises-v0", "--total-steps", "600", "--quiet", "--out",
                           "{W}/out"]), ("evaluate", ["{W}/out", "--episodes", "400"]), 1))

@@ -37,7 +37,7 @@ import sys
 
 import numpy as np
 
-from ..runs.errors import UsageError
+from ..runs.errors import NonFinitePolicy, UsageError
 from ..runs.options import ArgumentParser, nonblank, positive_int, report
 from ..runs.locking import DirLock
 from ..runs.smoothing import curve_on_grid, rolling_std_on_grid
@@ -253,6 +253,9 @@ def main(argv=None):
             print(f"{d} -> {out} ({size / 1024:.0f} kB)")
     except (UsageError, NotARunDirectory) as e:  # DamagedRunFile too
         return report(p.prog, e)
+    except NonFinitePolicy as e:  # --evaluate's episodes, before anything is written
+        print(f"{p.prog}: error: --evaluate: {e}; nothing written", file=sys.stderr)
+        return 1
     except OSError as e:
         print(f"{p.prog}: error: writing {args.out!r} failed: {e.strerror or e}",
               file=sys.stderr)

@@ -1,5 +1,6 @@
-"""The one exception of bad input (each command prints it as one line, exit code 2) and the
-one way a command reports Ctrl-C (one line, exit code 130)."""
+"""The one exception of bad input (each command prints it as one line, exit code 2), that of a
+policy gone NaN mid-episode (exit code 1), and the one way a command reports Ctrl-C (one
+line, exit code 130)."""
 import signal
 import sys
 from contextlib import contextmanager
@@ -10,6 +11,11 @@ EXIT_INTERRUPTED = 130
 
 class UsageError(Exception):
     """Bad input: reported as one line on stderr with exit code 2."""
+
+
+class NonFinitePolicy(Exception):
+    """A policy's output (DDPG's action, PPO's logits) became NaN or infinite mid-episode,
+    from finite weights (an observation far outside what it trained on): exit code 1."""
 
 
 def interrupted(prog):

@@ -17,8 +17,9 @@ saves one episode of the first policy evaluated as an animation with matplotlib'
 writer.
 
 Before any episode is played, every file it reads is checked (``config.json``, the
-checkpoint and the actor's shapes, ``--gif``'s directory): a damaged or foreign one is one
-line on stderr and exit code 2, and nothing is written.
+checkpoint, its seed and the actor's shapes and finite weights, ``--gif``'s directory and
+``MPLBACKEND``): a damaged or foreign one is one line on stderr and exit code 2, and nothing
+is written. A policy whose output turns NaN mid-episode stops with one line, exit code 1.
 """
 import os
 import sys
@@ -26,9 +27,10 @@ import sys
 import numpy as np
 
 from ..core.blas import one_blas_thread
+from ..core.distributions import NonFiniteLogits
 from .env_contract import EnvContractError, EnvStepError, broken_env_message
 from .env_probe import make_env_fn
-from .errors import UsageError
+from .errors import NonFinitePolicy, UsageError
 from .options import ArgumentParser, positive_int, report, seed_int
 from .run_config import build_agent, load_config
 from .run_dir import BEST, CHECKPOINT, CONFIG, NotARunDirectory, load_checkpoint
@@ -62,8 +64,14 @@ def load_policy(run_dir, checkpoint="final"):
         agent.actor.check_state_dict(state["actor"], "actor")
     except ValueError as e:
         raise UsageError(f"{path}: {e} (the checkpoint of another run or environment?)")
+    bad = [key for key, value in state["actor"].items() if not np.all(np.isfinite(value))]
+    if bad:  # its actions would be NaN (DDPG) or its logits (PPO): nothing to evaluate
+        raise UsageError(f"{path}: actor/{bad[0]} holds a NaN or infinite value"
+                         + (f" (and {len(bad) - 1} more of its arrays)" if len(bad) > 1 else "")
+                         + ": a diverged policy, which cannot be evaluated")
     agent.actor.load_state_dict(state["actor"])
     return config, agent
+
 
 
 def check_gif_path(path):
@@ -100,7 +108,15 @@ def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoi
             obs, _ = env.reset(seed=seed + i)
             total, done, info, parts = 0.0, False, {}, 0.0
             while not done:
-                action = policy(np.asarray(obs)[None])[0]
+                try:  # a NaN is checked here, not warned of
+                    with np.errstate(over="ignore", invalid="ignore"):
+                        action = policy(np.asarray(obs)[None])[0]
+                except NonFiniteLogits:
+                    action = np.nan
+                if not np.all(np.isfinite(action)):
+                    what = "logits are" if config["algo"] == "ppo" else "action is"
+                    raise NonFinitePolicy(f"the policy's {what} NaN or infinite in episode "
+                                          f"{i + 1} (seed {seed + i})")
                 obs, reward, term, trunc, info = env.step(action)
                 total += (float(info["original_reward"]) if "original_reward" in info
                           else float(np.sum(reward)))
@@ -198,6 +214,9 @@ def main(argv=None):
     except (EnvContractError, EnvStepError) as e:  # the environment broke mid-episode
         print(f"{p.prog}: error: {broken_env_message(loaded[0]['env'], e)}; nothing written",
               file=sys.stderr)
+        return 1
+    except NonFinitePolicy as e:
+        print(f"{p.prog}: error: {e}; nothing written", file=sys.stderr)
         return 1
     for result in results:
         line = (f"{result['policy']:>7} policy, {result['episodes']} episodes: mean return "
