@@ -306,6 +306,16 @@ def test_a_seed_written_as_a_count_is_refused_with_the_way_to_write_it(capsys):
     assert err.count("\n") == 1 and "write --seeds 1001-1001" in err
 
 
+@pytest.mark.parametrize("text, n", [("1-100000000", "100,000,000"), ("0-1000", "1,001"),
+                                     ("1-" + "9" * 30, "9" * 3 + ",999" * 9),
+                                     (",".join(map(str, range(1001))), "1,001")])
+def test_a_range_or_list_of_too_many_seeds_is_refused_before_it_is_built(text, n):
+    """``--seeds 1-100000000`` once hung building 10^8 jobs; a range is capped as a count is."""
+    assert len(sweep.seed_list("1-1000")) == sweep.MAX_SEEDS
+    with pytest.raises(Exception, match=f"is {n} seeds; at most 1,000 in one sweep"):
+        sweep.seed_list(text)
+
+
 def test_an_arm_with_its_own_preset_runs_with_it(tmp_path):
     arms = {e.name: e for e in SWEEPS["lunar-compare"]}
     jobs = sweep.make_jobs([arms["dylam_thesis"], arms["dylam"]], [1001], str(tmp_path), 10,

@@ -445,8 +445,10 @@ for name, argv, setup in (
         ("unknown sweep", ["soccer-moon"] + SW[1:], []), ("empty sweep name", [""] + SW[1:], []),
         *[(f"--only {show(v)}", SW[:1] + [f"--only={v}"] + SW[3:], [])
           for v in ("Nope", "", ",", "DyLam_tau0,Nope")],
-        *[(f"{o} {v}", SW + [f"{o}={v}"], []) for o, vs in (
-            ("--seeds", ("0", "-1", "x")), ("--total-steps", ("-1", "0", "x", HUGE)),
+        *[(f"{o} {v[:30]}", SW + [f"{o}={v}"], []) for o, vs in (
+            ("--seeds", ("0", "-1", "x", "101", "1-100000000", "0-1000", "1-" + HUGE, "-5-100000000",
+                         ",".join(map(str, range(1001))))),
+            ("--total-steps", ("-1", "0", "x", HUGE)),
             ("--checkpoint-every", ("0",)),
             ("--workers", ("0", "x")), ("--preset", ("lunar", "junk")), ("--backend", ("junk",)),
             ("--address", ("auto",)), ("--cpus-per-run", ("2",)), ("--sync-every", ("5", "x"))) for v in vs],

@@ -49,16 +49,30 @@ SWEEP_PRESETS = tuple(dict.fromkeys(p for s in SWEEPS.values() for p in s.preset
 
 MAX_SEED_COUNT = 100
 """The largest ``--seeds N``: a larger N is far more likely a seed than a count."""
+MAX_SEEDS = 1000
+"""The most seeds of one sweep, given as ``A-B`` or ``A,B,...``: checked before the list is
+built (``1-100000000`` would take minutes and gigabytes to build, then start 10^8 runs)."""
+
+
+def _too_many(text, n):
+    return argparse.ArgumentTypeError(
+        f"--seeds {text} is {n:,} seeds; at most {MAX_SEEDS:,} in one sweep (split the range "
+        "into several sweeps over the same --out)")
 
 
 def seed_list(text):
     """argparse type of ``--seeds``: ``N`` (seeds 1 to N, N <= ``MAX_SEED_COUNT``), ``A-B``
-    (A to B) or ``A,B,...``, each seed an integer >= 0, none twice."""
+    (A to B) or ``A,B,...`` (at most ``MAX_SEEDS`` seeds), each seed an integer >= 0, none
+    twice."""
     try:
         if "," in text:
+            if text.count(",") >= MAX_SEEDS:
+                raise _too_many(text if len(text) < 40 else text[:37] + "...", text.count(",") + 1)
             seeds = [int(t) for t in text.split(",")]
         elif "-" in text.strip()[1:]:
             lo, hi = (int(t) for t in text.split("-", 1))
+            if hi - lo + 1 > MAX_SEEDS:
+                raise _too_many(text, hi - lo + 1)
             seeds = list(range(lo, hi + 1))
         else:
             count = int(text)
