@@ -4,8 +4,10 @@ import json
 import os
 
 import numpy as np
+import pytest
 
 from dylam_np.experiments import measures, summaries as run_summary
+from dylam_np.runs.errors import UsageError
 from dylam_np.runs.run_dir import load_csv
 from dylam_np.runs.run_writer import RunWriter
 
@@ -92,3 +94,18 @@ def test_facts_hold_each_components_final_mean_and_the_success_rates_first_reach
         hit = [steps[k + 99] for k, v in enumerate(means) if v >= t]
         assert facts["first_success"][f"{t:g}"] == (int(hit[0]) if hit else None)
     assert facts["first_reach"] == {}
+
+
+@pytest.mark.parametrize("target", ["nan", "inf", "-inf", "NaN"])
+def test_a_target_that_is_not_a_finite_number_is_refused_as_compare_refuses_it(tmp_path, capsys,
+                                                                              target):
+    d = _run(tmp_path / "run__1")
+    out = tmp_path / "data"
+    assert run_summary.main(["--out", str(out), f"--target={target}", d]) == 2
+    err = capsys.readouterr().err
+    assert err == ("python -m dylam_np.run_summary: error: --target must be a finite number, "
+                   f"got {float(target)}\n")
+    assert not out.exists()
+    metrics = load_csv(os.path.join(d, "metrics.csv"))  # the library function too
+    with pytest.raises(UsageError, match=r"^--target must be a finite number, got nan$"):
+        run_summary.facts(d, metrics, targets=[200.0, float("nan")])

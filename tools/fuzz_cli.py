@@ -518,7 +518,8 @@ for entry, out, runs, fixture, r in (("run_summary", "{W}/sum", "{W}/run", PPO, 
     C(f"{entry} --out ''", entry, ["--out=", runs], setup=[fixture], shared=True)  # relative paths
     for what in ("metrics.csv torn", "checkpoint truncated"):
         C(f"{entry} works: a run with {what}", entry, pre + [runs], "works", [fixture, *damages(r)[what]])
-for name in ("--points=0", "--points=x", "--points=-1", "--window=0", "--window=x"):
+for name in ("--points=0", "--points=x", "--points=-1", "--window=0", "--window=x", "--target=nan", "--target=inf",
+             "--target=-inf", "--target=x"):
     C(f"run_summary {name}", "run_summary", ["--out", "{W}/sum", "{W}/run", name], setup=[PPO])
 C("run_summary two runs of one name", "run_summary", ["--out", "{W}/sum", "{W}/a/run", "{W}/b/run"],
   setup=[("cp", "ppo", "a/run"), ("cp", "ddpg", "b/run")])

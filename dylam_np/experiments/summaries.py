@@ -121,12 +121,21 @@ def weight_facts(weights):
             "zero": {k[len("lambda_"):]: int(np.sum(weights[k] == 0)) for k in names}}
 
 
+def check_targets(targets):
+    """``UsageError`` for a target that is not a finite number, as ``compare`` refuses it (no
+    mean return ever reaches NaN, and every one reaches -inf)."""
+    for target in targets:
+        if not np.isfinite(target):
+            raise UsageError(f"--target must be a finite number, got {target}")
+
+
 def facts(run_dir, metrics, window=100, targets=(), evaluate_episodes=0, loss_window=50,
           weights=None):
     """The numbers of ``facts.json`` (see the module docstring): ``episode_facts`` of the
     run's ``metrics``, ``best.npz``'s mean, which the training loop tracks once per
     iteration, the policy loss's variances (``loss_facts``), and with ``evaluate_episodes``
     what ``evaluate`` reports for each policy."""
+    check_targets(targets)
     if metrics["step"].size < window:
         raise UsageError(f"{run_dir!r} has fewer than {window} episodes: no facts to summarise")
     out = episode_facts(metrics, window, targets)
@@ -243,6 +252,7 @@ def main(argv=None):
     lock = None
     try:
         args = p.parse_args(argv)
+        check_targets(args.target)
         lock = DirLock(args.out, tidy=True).acquire()  # one writer of --out
         summaries = [(d, target, summarise(d, args.points, args.window, args.loss_window,
                                            args.target, args.evaluate or 0, args.facts))
