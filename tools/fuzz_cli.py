@@ -470,6 +470,15 @@ C("sweep --out docs/data/_fuzz", "sweep", SW[:-1] + ["{DOCS}/_fuzz_sweep"], shar
 C("sweep works: new", "sweep", SW, "works", check=sound("sw/DyLam_tau0__1"))
 C("sweep works: rerun of a finished sweep", "sweep", GRID, "works", [SWEEP], check=sound("sw/DyLam__1"))
 
+# a refused --out leaves nothing behind (issue 32): longer than a path may be, or a part
+# longer than a file name may be, refused before any directory is made
+DEEP, WIDE = "{W}/" + "/".join(["d" * 200] * 25), "{W}/" + "x" * 300
+for what, out in (("too long", DEEP), ("with a part too long", WIDE)):
+    C(f"train --out {what}", "train", LUNAR_ + ["--out", out])
+    C(f"sweep --out {what}", "sweep", SW[:-1] + [out])
+    C(f"run_summary --out {what}", "run_summary", ["--out", out, "{W}/run"], setup=[PPO])
+    C(f"thesis_figures --out {what}", "thesis_figures", ["--out", out, "{W}/sw"], setup=[SWEEP])
+
 # the weighting methods' own options. Chosen: --param is refused for a method without
 # parameters, and a flag a method does not read is refused, as --tau is for static weights.
 for name, extra in (("dwa --param temperature=x", ["--weighting=dwa", "--param", "temperature=x"]),

@@ -27,6 +27,66 @@ import os
 from .errors import UsageError
 
 LOCK = ".lock"
+#: Room kept for what a command writes inside its directory (a sweep's ``NAME__SEED/`` and a
+#: run's temporary ``checkpoint.npz``), when a path's length is checked.
+INSIDE = 128
+
+
+def check_path_length(path):
+    """``UsageError`` unless ``path``, and the files a command writes inside it, fit this
+    filesystem: no part longer than a file name may be, the whole within a path's limit
+    with ``INSIDE`` bytes to spare. Checked before anything is created, so that a refused
+    path leaves nothing behind."""
+    path = os.path.abspath(path)
+    existing = path
+    while not os.path.lexists(existing):
+        existing = os.path.dirname(existing)
+    try:
+        name_max = os.pathconf(existing, "PC_NAME_MAX")
+        path_max = os.pathconf(existing, "PC_PATH_MAX")
+    except (OSError, ValueError):  # not a directory (refused elsewhere), or no limit known
+        return
+    shown = path if len(path) <= 60 else path[:40] + "..." + path[-17:]
+    for part in path.split(os.sep):
+        if len(os.fsencode(part)) > name_max:
+            raise UsageError(f"{shown!r}: its part {part[:20]}... is {len(os.fsencode(part))} "
+                             f"bytes, longer than a file name may be here ({name_max})")
+    if len(os.fsencode(path)) + INSIDE > path_max:
+        raise UsageError(f"{shown!r} is {len(os.fsencode(path)):,} bytes long: with what is "
+                         f"written inside it, longer than a path may be here ({path_max:,}); "
+                         "choose a shorter one")
+
+
+def make_dirs(path):
+    """``os.makedirs(path, exist_ok=True)``, all or nothing: if it fails partway (a full disk,
+    a permission), the directories it made are removed again and the ``OSError`` raised.
+    Returns the directories it made, outermost first."""
+    missing, p = [], os.path.abspath(path)
+    while not os.path.lexists(p):
+        missing.append(p)
+        p = os.path.dirname(p)
+    made = []
+    try:
+        for d in reversed(missing):
+            try:
+                os.mkdir(d)
+                made.append(d)
+            except FileExistsError:  # another process made it in between: not ours
+                if not os.path.isdir(d):
+                    raise
+    except OSError:
+        remove_made(made)
+        raise
+    return made
+
+
+def remove_made(made):
+    """Remove the directories ``make_dirs`` made (innermost first) while they are empty."""
+    for d in reversed(made):
+        try:
+            os.rmdir(d)
+        except OSError:
+            break
 SHIPPED = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(
     __file__)))), "docs", "data")
 #: The environment variable through which a sweep tells ``train`` which open file holds
@@ -55,11 +115,14 @@ class DirLock:
         self.owner = False
 
     def acquire(self):
+        check_path_length(self.dir)
         while True:
+            made = []
             try:
-                os.makedirs(self.dir, exist_ok=True)
+                made = make_dirs(self.dir)
                 fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
             except OSError as e:
+                remove_made(made)  # a refused directory leaves nothing behind
                 raise UsageError(f"cannot write {self.dir!r}: {e.strerror or e}") from None
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -20,6 +20,7 @@ import numpy as np
 from . import run_dir
 from .env_probe import probe_env, make_env_fn
 from .errors import UsageError
+from .locking import check_path_length, make_dirs, remove_made
 from .memory import check_memory
 from .options import parse_floats, parse_params, parse_ranges, parse_set, train_parser
 from .presets import DEFAULTS, PRESETS, preset_saved
@@ -196,6 +197,11 @@ def check_out_dir(out):
     path = os.path.abspath(out)
     while not os.path.lexists(path):
         path = os.path.dirname(path)
+    if os.path.isdir(path):
+        try:
+            check_path_length(out)
+        except UsageError as e:
+            raise UsageError(f"cannot write the run directory: {e}") from None
     why = ("not a directory" if not os.path.isdir(path) else
            "not writable" if not os.access(path, os.W_OK | os.X_OK) else None)
     if why:
@@ -207,11 +213,13 @@ def prepare_out_dir(config):
     """Create the run directory, or UsageError naming the path that cannot be written."""
     out = config["out"]
     check_out_dir(out)
+    made = []
     try:
-        os.makedirs(out, exist_ok=True)
+        made = make_dirs(out)
         if not os.access(out, os.W_OK | os.X_OK):
             raise PermissionError("not writable")
     except OSError as e:
+        remove_made(made)
         raise UsageError(f"cannot write the run directory {out!r}: "
                          f"{e.strerror or e}")
 
