@@ -15,8 +15,10 @@ sources (``tests/test_notebooks.py`` recomputes it and fails when a code cell ch
 outputs were made), and ``made_with``, the versions of Python and of the libraries whose
 arithmetic the outputs depend on, with the BLAS library, its kernel and its thread count
 (``made_with``), so a reader can rebuild the environment (``constraints.txt``) and see which
-CPU the numbers came from. If a cell fails, the file is left untouched
-and the command exits with status 1 after the other notebooks have run.
+CPU the numbers came from. If a cell fails, the kernel dies or the file cannot be written
+(it is written to a temporary file beside it and renamed into place), the file is left
+untouched, one line says so, and the command exits with status 1 after the other notebooks
+have run. A notebook that could not be written back is refused before any runs.
 
 What is written must not depend on the machine beyond float noise: cell timings are not
 recorded, consecutive prints of a cell are merged into one output (the kernel splits them by
@@ -249,6 +251,35 @@ def _relative(path):
         return path
 
 
+def check_writable(path):
+    """``UsageError`` unless ``path`` can be written back in place (the file, and its
+    directory for the temporary file ``write_notebook`` renames over it)."""
+    where = Path(path).parent
+    if not os.access(path, os.W_OK) or not os.access(where, os.W_OK | os.X_OK):
+        raise UsageError(f"{_relative(path)}: cannot be written back (permission denied on "
+                         f"{'the file' if not os.access(path, os.W_OK) else where}); "
+                         "nothing run")
+
+
+def write_notebook(nb, path):
+    """Write ``nb`` over ``path`` atomically: a temporary file beside it, renamed into place,
+    so a write that fails (a full disk, a directory made read-only meanwhile) leaves the
+    notebook as it was. Its permission bits are kept."""
+    import nbformat
+
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        text = nbformat.writes(nb)
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text if text.endswith("\n") else text + "\n")  # as nbformat.write
+        os.chmod(tmp, path.stat().st_mode & 0o7777)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
 def status(nb):
     """"ok", "stale" (code changed since the outputs) or "unexecuted" (no recorded run)."""
     recorded = recorded_sha256(nb)
@@ -272,6 +303,8 @@ def main(argv=None):
             raise UsageError(f"--timeout must be a positive number of seconds, got "
                              f"{args.timeout}")
         notebooks = [(path, read_notebook(path)) for path in resolve(args.names)]
+        for path, _ in notebooks:  # written back in place once it has run: refused before
+            check_writable(path)
     except UsageError as e:  # before any notebook runs: nothing is written
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
@@ -296,6 +329,11 @@ def main(argv=None):
             print(f"{_relative(path)}: running ...", flush=True)
             try:
                 elapsed = run(nb, ksm, args.timeout)
+            except nbclient.exceptions.DeadKernelError:
+                print(f"{PROG}: error: {_relative(path)}: the kernel died (a cell ended its "
+                      "process, or it ran out of memory); file left unchanged", file=sys.stderr)
+                failed.append(path)
+                continue
             except (nbclient.exceptions.CellExecutionError,
                     nbclient.exceptions.CellTimeoutError) as err:
                 print(f"{_relative(path)}: the failing cell and its output:\n{err}", flush=True)
@@ -313,7 +351,13 @@ def main(argv=None):
                 continue
             nb.metadata[METADATA_KEY] = {"code_sha256": code_sha256(nb),
                                          "made_with": environment}
-            nbformat.write(nb, path)
+            try:
+                write_notebook(nb, path)
+            except OSError as e:
+                print(f"{PROG}: error: {_relative(path)}: ran, but cannot be written "
+                      f"({e.strerror or e}); file left unchanged", file=sys.stderr)
+                failed.append(path)
+                continue
             size_kb = path.stat().st_size / 1024
             print(f"{_relative(path)}: executed in {elapsed:.1f} s, written ({size_kb:.0f} kB)",
                   flush=True)

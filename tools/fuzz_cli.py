@@ -570,6 +570,8 @@ for name, argv, setup in (
     C(f"execute {name}", "execute", argv, setup=setup)
 C("execute a failing cell", "execute", ["{W}/fail.ipynb"], "stops", code=1, timeout=120,
   setup=[("put", "fail.ipynb", TINY.replace("print(1 + 1)", "1 / 0"))])
+C("execute a dead kernel", "execute", ["{W}/dead.ipynb"], "stops", code=1, timeout=120,
+  setup=[("put", "dead.ipynb", TINY.replace("print(1 + 1)", "import os; os._exit(1)"))])
 C("execute works: --check ch1", "execute", ["--check", "ch1"], "works")
 C("execute works: a scratch notebook", "execute", ["{W}/tiny.ipynb"], "works", [("put", "tiny.ipynb", TINY)],
   timeout=120)

@@ -1,0 +1,95 @@
+"""``notebooks/execute.py`` when a notebook cannot be run or written: a kernel that dies, a
+cell that fails and a notebook that cannot be written back are each one line on stderr and
+exit code 1 (the kernel's own log lines aside), with the notebook left as it was; a
+notebook that cannot be written is refused before anything runs (exit 2, as all bad input)."""
+import errno
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PROG = "python notebooks/execute.py"
+
+
+def _execute():
+    spec = importlib.util.spec_from_file_location("notebook_execute_failures",
+                                                  ROOT / "notebooks" / "execute.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def notebook(tmp_path, source, name="nb.ipynb"):
+    path = tmp_path / name
+    path.write_text(json.dumps({
+        "cells": [{"cell_type": "code", "execution_count": None, "id": "a1", "metadata": {},
+                   "outputs": [], "source": [source]}],
+        "metadata": {}, "nbformat": 4, "nbformat_minor": 5}))
+    return path
+
+
+def program_lines(stderr):
+    """stderr without the kernel's own log lines."""
+    return [x for x in stderr.splitlines() if x.strip() and not x.startswith("[IPKernelApp]")]
+
+
+@pytest.mark.parametrize("source, says", [
+    ("import os; os._exit(1)", "the kernel died"),
+    ("1 / 0", "a cell raised ZeroDivisionError"),
+])
+def test_a_dead_kernel_or_a_failing_cell_is_one_line_and_exit_1(tmp_path, source, says):
+    path = notebook(tmp_path, source)
+    before = path.read_bytes()
+    proc = subprocess.run([sys.executable, str(ROOT / "notebooks" / "execute.py"), str(path)],
+                          capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    lines = program_lines(proc.stderr)
+    assert len(lines) == 1 and lines[0].startswith(f"{PROG}: error: {path}: {says}"), lines
+    assert lines[0].endswith("file left unchanged")
+    assert path.read_bytes() == before and os.listdir(tmp_path) == ["nb.ipynb"]
+
+
+def test_a_notebook_that_cannot_be_written_back_is_refused_before_it_runs(tmp_path, capsys,
+                                                                          monkeypatch):
+    execute = _execute()
+    path = notebook(tmp_path, "print(1)")
+    access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode: (Path(p) != path) and access(p, mode))
+    monkeypatch.setattr(execute, "run", lambda *a: pytest.fail("a notebook ran"))
+    assert execute.main([str(path)]) == 2
+    assert capsys.readouterr().err == (f"{PROG}: error: {path}: cannot be written back "
+                                       "(permission denied on the file); nothing run\n")
+
+
+def test_a_write_that_fails_after_the_run_is_one_line_and_leaves_the_notebook(tmp_path, capsys,
+                                                                            monkeypatch):
+    execute = _execute()
+    path = notebook(tmp_path, "print(1)")
+    before = path.read_bytes()
+    monkeypatch.setattr(execute, "run", lambda nb, ksm, timeout: 0.0)  # as if it ran
+
+    def full(src, dst):
+        raise OSError(errno.ENOSPC, "No space left on device")
+    monkeypatch.setattr(os, "replace", full)
+    assert execute.main([str(path)]) == 1
+    assert capsys.readouterr().err == (f"{PROG}: error: {path}: ran, but cannot be written "
+                                       "(No space left on device); file left unchanged\n")
+    assert path.read_bytes() == before and os.listdir(tmp_path) == ["nb.ipynb"]
+
+
+def test_write_notebook_writes_what_nbformat_writes(tmp_path):
+    import nbformat
+    execute = _execute()
+    path = notebook(tmp_path, "print(1)")
+    nb = nbformat.read(path, as_version=4)
+    nb.cells[0].outputs = [nbformat.v4.new_output("stream", name="stdout", text="1\n")]
+    os.chmod(path, 0o640)
+    execute.write_notebook(nb, path)
+    nbformat.write(nb, tmp_path / "direct.ipynb")
+    assert path.read_bytes() == (tmp_path / "direct.ipynb").read_bytes()
+    assert path.stat().st_mode & 0o777 == 0o640
