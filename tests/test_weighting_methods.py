@@ -174,3 +174,46 @@ def test_a_rival_s_floor_lifts_its_weights_as_dylam_s_does(make):
         assert got.min() >= f - 1e-15
     with pytest.raises(ValueError, match=r"floor must be in \[0, 1/N\) = \[0, 0.3333\), got 0.4"):
         make(0.4)
+
+
+# ---------------------------------------------------------------- what the library refuses
+
+FULL = {"ranges": ([-1.0, 0.0], [0.0, 1.0]), "queue_len": 10, "tau": 0.9, "floor": 0.0,
+        "weights": [0.5, 0.5], "reward_names": ["a", "b"], "params": {}}
+
+
+@pytest.mark.parametrize("name", sorted(METHODS))
+@pytest.mark.parametrize("key", ["ranges", "queue_len", "tau", "weights", "reward_names",
+                                 "params", "floor"])
+def test_from_config_names_a_missing_setting_instead_of_a_key_error(name, key):
+    config = {k: v for k, v in FULL.items() if k != key}
+    try:
+        METHODS[name].from_config(config)
+    except KeyError as e:  # pragma: no cover - what this test is against
+        pytest.fail(f"{name}.from_config without {key!r}: KeyError {e}")
+    except ValueError as e:
+        assert f"--weighting {name}: the configuration has no {key!r}" in str(e)
+
+
+def test_static_from_config_refuses_the_weights_the_command_line_refuses():
+    import subprocess
+    import sys
+    for weights in ([0.0] * 10, [-0.1] + [0.2] * 9):
+        proc = subprocess.run([sys.executable, "-m", "dylam_np.train", "lunar", "--dry-run",
+                               "--weighting=static", "--weights=" + ",".join(map(str, weights))],
+                              capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 2
+        cli = proc.stderr.strip().split("error: --weights: ", 1)[1]
+        with pytest.raises(ValueError) as e:
+            METHODS["static"].from_config(dict(FULL, weights=weights))
+        assert str(e.value) == cli
+    METHODS["static"].from_config(dict(FULL, weights=[0.0, 1.0]))  # one > 0 is enough
+    assert METHODS["static"]([-1.0, 2.0]).weights.tolist() == [-1.0, 2.0]  # the class: any
+
+
+@pytest.mark.parametrize("value", [True, False])
+def test_param_values_takes_no_bool_for_a_number(value):
+    with pytest.raises(ValueError, match=rf"^dwa's temperature must be in \(0, 1e\+06\], got "
+                                         rf"{value}$"):
+        param_values("dwa", {"temperature": value})
+    assert param_values("dwa", {"temperature": 1}) == {"temperature": 1.0}

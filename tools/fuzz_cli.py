@@ -174,7 +174,11 @@ CONFIG_DAMAGE = {
     "weighting bogus": _json(lambda c: {**c, "weighting": "bogus"}),
     "ranges inverted": _json(lambda c: {**c, "ranges": c["ranges"][::-1]}),
     "num_envs 0": _json(lambda c: {**c, "algo_config": {**c["algo_config"], "num_envs": 0}}),
-    "reward_names short": _json(lambda c: {**c, "reward_names": c["reward_names"][:3]})}
+    "reward_names short": _json(lambda c: {**c, "reward_names": c["reward_names"][:3]}),
+    # what the weighting's from_config reads (issue 32): one line naming it, not a KeyError
+    "missing queue_len": _json(lambda c: {k: v for k, v in c.items() if k != "queue_len"}),
+    "static weights all zero": _json(lambda c: {**c, "weighting": "static", "weights": [0.0] * 10}),
+    "dwa temperature true": _json(lambda c: {**c, "weighting": "dwa", "params": {"temperature": True}})}
 
 
 def damages(r="run", other="ddpg", csvs=("metrics.csv", "weights.csv", "losses.csv")):

@@ -11,7 +11,6 @@ each command prints as one line with exit code 2. ``load_config`` reads a run's 
 configuration back and checks it; ``build_agent`` makes the vector env, the weighter and the
 agent that train, resume and evaluate share.
 """
-import math
 import os
 import re
 
@@ -26,6 +25,7 @@ from .options import parse_floats, parse_params, parse_ranges, parse_set, train_
 from .presets import DEFAULTS, PRESETS, preset_saved
 from .run_dir import CONFIG, RUN_KEYS, NotARunDirectory, read_config
 from ..weighting import METHODS, param_values
+from ..weighting.static import check_static_weights
 
 
 def run_name(env_id, algo, weighting, seed):
@@ -272,21 +272,6 @@ def build_agent(config, num_envs=None):
     agent_class = {"ppo": PPO, "ddpg": DDPG}[config["algo"]]
     return agent_class(envs, make_weighting(config), cfg, seed=config["seed"],
                        total_steps=config["total_steps"], success_key=config.get("success_key"))
-
-
-def check_static_weights(weights):
-    """``ValueError`` unless the command line's static weights are >= 0 with one > 0 at
-    least (their finiteness is ``StaticWeights``'s check). A negative weight would have the
-    actor maximise that component's penalty; all zero train on nothing. (``StaticWeights``
-    itself takes any real weights: Theorem 4.1.1 holds for them, and Chapter 4's exercise 3
-    shows what a negative one does.)"""
-    if all(math.isfinite(w) for w in weights):
-        if min(weights) < 0:
-            raise ValueError(f"weights must be >= 0 (a negative weight has the actor maximise "
-                             f"that component's penalty), got {weights}")
-        if max(weights) == 0:
-            raise ValueError(f"one weight at least must be > 0 (all zero train on nothing), "
-                             f"got {weights}")
 
 
 def load_config(run_dir):

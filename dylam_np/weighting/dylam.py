@@ -33,7 +33,8 @@ from collections import deque
 import numpy as np
 
 from ..core.state_dicts import check_array, check_flag, check_int, check_parts
-from .inputs import as_vector, check_floor, check_queue_len, check_ranges, check_rows, finite_vector
+from .inputs import (as_vector, check_floor, check_queue_len, check_ranges, check_rows,
+                     config_values, finite_vector)
 from .registry import register
 
 
@@ -95,11 +96,13 @@ class DyLam:
     def from_config(cls, config):
         """This class as configured, its ``params`` passed on; with ``ranges`` "auto" the same
         rule with its ranges estimated from the run (``with_auto_ranges``)."""
-        kw = dict(queue_len=config["queue_len"], tau=config["tau"], keep_history=False,
+        ranges, queue_len, tau = config_values(config, cls.name, "ranges", "queue_len", "tau")
+        kw = dict(queue_len=queue_len, tau=tau, keep_history=False,
                   floor=config.get("floor", 0.0), **config.get("params", {}))
-        if config["ranges"] == "auto":
-            return with_auto_ranges(cls)(len(config["reward_names"]), **kw)
-        return cls(*config["ranges"], **kw)
+        if ranges == "auto":
+            (names,) = config_values(config, cls.name, "reward_names")
+            return with_auto_ranges(cls)(len(names), **kw)
+        return cls(*ranges, **kw)
 
     def __init__(self, r_min, r_max, queue_len=10, tau=0.995, eps=1e-4, keep_history=True,
                  floor=0.0):

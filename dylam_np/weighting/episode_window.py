@@ -8,7 +8,8 @@ from collections import deque
 import numpy as np
 
 from ..core.state_dicts import check_parts
-from .inputs import as_vector, check_floor, check_queue_len, check_ranges, check_rows, finite_vector
+from .inputs import (as_vector, check_floor, check_queue_len, check_ranges, check_rows,
+                     config_values, finite_vector)
 
 
 class EpisodeWindow:
@@ -19,8 +20,9 @@ class EpisodeWindow:
 
     @classmethod
     def from_config(cls, config):
-        return cls(*config["ranges"], queue_len=config["queue_len"],
-                   floor=config.get("floor", 0.0), **config["params"])
+        ranges, queue_len = config_values(config, cls.name, "ranges", "queue_len")
+        return cls(*ranges, queue_len=queue_len, floor=config.get("floor", 0.0),
+                   **config.get("params", {}))
 
     def __init__(self, r_min, r_max, queue_len, keep, floor=0.0):
         self.r_min, self.r_max = check_ranges(r_min, r_max)

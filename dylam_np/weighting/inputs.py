@@ -20,6 +20,21 @@ def as_vector(name, value, n=None):
     return arr
 
 
+def config_values(config, name, *keys):
+    """The entries ``keys`` of a resolved run configuration (``config.json``'s), or a one-line
+    ``ValueError`` naming those it lacks: what ``from_config`` reads, which the command line
+    always fills in."""
+    if not isinstance(config, dict):
+        raise ValueError(f"--weighting {name}: the configuration is a {type(config).__name__}, "
+                         f"expected a dict with {', '.join(keys)}")
+    missing = [k for k in keys if k not in config]
+    if missing:
+        raise ValueError(f"--weighting {name}: the configuration has no "
+                         f"{', '.join(repr(k) for k in missing)} (from_config reads "
+                         f"{', '.join(keys)}; a run's config.json holds each)")
+    return [config[k] for k in keys]
+
+
 def finite_vector(n):
     """A check of a state entry (``core.state_dicts.check_parts``): ``n`` finite numbers."""
     return lambda value, where: check_array(value, where, (n,), finite=True)

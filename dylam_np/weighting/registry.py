@@ -72,7 +72,8 @@ def param_values(name, given=None):
             raise ValueError(f"--weighting {name} has no parameter {key!r} (its parameters: "
                              f"{known})")
         _, low, high = cls.params[key]
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and low < value <= high):
+        if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)
+                                           and low < value <= high):  # True is no number
             raise ValueError(f"{name}'s {key} must be in ({low:g}, {high:g}], got {value!r}")
         values[key] = float(value)
     return values

@@ -5,11 +5,29 @@
 * ``ScalarReward`` and ``SummedReward``: plain PPO or DDPG on one scalar reward, the
   environment's own or the components' sum, with weight 1.
 """
+import math
+
 import numpy as np
 
 from ..core.state_dicts import check_parts
-from .inputs import as_vector, finite_vector
+from .inputs import as_vector, config_values, finite_vector
 from .registry import register
+
+
+def check_static_weights(weights):
+    """``ValueError`` unless a run's static weights are >= 0 with one > 0 at least (their
+    finiteness is ``StaticWeights``'s check): the command line's rule, and ``from_config``'s.
+    A negative weight would have the actor maximise that component's penalty; all zero train
+    on nothing. (``StaticWeights`` itself takes any real weights: Theorem 4.1.1 holds for
+    them, and Chapter 4's exercise 3 shows what a negative one does.)"""
+    weights = [float(w) for w in weights]
+    if all(math.isfinite(w) for w in weights):
+        if min(weights) < 0:
+            raise ValueError(f"weights must be >= 0 (a negative weight has the actor maximise "
+                             f"that component's penalty), got {weights}")
+        if max(weights) == 0:
+            raise ValueError(f"one weight at least must be > 0 (all zero train on nothing), "
+                             f"got {weights}")
 
 
 @register
@@ -22,7 +40,11 @@ class StaticWeights:
 
     @classmethod
     def from_config(cls, config):
-        return cls(config["weights"], **config.get("params", {}))
+        """The weights of a run's configuration, held to the command line's rule
+        (``check_static_weights``); the constructor itself takes any real weights."""
+        (weights,) = config_values(config, cls.name, "weights")
+        check_static_weights(as_vector("weights", weights))
+        return cls(weights, **config.get("params", {}))
 
     def __init__(self, lam):
         self.weights = as_vector("weights", lam)
@@ -64,7 +86,8 @@ class UniformWeights(StaticWeights):
 
     @classmethod
     def from_config(cls, config):
-        return cls(len(config["reward_names"]), **config.get("params", {}))
+        (names,) = config_values(config, cls.name, "reward_names")
+        return cls(len(names), **config.get("params", {}))
 
 
 @register
