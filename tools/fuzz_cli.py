@@ -633,6 +633,18 @@ C("check_env own-env works: MO-Gymnasium's lander", "check_env",
   ["mo_gymnasium:mo-lunar-lander-v3", "--episodes", "5"], "works")
 C("train own-env works: --ranges -1:0,... without '='", "train", LUNAR + ["--ranges", TEN("-1:1")], "works",
   check=sound())
+# --names (issue 32): as many as the components, non-empty, CSV-safe, none twice, --env only
+for v in ("a", "a,b,c", "a,a", "a,", ",", "", "a,b c", 'a,"b"', "a,b\nc"):
+    C(f"train own-env: --names={show(v)!r}", "train", ["--env", "dylam/GridWorld-v0", "--total-steps", "512",
+                                                 "--quiet", "--out", "{W}/out", f"--names={v}"])
+C("train own-env: --names with a preset", "train", LUNAR + ["--names=" + TEN("a")])
+C("train own-env: --names with a scalar reward", "train", LUNAR_[1:] + ["--env=CartPole-v1", "--weighting=scalar",
+                                                                      "--names=a", "--out", "{W}/out"])
+C("train --resume with --names", "train", RESUME + ["--names=" + TEN("a")], setup=[PPO])
+C("train own-env works: --names", "train", ["--env", "dylam/GridWorld-v0", "--total-steps", "512", "--quiet",
+                                           "--out", "{W}/out", "--names", "fuel,goal"], "works",
+  check=lambda w, err: sound()(w, err) or (None if lines_of(os.path.join(w, "out", "weights.csv"))[0]
+                                           == "step,lambda_fuel,lambda_goal" else "not the names given"))
 C("train own-env: --ranges -1:0 of the wrong length", "train", LUNAR + ["--ranges", "-1:0"])
 C("train own-env: --weights -1,... without '='", "train", LUNAR + ["--weighting=static", "--weights",
                                                               TEN("-0.1")])

@@ -9,6 +9,7 @@ the weighting methods' to check.
 import argparse
 import dataclasses
 import math
+import re
 import sys
 import textwrap
 
@@ -26,6 +27,28 @@ def parse_floats(text, what):
         return [float(x) for x in text.split(",")]
     except ValueError:
         raise ValueError(f"{what} must be comma-separated numbers, got {text!r}") from None
+
+
+NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+def parse_names(text, n):
+    """``--names``' ``"fuel,speed,goal"`` -> ``["fuel", "speed", "goal"]``, or a one-line
+    ``ValueError``: ``n`` names, each non-empty and of letters, digits, ``_ . -`` (they
+    become CSV columns, ``return_<name>``), none twice."""
+    names = [x.strip() for x in text.split(",")]
+    if len(names) != n:
+        raise ValueError(f"--names gives {len(names)} names but the reward has {n} components: "
+                         f"{text!r}")
+    for name in names:
+        if not NAME.match(name):
+            raise ValueError(f"--names: {name!r} is not a name of letters, digits, '_', '.' and "
+                             f"'-' (in {text!r})")
+    twice = sorted({x for x in names if names.count(x) > 1})
+    if twice:
+        raise ValueError(f"--names: {', '.join(map(repr, twice))} given twice; each component "
+                         f"needs its own name (in {text!r})")
+    return names
 
 
 def parse_ranges(text):
@@ -217,6 +240,9 @@ def train_parser():
                         "or --resume)")
     p.add_argument("--env", type=nonblank,
                    help="any gymnasium id with a vector reward (module:Name-v0 ok)")
+    p.add_argument("--names", help="with --env: the reward components' names, comma-separated, "
+                   "one per component (default: the environment's reward_names, else r0, r1, "
+                   "...); letters, digits, '_', '.' and '-'")
     p.add_argument("--ranges", help="DyLam ranges R_min:R_max per component, comma-separated, "
                    "or 'auto'; " + option_help("ranges"))
     p.add_argument("--weighting", choices=sorted(METHODS), default=None,
@@ -242,7 +268,9 @@ def train_parser():
     p.add_argument("--checkpoint-every", type=positive_int, default=None,
                    help="steps between checkpoints (default 100000)")
     p.add_argument("--out", type=nonblank,
-                   help="run directory (default runs/<env>__<algo>__<weighting>__<seed>)")
+                   help="run directory (default runs/<env>__<algo>__<weighting>__<seed>, with "
+                        "__ranges-..., __weights-... and each --param off its default before "
+                        "the seed)")
     p.add_argument("--resume", type=nonblank, metavar="DIR", help="continue the run saved in DIR "
                    "(with --total-steps, --checkpoint-every and --quiet only)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

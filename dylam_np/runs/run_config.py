@@ -11,6 +11,8 @@ each command prints as one line with exit code 2. ``load_config`` reads a run's 
 configuration back and checks it; ``build_agent`` makes the vector env, the weighter and the
 agent that train, resume and evaluate share.
 """
+import hashlib
+import json
 import os
 import re
 
@@ -21,16 +23,39 @@ from .env_probe import probe_env, make_env_fn
 from .errors import UsageError
 from .locking import check_path_length, make_dirs, remove_made
 from .memory import check_memory
-from .options import parse_floats, parse_params, parse_ranges, parse_set, train_parser
+from .options import (parse_floats, parse_names, parse_params, parse_ranges, parse_set,
+                      train_parser)
 from .presets import DEFAULTS, PRESETS, preset_saved
 from .run_dir import CONFIG, RUN_KEYS, NotARunDirectory, read_config
 from ..weighting import METHODS, param_values
 from ..weighting.static import check_static_weights
 
 
-def run_name(env_id, algo, weighting, seed):
+def run_name(env_id, algo, weighting, seed, tags=()):
+    """The default run directory's name, ``<env>__<algo>__<weighting>[__<tag>...]__<seed>``:
+    ``tags`` (``weighting_tags``) tell apart runs that differ only in their weighting's
+    flags, so the second does not land in the first's directory."""
     short = re.sub(r"[^A-Za-z0-9_.-]+", "_", env_id.split(":")[-1].split("/")[-1])
-    return f"{short}__{algo}__{weighting}__{seed}"
+    return f"{short}__{algo}__{weighting}" + "".join(f"__{t}" for t in tags) + f"__{seed}"
+
+
+def weighting_tags(method, ranges, declared, weights, params):
+    """What the default run directory's name adds for the weighting settings that tell runs
+    apart, from their values (so that two spellings of one configuration share it):
+    ``ranges-auto``, or ``ranges-`` and 8 hex digits of their SHA-1 where they are not the
+    environment's ``declared`` ones; ``weights-`` and theirs; each parameter off its
+    method's default, as ``temperature2``."""
+    def digest(value):
+        return hashlib.sha1(json.dumps(value).encode()).hexdigest()[:8]
+    tags = []
+    if ranges == "auto":
+        tags.append("ranges-auto")
+    elif ranges is not None and ranges != declared:
+        tags.append("ranges-" + digest(ranges))
+    if weights is not None:
+        tags.append("weights-" + digest(weights))
+    tags += [f"{k}{v:g}" for k, v in sorted((params or {}).items()) if v != method.params[k][0]]
+    return tags
 
 
 # --------------------------------------------------------------------------- configuration
@@ -119,6 +144,17 @@ def resolve_config(args):
         raise UsageError(f"environment {env_id!r} returns a scalar reward; DyLam and static "
                          "weights need a vector reward (reward_space), or use --weighting scalar")
     names = probe["reward_names"] if n else ["reward"]
+    if args.names is not None:
+        if args.env is None:
+            raise UsageError(f"--names is for --env runs; the preset {args.preset!r} names its "
+                             f"components ({', '.join(names)})")
+        if not n:
+            raise UsageError(f"--names: {env_id!r} returns a scalar reward, which has no "
+                             "components to name")
+        try:
+            names = parse_names(args.names, n)
+        except ValueError as e:
+            raise UsageError(str(e))
 
     ranges = None
     if args.ranges == "auto":
@@ -132,9 +168,12 @@ def resolve_config(args):
             raise UsageError(f"--ranges gives {len(r_min)} ranges but {env_id!r} has a reward "
                              f"vector of length {n}")
         ranges = [r_min, r_max]
-    elif probe["reward_ranges"] is not None:
+    declared = None
+    if probe["reward_ranges"] is not None:
         rr = np.asarray(probe["reward_ranges"])
-        ranges = [rr[:, 0].tolist(), rr[:, 1].tolist()]
+        declared = [rr[:, 0].tolist(), rr[:, 1].tolist()]
+    if ranges is None:
+        ranges = declared
     if "ranges" in method.options and ranges is None:
         raise UsageError(f"environment {env_id!r} declares no reward_ranges; give "
                          f"{weighting}'s ranges with --ranges=lo:hi,lo:hi,...")
@@ -174,7 +213,8 @@ def resolve_config(args):
     }
     if params is not None:
         config["params"] = params
-    config["out"] = args.out or os.path.join("runs", run_name(env_id, algo, weighting, seed))
+    config["out"] = args.out or os.path.join("runs", run_name(
+        env_id, algo, weighting, seed, weighting_tags(method, ranges, declared, weights, params)))
     try:
         if weights is not None:
             check_static_weights(weights)  # their signs; StaticWeights: that they are finite
