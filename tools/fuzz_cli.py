@@ -832,18 +832,22 @@ for name, entry, go, setup in (
 
 def ctrl_c(entry, argv, lib="numpy", after=0.0):
     """Start ``argv``; once its process has mapped a shared library whose path holds ``lib``
-    (numpy: its imports have begun; Box2D: Lunar Lander is made) and ``after`` seconds more,
-    Ctrl-C: exit 130 and one line, ``PROG: interrupted``, wherever it came."""
+    (numpy: its imports have begun; Box2D: Lunar Lander is made), or once the path ``lib``
+    exists if it starts with ``{W}/`` (a directory it makes as its work begins), and
+    ``after`` seconds more, Ctrl-C: exit 130 and one line, ``PROG: interrupted``."""
+    def started(p, w):
+        if lib.startswith("{W}/"):
+            return os.path.exists(fill([lib], w)[0])
+        try:
+            with open(f"/proc/{p.pid}/maps") as f:
+                return lib in f.read()
+        except OSError:
+            return False
+
     def go(case, w):
         p, t = spawn(entry, fill(argv, w)), time.time()
-        while p.poll() is None and time.time() < t + 60:
-            try:
-                with open(f"/proc/{p.pid}/maps") as f:
-                    if lib in f.read():
-                        break
-            except OSError:
-                pass
-            time.sleep(0.01)
+        while p.poll() is None and time.time() < t + 60 and not started(p, w):
+            time.sleep(0.002)
         time.sleep(after)
         p.send_signal(signal.SIGINT)
         rc, err = finish(p, case.timeout)
@@ -867,9 +871,10 @@ for name, entry, argv, setup, lib, after in (
          "numpy", 4),
         ("run_summary: Ctrl-C mid --evaluate", "run_summary", ["--out", "{W}/sum", "--evaluate", "100000",
                                                              "{W}/run"], [PPO], "Box2D", 0.5),
-        ("compare: Ctrl-C mid-bootstrap", "compare", ["{DOCS}/lunar_compare"], [], "numpy", 1.2),
+        ("compare: Ctrl-C mid-bootstrap", "compare", ["{DOCS}/lunar_compare", "--reps", "1000000"], [],
+         "numpy", 1.5),
         ("thesis_figures: Ctrl-C mid-drawing", "thesis_figures", ["--out", "{W}/figs", "{W}/sw"], [SWEEP],
-         "numpy", 2.5),
+         "{W}/figs", 0),
         ("check_env: Ctrl-C mid-episodes", "check_env", ["dylam/LunarLanderStrat-v0", "--episodes", "100000"],
          [], "Box2D", 1)):
     C(name, entry, [], "stops", setup, code=130, special=ctrl_c(entry, argv, lib, after))
