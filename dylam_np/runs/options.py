@@ -2,9 +2,9 @@
 written from the presets and the weighting registry), the argparse pieces every command shares
 (``ArgumentParser``, whose errors are one line with exit code 2, ``report``, and the typed
 arguments ``positive_int``, ``seed_int``, ``nonblank``, ``queue_len``), and the readers of option
-text (``parse_floats``, ``parse_ranges``, ``parse_set``, ``parse_params``): each turns text into
-values and raises a one-line ``ValueError``; the values' own ranges are the dataclasses' and
-the weighting methods' to check.
+text (``parse_floats``, ``parse_names``, ``parse_ranges``, ``parse_set``, ``parse_params``):
+each turns text into values and raises a one-line ``ValueError``; the values' own ranges are
+the dataclasses' and the weighting methods' to check.
 """
 import argparse
 import dataclasses
