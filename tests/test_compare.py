@@ -198,3 +198,11 @@ def test_a_soccer_row_is_the_goal_score_the_move_return_and_their_improvement(so
 def test_soccer_and_lunar_runs_are_not_compared_together(arms, soccer, capsys):
     assert compare.main([str(arms[0]), str(soccer[0])]) == 2
     assert "mix Lunar Lander and soccer runs" in capsys.readouterr().err
+
+
+def test_reps_that_would_not_fit_in_memory_are_one_line(arms, capsys):
+    """``--reps 1000000000`` once tried to allocate tens of GiB; it is refused before."""
+    top, _ = arms
+    assert compare.main([str(top), "--reps", "1000000000"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "reps 1000000000 needs about" in err and "GiB" in err

@@ -302,3 +302,23 @@ def test_the_exact_tests_refuse_what_they_cannot_do():
         stats.permutation_test([1.0], [2.0, float("nan")])
     with pytest.raises(ValueError, match="splits of 20 \\+ 20 runs"):
         stats.permutation_test(np.arange(20.0), np.arange(20.0))
+
+
+def test_a_statistic_that_returns_nan_is_refused_not_turned_into_a_nan_interval():
+    scores = np.array([[1.0], [2.0], [3.0], [4.0]])
+    # finite on the runs themselves, NaN on a resample that repeats a run
+    distinct_mean = lambda s: s.mean() if np.unique(s).size == s.size else np.nan  # noqa: E731
+    with pytest.raises(ValueError, match=r"^statistic returned nan on replicate \d+; it must "):
+        stats.stratified_bootstrap_ci(scores, distinct_mean, reps=10)
+    with pytest.raises(ValueError, match=r"statistic returned nan on the scores themselves"):
+        stats.stratified_bootstrap_ci(scores, lambda s: np.nan, reps=10)
+
+
+def test_a_bootstrap_too_large_for_memory_is_refused_with_what_would_fit():
+    # the bytes counted: 16 per draw, and for the improvement 24 per pair of runs per replicate
+    assert stats.bootstrap_bytes(100, 10) == 16 * 100 * 10
+    assert stats.bootstrap_bytes(100, 10, 5) == 16 * 100 * 15 + 24 * 100 * 50
+    stats.check_bootstrap_memory(100, 10, 5, limit=stats.bootstrap_bytes(100, 10, 5))
+    with pytest.raises(ValueError, match=r"^reps 1000 needs about .* GiB for the bootstrap of "
+                                         r"10 x 5 runs, .* at most about 100 replicates fit$"):
+        stats.check_bootstrap_memory(1000, 10, 5, limit=stats.bootstrap_bytes(100, 10, 5))

@@ -25,6 +25,8 @@ rliable's draw from the global ``np.random`` whatever its ``random_state``.
 """
 import numpy as np
 
+from ..runs.memory import physical_memory
+
 
 def _finite(arr, where, item="score"):
     """``arr`` if it is non-empty and finite; else a one-line ValueError naming the value."""
@@ -89,6 +91,29 @@ def _check_bootstrap(reps, confidence):
         raise ValueError(f"confidence must be in (0, 1), got {confidence!r}")
 
 
+def bootstrap_bytes(reps, n_x, n_y=None):
+    """About how many bytes a bootstrap of ``reps`` replicates allocates: of one arm's ``n_x``
+    runs (the resampling indices and values, 16 bytes a draw), or with ``n_y`` of the
+    probability of improvement (also its ``reps n_x n_y`` pairwise comparisons, held a few
+    times)."""
+    need = 16 * reps * (n_x + (n_y or 0))
+    return need + (3 * 8 * reps * n_x * n_y if n_y else 0)
+
+
+def check_bootstrap_memory(reps, n_x, n_y=None, limit=None):
+    """``ValueError`` of one line if that bootstrap would not fit in ``limit`` bytes (default:
+    the machine's physical memory), with the largest ``reps`` that would."""
+    limit = physical_memory() if limit is None else limit
+    need = bootstrap_bytes(reps, n_x, n_y)
+    if limit is None or need <= limit:
+        return
+    fits = max(1, int(reps * limit / need))
+    runs = f"{n_x} x {n_y} runs" if n_y else f"{n_x} runs"
+    raise ValueError(f"reps {reps} needs about {need / 2 ** 30:.1f} GiB for the bootstrap of "
+                     f"{runs}, more than this machine's {limit / 2 ** 30:.1f} GiB; at most "
+                     f"about {fits} replicates fit")
+
+
 def _resample(columns, reps, rng):
     """Per task, ``reps`` resamples of its runs with replacement: ``(reps, n_task)`` each."""
     return [c[rng.integers(0, c.size, size=(reps, c.size))] for c in columns]
@@ -109,6 +134,7 @@ def stratified_bootstrap_ci(scores, statistic, reps=2000, confidence=0.95, seed=
     runs x tasks array or a dict) and returns a number; ``seed`` fixes the replicates."""
     names, columns = _tasks(scores)
     _check_bootstrap(reps, confidence)
+    check_bootstrap_memory(int(reps), sum(c.size for c in columns))
     samples = _resample(columns, int(reps), np.random.default_rng(seed))
     if isinstance(scores, dict):
         scores = dict(zip(names, columns))
@@ -119,7 +145,14 @@ def stratified_bootstrap_ci(scores, statistic, reps=2000, confidence=0.95, seed=
     values = np.asarray(values, dtype=np.float64)
     if values.shape != (reps,):
         raise ValueError(f"statistic must return one number, got shape {values.shape[1:]}")
-    return _interval(statistic(scores), values, confidence)
+    point = float(statistic(scores))
+    bad = np.flatnonzero(~np.isfinite(values))
+    if not np.isfinite(point) or bad.size:
+        where = "the scores themselves" if not np.isfinite(point) else f"replicate {bad[0]}"
+        got = point if not np.isfinite(point) else float(values[bad[0]])
+        raise ValueError(f"statistic returned {got!r} on {where}; it must return a finite "
+                         "number for every resample of the runs")
+    return _interval(point, values, confidence)
 
 
 def _paired_tasks(x, y):
@@ -151,6 +184,8 @@ def probability_of_improvement_ci(x, y, reps=2000, confidence=0.95, seed=0):
     X's runs and Y's runs independently within each task. Memory: ``reps n_x n_y`` bools."""
     x_cols, y_cols = _paired_tasks(x, y)
     _check_bootstrap(reps, confidence)
+    for a, b in zip(x_cols, y_cols):
+        check_bootstrap_memory(int(reps), a.size, b.size)
     rng = np.random.default_rng(seed)
     xs, ys = _resample(x_cols, int(reps), rng), _resample(y_cols, int(reps), rng)
     per_task = np.array([_improvement(a, b) for a, b in zip(xs, ys)])  # (tasks, reps)
