@@ -262,14 +262,18 @@ class PPO(Agent):
         buf.values[:] = self.critic.forward(all_obs.astype(self.dtype)).reshape(T + 1, K, -1)
 
     # ---------------------------------------------------------------- learning
-    def loss_and_grads(self, mb, lam):
+    def loss_and_grads(self, mb, lam, weigh=None):
         """Total loss on one minibatch; fills the actor's and critic's gradients.
 
         ``loss = -L^CLIP - ent_coef * H + vf_coef * L^V`` (Eq. 4.13 with PPO's usual terms).
-        Returns a dict of the loss terms.
+        ``weigh(advantages, lam) -> rhat`` replaces ``weighted_advantage`` (the course's
+        capstone passes the student's). Returns a dict of the loss terms.
         """
         cfg = self.config
-        rhat = weighted_advantage(mb["advantages"], lam, cfg.adv_norm)
+        if weigh is None:
+            rhat = weighted_advantage(mb["advantages"], lam, cfg.adv_norm)
+        else:
+            rhat = weigh(mb["advantages"], lam)
         self.flat_grads.fill(0.0)  # every gradient of actor and critic is a view of it
         obs = np.asarray(mb["obs"], dtype=self.dtype)
         dist = Categorical(self.actor.forward(obs))
@@ -296,8 +300,9 @@ class PPO(Agent):
         }
 
     @one_blas_thread
-    def learn(self, data, lam):
-        """``update_epochs`` passes of minibatch updates over the rollout's valid samples."""
+    def learn(self, data, lam, weigh=None):
+        """``update_epochs`` passes of minibatch updates over the rollout's valid samples
+        (``weigh`` as in ``loss_and_grads``)."""
         cfg = self.config
         m = len(data["actions"])
         data = dict(data, obs=data["obs"].astype(self.dtype))  # once, not once per minibatch
@@ -315,7 +320,7 @@ class PPO(Agent):
                 if hi - lo < 2:
                     continue
                 mb = {k: v[lo:hi] for k, v in shuffled.items()}
-                terms = self.loss_and_grads(mb, lam)
+                terms = self.loss_and_grads(mb, lam, weigh)
                 terms["grad_norm"] = clip_grad_norm(grads, cfg.max_grad_norm)
                 self.optimizer.step()
                 for k, v in terms.items():
