@@ -60,8 +60,10 @@ def off_by_1e3(reference):
     return shifted
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", [n for n in NAMES if n != "check_dylam_ppo_iteration"])
 def test_each_checker_compares_with_its_reference(name, monkeypatch):
+    """(The capstone's outputs are episodes and arrays compared bit for bit, not shifted by
+    0.001: ``tests/test_capstone.py`` plants its own reference bug.)"""
     monkeypatch.setitem(ex.REFERENCES, name, off_by_1e3(ex.REFERENCES[name]))
     assert "abs error 0.001" in failure(name, sol.SOLUTIONS[name])
 

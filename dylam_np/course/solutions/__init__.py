@@ -4,9 +4,9 @@ a notebook can show one in a folded block (``source("check_gae")``). Each passes
 (``tests/test_exercises.py``); ``SOLUTIONS`` maps a checker's name to its solution."""
 import inspect
 
-from . import ch1, ch2, ch3, ch4, ch5, ch6, ch7
+from . import capstone, ch1, ch2, ch3, ch4, ch5, ch6, ch7
 
-SOLUTIONS = {name: solution for chapter in (ch1, ch2, ch3, ch4, ch5, ch6, ch7)
+SOLUTIONS = {name: solution for chapter in (ch1, ch2, ch3, ch4, ch5, ch6, ch7, capstone)
              for name, solution in chapter.SOLUTIONS.items()}
 
 

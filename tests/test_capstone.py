@@ -1,0 +1,136 @@
+"""The capstone's checker (``course/exercises/capstone.py``): the written-out solution passes bit for
+bit, and each planted slip fails with a message that names it."""
+import inspect
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gymnasium")
+
+from dylam_np.course.exercises import CHECKS, ExerciseError, check_dylam_ppo_iteration  # noqa: E402
+from dylam_np.course.exercises.capstone import SLIPS  # noqa: E402
+from dylam_np.course.solutions import SOLUTIONS, capstone as solution  # noqa: E402
+
+SOURCE = inspect.getsource(solution)
+
+
+def variant(*edits):
+    """The solution module's ``dylam_ppo_iteration`` with each ``(old, new)`` text edit made."""
+    text = SOURCE
+    for old, new in edits:
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    namespace = {"__name__": "capstone_variant"}
+    exec(compile(text.replace("from ...core", "from dylam_np.core"), "variant", "exec"), namespace)
+    return namespace["dylam_ppo_iteration"]
+
+
+def test_the_solution_passes_bit_for_bit():
+    assert "check_dylam_ppo_iteration" in CHECKS
+    assert check_dylam_ppo_iteration(SOLUTIONS["check_dylam_ppo_iteration"]) == \
+        "check_dylam_ppo_iteration: passed on 2 random cases"
+
+
+PLANTED = {
+    "no_reset": [("                sums[k] = 0.0\n", "")],
+    "terminal_bootstrap": [("values[t + 1] * not_term", "values[t + 1]")],
+    "summed_target": [("    keep = valid.reshape(-1)\n",
+                       "    returns = np.repeat(returns.sum(axis=2, keepdims=True), N, axis=2)\n"
+                       "    keep = valid.reshape(-1)\n")],
+    "normalise_first": [("    rhat = advantages @ lam\n    return (rhat - rhat.mean()) / (rhat.std() + 1e-8)",
+                         "    a = (advantages - advantages.mean()) / (advantages.std() + 1e-8)\n"
+                         "    return a @ lam")],
+    "not_normalised": [("    return (rhat - rhat.mean()) / (rhat.std() + 1e-8)", "    return rhat")],
+    "early_update": [("    lam = np.array(agent.weighting.update(), dtype=np.float64)  # after the rollout's episodes\n", ""),
+                     ("    obs, done = agent.next_obs, agent.next_done\n",
+                      "    obs, done = agent.next_obs, agent.next_done\n"
+                      "    lam = np.array(agent.weighting.update(), dtype=np.float64)\n")],
+}
+
+
+@pytest.mark.parametrize("slip", sorted(PLANTED))
+def test_each_planted_slip_fails_naming_it(slip):
+    with pytest.raises(ExerciseError) as err:
+        check_dylam_ppo_iteration(variant(*PLANTED[slip]))
+    assert SLIPS[slip] in str(err.value), str(err.value)
+
+
+def test_a_single_head_value_target_is_named():
+    fn = variant(("    keep = valid.reshape(-1)\n",
+                  "    returns = returns.sum(axis=2, keepdims=True)\n    keep = valid.reshape(-1)\n"),
+                 ('"returns": returns.reshape(T * K, N)[keep]', '"returns": returns.reshape(T * K, 1)[keep]'))
+    with pytest.raises(ExerciseError, match="single-head"):
+        check_dylam_ppo_iteration(fn)
+
+
+def test_what_the_first_difference_names():
+    """Messages name the quantity, the component, the step and the env."""
+    with pytest.raises(ExerciseError, match=r"the advantages of component \d differ at step \d+ "
+                                            r"\(env \d\)"):
+        check_dylam_ppo_iteration(variant(*PLANTED["terminal_bootstrap"]))
+    with pytest.raises(ExerciseError, match=r"lambda after the update differs"):
+        check_dylam_ppo_iteration(variant(*PLANTED["early_update"]))
+    with pytest.raises(ExerciseError, match=r"the episode returns recorded for env \d"):
+        check_dylam_ppo_iteration(variant(*PLANTED["no_reset"]))
+    # a per-step critic pass in place of one batched pass may round differently: if it does, the
+    # checker says so through the values it was given; a wrong gamma is just a difference
+    wrong_gamma = variant(("gamma, lam_gae = cfg.gamma, cfg.gae_lambda",
+                           "gamma, lam_gae = cfg.gamma * 0.5, cfg.gae_lambda"))
+    with pytest.raises(ExerciseError, match=r"the advantages of component") as err:
+        check_dylam_ppo_iteration(wrong_gamma)
+    assert not any(what in str(err.value) for what in SLIPS.values())
+
+
+def test_parameters_are_compared_after_the_update():
+    """A learning step the reference does not take shows in the parameters (here: learn run twice
+    with the same data would also be caught by the call count, so skip the epochs' shuffle instead)."""
+    fn = variant(("    agent.learn(data, lam, weigh=weighted_advantage)\n",
+                  "    agent.batch_rng.random()\n    agent.learn(data, lam, weigh=weighted_advantage)\n"))
+    with pytest.raises(ExerciseError, match=r"the actor's parameters after the update differ"):
+        check_dylam_ppo_iteration(fn)
+
+
+def test_a_stub_is_not_written_yet(capsys):
+    from dylam_np.course.exercises import attempt
+
+    def stub(agent, sums):
+        raise NotImplementedError
+
+    assert attempt(check_dylam_ppo_iteration, stub) is False
+    assert "not written yet" in capsys.readouterr().out
+
+
+def test_the_checker_compares_bits_not_tolerances():
+    """One ulp off in a value target fails (np.array_equal, not allclose)."""
+    right = SOLUTIONS["check_dylam_ppo_iteration"]
+
+    def one_ulp(agent, sums):
+        out = list(right(agent, sums))
+        out[4] = out[4].copy()
+        idx = np.argwhere(out[4] != 0)[0]
+        out[4][tuple(idx)] = np.nextafter(out[4][tuple(idx)], np.inf)
+        return tuple(out)
+
+    with pytest.raises(ExerciseError, match="the value targets of component"):
+        check_dylam_ppo_iteration(one_ulp)
+
+
+def test_a_planted_bug_in_the_reference_side_fails_the_solution(monkeypatch):
+    """The checker compares with ``REFERENCES["check_dylam_ppo_iteration"]``: a reference whose
+    lambda is one ulp off fails the right solution, naming lambda."""
+    from dylam_np.course.exercises import REFERENCES
+    reference = REFERENCES["check_dylam_ppo_iteration"]
+
+    def off(agent, sums):
+        out = list(reference(agent, sums))
+        out[2] = np.nextafter(out[2], np.inf)
+        return tuple(out)
+
+    monkeypatch.setitem(REFERENCES, "check_dylam_ppo_iteration", off)
+    with pytest.raises(ExerciseError, match="lambda after the update differs"):
+        check_dylam_ppo_iteration(SOLUTIONS["check_dylam_ppo_iteration"])
+
+
+def test_the_library_iteration_passes_as_an_answer():
+    from dylam_np.course.exercises import REFERENCES
+    assert check_dylam_ppo_iteration(REFERENCES["check_dylam_ppo_iteration"]).endswith("passed on 2 random cases")
