@@ -45,6 +45,8 @@ PLANTED = {
                      ("    obs, done = agent.next_obs, agent.next_done\n",
                       "    obs, done = agent.next_obs, agent.next_done\n"
                       "    lam = np.array(agent.weighting.update(), dtype=np.float64)\n")],
+    "per_episode": [("                sums[k] = 0.0\n",
+                     "                sums[k] = 0.0\n                agent.weighting.update()\n")],
 }
 
 
@@ -134,3 +136,16 @@ def test_a_planted_bug_in_the_reference_side_fails_the_solution(monkeypatch):
 def test_the_library_iteration_passes_as_an_answer():
     from dylam_np.course.exercises import REFERENCES
     assert check_dylam_ppo_iteration(REFERENCES["check_dylam_ppo_iteration"]).endswith("passed on 2 random cases")
+
+
+def test_an_episode_not_pushed_into_the_queue_is_named_as_such():
+    fn = variant(("                agent.weighting.add_episode(sums[k].copy())\n", ""))
+    with pytest.raises(ExerciseError, match="reward queue holds 0 episodes") as err:
+        check_dylam_ppo_iteration(fn)
+    assert SLIPS["early_update"] not in str(err.value)
+
+
+def test_counting_reset_steps_as_transitions_is_caught():
+    fn = variant(("agent.global_step += int(valid[t].sum())", "agent.global_step += K"))
+    with pytest.raises(ExerciseError, match="counts valid transitions only"):
+        check_dylam_ppo_iteration(fn)

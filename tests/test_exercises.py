@@ -685,6 +685,13 @@ def actor_takes_the_step(actor, critic, obs, lam):
     return loss
 
 
+def capstone_summed_targets(agent, sums):
+    """The capstone's solution with every head's value target the sum over components."""
+    out = list(sol.SOLUTIONS["check_dylam_ppo_iteration"](agent, sums))
+    out[4] = np.repeat(out[4].sum(axis=2, keepdims=True), out[4].shape[2], axis=2)
+    return tuple(out)
+
+
 CH4_BUGS = [  # (checker, bug, substrings its message must hold)
     ("check_dylam_in_the_loop", DyLamOneMinusTau,
      ["case 1 of 3 (the notebook's loop: skills (1, 3, 6), E=10, tau=0.9), iteration 1: "
@@ -721,6 +728,9 @@ CH4_BUGS = [  # (checker, bug, substrings its message must hold)
     ("check_actor_loss_and_grad", actor_forgets_zero_grad, ["actor dW1[0, 0] is wrong"]),
     ("check_actor_loss_and_grad", actor_takes_the_step,
      ["your code changed the actor's parameters (W1)"]),
+    ("check_dylam_ppo_iteration", capstone_summed_targets,  # more in tests/test_capstone.py
+     ["case 1 of 2", "iteration 1: the value targets of component 0 differ at step 0",
+      "a single-head (summed) value target"]),
 ]
 BUGS = BUGS + CH4_BUGS  # a new list: the parametrised test above keeps the one it was given
 

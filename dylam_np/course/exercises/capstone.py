@@ -34,6 +34,8 @@ SLIPS = {
     "early_update": "lambda updated before this rollout's episodes were recorded: update it "
                     "once per rollout, after the rollout's finished episodes are in the reward "
                     "queue and before the update epochs (Algorithm 4)",
+    "per_episode": "lambda updated after every episode: Algorithm 4 moves it once per rollout, "
+                   "after the rollout, from the reward queue as the rollout left it",
 }
 
 
@@ -189,6 +191,16 @@ def _check_steps(where, name, expected, got, slips=()):
                         f"expected {_num(e)}, got {_num(g)}{hint}")
 
 
+def _per_episode(weighting, episodes):
+    """The lambdas of an iteration that updates after every episode (slip per_episode): the
+    last episode's, and that of one more update after the rollout."""
+    weighting, lam = copy.deepcopy(weighting), []
+    for _, _, returns in episodes:
+        weighting.add_episode(returns)
+        lam = [weighting.update()]
+    return lam + [weighting.update()]
+
+
 def _no_reset_returns(buf, sums0, n):
     """The episode returns of the rollout when an env's sum is never reset (slip no_reset)."""
     x = buf.rewards * buf.valid[..., None]
@@ -221,9 +233,12 @@ def check_dylam_ppo_iteration(fn, seed=0, iterations=4):
         ref_sums = my_sums = np.zeros((K, ref.n_components))
         for it in range(1, iterations + 1):
             where = f"{check} failed on case {c} of {len(cases)} ({label}), iteration {it}"
-            early_lam = copy.deepcopy(ref.weighting).update()
+            before = copy.deepcopy(ref.weighting)
+            early_lam = copy.deepcopy(before).update()
             sums0 = ref_sums.copy()
             expected = REFERENCES[check](ref, ref_sums.copy())
+            slipped = [("early_update", early_lam)] + [
+                ("per_episode", lam) for lam in _per_episode(before, expected[1])]
             ref_sums = expected[0]
             calls = []
             learn = mine.learn
@@ -236,12 +251,12 @@ def check_dylam_ppo_iteration(fn, seed=0, iterations=4):
             if not isinstance(got, (tuple, list)) or len(got) != 5:
                 raise ExerciseError(f"{where}: your function returned a {type(got).__name__}, "
                                     "expected (sums, episodes, lam, advantages, returns)")
-            _compare(where, ref, mine, expected, got, calls, early_lam, sums0)
+            _compare(where, ref, mine, expected, got, calls, slipped, sums0)
             my_sums = np.asarray(got[0])
     return f"{check}: passed on {len(cases)} random cases"
 
 
-def _compare(where, ref, mine, expected, got, calls, early_lam, sums0):
+def _compare(where, ref, mine, expected, got, calls, slipped, sums0):
     """Every quantity of one iteration, in the order the iteration makes them."""
     buf, cfg, n = ref.buffer, ref.config, ref.n_components
     sums, episodes, lam, advantages, returns = expected
@@ -256,9 +271,14 @@ def _compare(where, ref, mine, expected, got, calls, early_lam, sums0):
     if not (_same(mine.next_obs, ref.next_obs) and _same(mine.next_done, ref.next_done)):
         raise ExerciseError(f"{where}: agent.next_obs or agent.next_done after the rollout "
                             "differ (the next rollout starts from them)")
+    queue, my_queue = list(ref.weighting.queue), list(getattr(mine.weighting, "queue", []))
+    if len(my_queue) != len(queue) or not all(map(_same, queue, my_queue)):
+        raise ExerciseError(f"{where}: DyLam's reward queue holds {len(my_queue)} episodes or "
+                            f"other returns, expected {len(queue)} (push each finished episode's "
+                            "returns with agent.weighting.add_episode, in the order they ended)")
     d = _differ(lam, got[2])
     if d is not None:
-        hint = _slip("early_update") if _same(got[2], early_lam) else ""
+        hint = next((_slip(k) for k, v in slipped if _same(got[2], v)), "")
         raise ExerciseError(f"{where}: lambda after the update differs ({_say(d)}){hint}")
     flips = gae(buf.rewards, buf.values, np.zeros_like(buf.terminated),
                 buf.terminated | buf.truncated, buf.valid, cfg.gamma, cfg.gae_lambda)
