@@ -728,7 +728,7 @@ def test_equation_map_names_exist():
 
 def test_equation_map_sections_exist():
     """Each "notebook.ipynb § Heading" of docs/equations.md is a heading of that notebook."""
-    refs = re.findall(r"(ch\d_\w+\.ipynb) § (.+?)\s*(?=\||<br>|$)", EQUATIONS_MD.read_text(),
+    refs = re.findall(r"(ch\d[a-z]?_\w+\.ipynb) § (.+?)\s*(?=\||<br>|$)", EQUATIONS_MD.read_text(),
                       flags=re.M)
     assert refs, "docs/equations.md points to no notebook section"
     headings = {}
