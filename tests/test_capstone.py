@@ -149,3 +149,18 @@ def test_counting_reset_steps_as_transitions_is_caught():
     fn = variant(("agent.global_step += int(valid[t].sum())", "agent.global_step += K"))
     with pytest.raises(ExerciseError, match="counts valid transitions only"):
         check_dylam_ppo_iteration(fn)
+
+
+def test_calling_the_library_iteration_is_refused():
+    """A function that hands the work to PPO.iterate or PPO.collect is told to write it."""
+    from dylam_np.course.exercises.capstone import reference_iteration
+
+    def delegates(agent, sums):
+        return reference_iteration(agent, sums)
+
+    def collects(agent, sums):
+        agent.collect()
+
+    for fn, name in ((delegates, "PPO.iterate"), (collects, "PPO.collect")):
+        with pytest.raises(ExerciseError, match=f"write what {name} does yourself"):
+            check_dylam_ppo_iteration(fn)

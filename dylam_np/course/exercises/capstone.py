@@ -191,6 +191,29 @@ def _check_steps(where, name, expected, got, slips=()):
                         f"expected {_num(e)}, got {_num(g)}{hint}")
 
 
+#: The library's code for what the capstone asks the student to write: the checker makes it
+#: refuse to run while the student's function runs (the library's own iteration excepted).
+WRITE_IT_YOURSELF = ("iterate", "collect", "record_steps", "record_step")
+
+
+def _block_library(agent):
+    """Make ``agent``'s rollout and bookkeeping methods (and its episode tracker) raise; returns
+    the ``(object, name)`` pairs to remove afterwards."""
+    def refuse(name):
+        def refused(*args, **kwargs):
+            raise ExerciseError(f"the capstone asks you to write what {name} does yourself; "
+                                "call the networks, sample_actions, agent.envs.step, the "
+                                "weighting and agent.learn instead")
+        return refused
+    blocked = []
+    for name in WRITE_IT_YOURSELF:
+        setattr(agent, name, refuse(f"PPO.{name}"))
+        blocked.append((agent, name))
+    agent.tracker.add = refuse("the episode tracker (EpisodeTracker.add)")
+    blocked.append((agent.tracker, "add"))
+    return blocked
+
+
 def _per_episode(weighting, episodes):
     """The lambdas of an iteration that updates after every episode (slip per_episode): the
     last episode's, and that of one more update after the rollout."""
@@ -244,10 +267,13 @@ def check_dylam_ppo_iteration(fn, seed=0, iterations=4):
             learn = mine.learn
             mine.learn = lambda data, lam, weigh=None: (calls.append((data, lam, weigh)),
                                                         learn(data, lam, weigh))[1]
+            blocked = [] if fn is REFERENCES[check] else _block_library(mine)
             try:
                 got = call_checked(where, fn, {"agent": mine, "sums": my_sums.copy()})
             finally:
                 del mine.learn
+                for owner, name in blocked:
+                    delattr(owner, name)
             if not isinstance(got, (tuple, list)) or len(got) != 5:
                 raise ExerciseError(f"{where}: your function returned a {type(got).__name__}, "
                                     "expected (sums, episodes, lam, advantages, returns)")
