@@ -12,6 +12,7 @@ import copy
 
 import numpy as np
 
+from ...core.blas import one_blas_thread
 from ...core.buffers import gae
 from ...core.ppo import PPO, PPOConfig, normalise, weighted_advantage
 from ...weighting.dylam import DyLam
@@ -269,7 +270,10 @@ def check_dylam_ppo_iteration(fn, seed=0, iterations=4):
                                                         learn(data, lam, weigh))[1]
             blocked = [] if fn is REFERENCES[check] else _block_library(mine)
             try:
-                got = call_checked(where, fn, {"agent": mine, "sums": my_sums.copy()})
+                # one BLAS thread, as the library's iteration runs: a matrix product split over
+                # two threads adds in another order, and the comparison is bit for bit
+                got = call_checked(where, one_blas_thread(fn), {"agent": mine,
+                                                                "sums": my_sums.copy()})
             finally:
                 del mine.learn
                 for owner, name in blocked:
