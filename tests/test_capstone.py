@@ -164,3 +164,18 @@ def test_calling_the_library_iteration_is_refused():
     for fn, name in ((delegates, "PPO.iterate"), (collects, "PPO.collect")):
         with pytest.raises(ExerciseError, match=f"write what {name} does yourself"):
             check_dylam_ppo_iteration(fn)
+
+
+def test_a_right_formula_summed_in_another_order_is_told_it_is_rounding():
+    """delta_t as (r_t - V(s_t)) + gamma V(s_{t+1}): the same number up to the last bits. The
+    check stays bit for bit, and its message says the formula is right (a student would
+    otherwise hunt for a bug that is not there); a wrong formula never gets that note."""
+    reordered = variant(("delta = rewards[t] + gamma * values[t + 1] * not_term - values[t]",
+                         "delta = (rewards[t] - values[t]) + gamma * values[t + 1] * not_term"))
+    with pytest.raises(ExerciseError, match="within rounding of the expected values everywhere"):
+        check_dylam_ppo_iteration(reordered)
+    wrong = variant(("delta = rewards[t] + gamma * values[t + 1] * not_term - values[t]",
+                     "delta = rewards[t] + gamma * values[t + 1] - values[t]"))
+    with pytest.raises(ExerciseError) as e:
+        check_dylam_ppo_iteration(wrong)
+    assert "within rounding" not in str(e.value)

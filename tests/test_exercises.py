@@ -137,6 +137,23 @@ def _gae_recursion(rewards, values, terminated, truncated, gamma, lam, done_mask
     return advantages
 
 
+def gae_through_a_terminal(rewards, values, terminated, truncated, gamma, lam):
+    never = np.zeros_like(terminated)
+    return _gae_recursion(rewards, values, never, terminated | truncated, gamma, lam)
+
+
+def gae_only_terminated_stops(rewards, values, terminated, truncated, gamma, lam):
+    advantages, last = np.zeros_like(rewards), np.zeros_like(rewards[0])
+    for t in reversed(range(len(rewards))):
+        delta = rewards[t] + gamma * values[t + 1] * (1.0 - terminated[t][:, None]) - values[t]
+        last = advantages[t] = delta + gamma * lam * (1.0 - terminated[t][:, None]) * last
+    return advantages
+
+
+def gae_without_lambda(rewards, values, terminated, truncated, gamma, lam):
+    return _gae_recursion(rewards, values, terminated, truncated, gamma, 1.0)
+
+
 def gae_truncation_not_bootstrapped(rewards, values, terminated, truncated, gamma, lam):
     return _gae_recursion(rewards, values, terminated, truncated, gamma, lam,
                           bootstrap_truncated=False)
@@ -1787,6 +1804,11 @@ def inverse_score_clipped_at_0_only(r_bar, r_min, r_max):
 ENTRY_1, ENTRY_2, ENTRY_3 = (f"docs/errata.md entry {k}" for k in (1, 2, 3))
 LITERAL, MINUS_EPS, NO_CLIP = "the literal Eq. 4.5", "the printed -eps", "the missing clip"
 NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
+    ("check_gae", gae_through_a_terminal, ["GAE bootstraps through a terminal"]),
+    ("check_gae", gae_truncation_not_bootstrapped, ["a truncated step treated as terminal"]),
+    ("check_gae", gae_only_terminated_stops, ["only terminated stops the recursion"]),
+    ("check_gae", gae_without_done_mask, ["the recursion runs across episode ends"]),
+    ("check_gae", gae_without_lambda, ["gae_lambda left out of the recursion"]),
     ("check_zeta_history", zeta_literal_eq_4_5,
      ["case 1 of 7", "zeta[2, 0] is wrong", LITERAL, "previous smoothed value", ENTRY_1]),
     ("check_zeta_history", zeta_unclipped, ["case 2 of 7", NO_CLIP, ENTRY_2]),

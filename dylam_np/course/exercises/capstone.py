@@ -125,6 +125,17 @@ def _differ(expected, got):
     return idx, exp[idx], got[idx]
 
 
+def _rounding(expected, got):
+    """What to add when ``got`` agrees with ``expected`` to within rounding but not bit for
+    bit: a sum taken in another order, not a wrong formula."""
+    exp, got = np.asarray(expected, dtype=float), np.asarray(got, dtype=float)
+    if exp.shape != got.shape or not np.allclose(got, exp, rtol=1e-12, atol=1e-12):
+        return ""
+    return (" (within rounding of the expected values everywhere: your formula is right, but the "
+            "check is bit for bit, so compute in the library's order: one batched critic pass, "
+            "delta_t = r_t + gamma V(s_{t+1}) (1 - terminated_t) - V(s_t), then the recursion)")
+
+
 def _say(d):
     """A difference of ``_differ`` in words."""
     if isinstance(d, str):
@@ -184,7 +195,7 @@ def _check_steps(where, name, expected, got, slips=()):
     d = _differ(expected, got)
     if d is None:
         return
-    hint = next((_slip(s) for s, out in slips if _same(got, out)), "")
+    hint = next((_slip(s) for s, out in slips if _same(got, out)), "") or _rounding(expected, got)
     if isinstance(d, str):
         raise ExerciseError(f"{where}: {name} {d}{hint}")
     (t, k, i), e, g = d

@@ -121,7 +121,44 @@ def check_gae(fn, seed=0):
                               "values": rng.standard_normal((T + 1, K, N)),
                               "terminated": terminated, "truncated": truncated,
                               "gamma": gamma, "gae_lambda": lam}))
-    return run_cases("check_gae", fn, cases, REFERENCES["check_gae"], ("advantages",))
+    return run_cases("check_gae", fn, cases, REFERENCES["check_gae"], ("advantages",),
+                     slips=_gae_slips)
+
+
+def _gae_variant(rewards, values, terminated, truncated, gamma, gae_lambda, bootstrap=None,
+                 stop=None, lam=None):
+    """GAE with one of its parts changed: the bootstrap mask, the mask that stops the
+    recursion, or the recursion's ``gamma gae_lambda``."""
+    T = rewards.shape[0]
+    boot = (1.0 - (terminated if bootstrap is None else bootstrap).astype(float))[..., None]
+    ends = (terminated | truncated) if stop is None else stop
+    goes_on = (1.0 - ends.astype(float))[..., None]
+    decay = gamma * (gae_lambda if lam is None else lam)
+    out, last = np.zeros_like(rewards), np.zeros_like(rewards[0])
+    for t in reversed(range(T)):
+        last = rewards[t] + gamma * values[t + 1] * boot[t] - values[t] + decay * goes_on[t] * last
+        out[t] = last
+    return out
+
+
+def _gae_slips(rewards, values, terminated, truncated, gamma, gae_lambda):
+    """GAE's classic slips, as ``[(advantages, what)]``."""
+    never = np.zeros_like(terminated)
+    both = terminated | truncated
+    args = (rewards, values, terminated, truncated, gamma, gae_lambda)
+    return [
+        (_gae_variant(*args, bootstrap=never), "GAE bootstraps through a terminal: at a "
+         "terminated step delta_t = r_t - V(s_t), with no gamma V(s_{t+1}) (ch2, \"The advantage estimate: GAE\")"),
+        (_gae_variant(*args, bootstrap=both), "a truncated step treated as terminal: an episode "
+         "cut by the time limit still has a future, so delta_t keeps gamma V(s_{t+1}); only the "
+         "recursion stops there"),
+        (_gae_variant(*args, stop=terminated), "only terminated stops the recursion: at a "
+         "truncated step the next row is another episode's, so A_t = delta_t there too"),
+        (_gae_variant(*args, stop=never), "the recursion runs across episode ends: A_t = delta_t "
+         "where the episode ended at t (terminated or truncated)"),
+        (_gae_variant(*args, lam=1.0), "gae_lambda left out of the recursion: A_t = delta_t + "
+         "gamma gae_lambda A_{t+1}"),
+    ]
 
 
 _CLIP = "(Eq. 2.14; Eq. 4.13 with the weighted advantage)"
