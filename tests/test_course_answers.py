@@ -16,12 +16,13 @@ next heading of the same or a higher level. In every chapter:
 A repository browser ignores the collapsed headings but renders ``<details>``, so the last two
 rules are what hide the answers there.
 """
-import importlib.util
 import re
 import tempfile
 from pathlib import Path
 
 import pytest
+
+from tests.execute_script import load as load_execute_script
 
 nbformat = pytest.importorskip("nbformat")
 
@@ -158,9 +159,7 @@ def test_folded_holds_back_prints_tables_and_figures_and_shows_them_folded():
     table, one HTML ``<details>`` with the figure, nothing unfolded; and a failing block prints
     what it printed, unfolded, before the error."""
     pytest.importorskip("nbclient")
-    spec = importlib.util.spec_from_file_location("notebook_execute", ROOT / "notebooks" / "execute.py")
-    execute_script = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(execute_script)
+    execute_script = load_execute_script()
     nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(
         "from matplotlib.figure import Figure\n"
         "from dylam_np.figures.notebook import folded, show\n"

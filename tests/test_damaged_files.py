@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from dylam_np.runs import run_config as cli, evaluate, run_dir
+from tests.execute_script import load as load_execute_script
 from dylam_np.experiments import summaries as run_summary, sweep
 from dylam_np.figures import thesis as thesis_figures
 from dylam_np.runs import train
@@ -633,12 +634,7 @@ def test_load_state_dict_refuses_another_runs_checkpoint_whole(runs, which, sour
 # --------------------------------------------------------------------------- notebooks/execute.py
 
 def _execute():
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("notebook_execute_damaged",
-                                                  ROOT / "notebooks" / "execute.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_execute_script("notebook_execute_damaged")
 
 
 def _notebook(tmp_path, kind):

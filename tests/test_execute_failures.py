@@ -3,7 +3,6 @@ cell that fails and a notebook that cannot be written back are each one line on 
 exit code 1 (the kernel's own log lines aside), with the notebook left as it was; a
 notebook that cannot be written is refused before anything runs (exit 2, as all bad input)."""
 import errno
-import importlib.util
 import json
 import os
 import subprocess
@@ -12,16 +11,14 @@ from pathlib import Path
 
 import pytest
 
+from tests.execute_script import load as load_execute_script
+
 ROOT = Path(__file__).resolve().parents[1]
 PROG = "python notebooks/execute.py"
 
 
 def _execute():
-    spec = importlib.util.spec_from_file_location("notebook_execute_failures",
-                                                  ROOT / "notebooks" / "execute.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_execute_script("notebook_execute_failures")
 
 
 def notebook(tmp_path, source, name="nb.ipynb"):

@@ -64,6 +64,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.execute_script import load as load_execute_script
+
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 pytest.importorskip("ipykernel")
@@ -75,15 +77,7 @@ EQUATIONS_MD = ROOT / "docs" / "equations.md"
 IDS = [p.stem for p in NOTEBOOKS]
 
 
-def _load_execute_script():
-    """``notebooks/execute.py`` as a module: the one definition of how a notebook is run."""
-    spec = importlib.util.spec_from_file_location("notebook_execute", NOTEBOOK_DIR / "execute.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-execute_script = _load_execute_script()
+execute_script = load_execute_script()  # notebooks/execute.py: how a notebook is run
 
 #: Whole-notebook deadlines in seconds: a guard against hangs, far above the normal run time
 #: (each notebook takes seconds to tens of seconds), not a speed test.
