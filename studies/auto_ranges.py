@@ -29,7 +29,8 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from ppo_lunar import ROOT, run_cli, seed_row, summarise  # noqa: E402
 
-MO_ENV = ["--env", "mo_gymnasium:mo-lunar-lander-v3"]
+# tau 0.995 as lunar-thesis has it (and as --env defaulted to when these runs were made)
+MO_ENV = ["--env", "mo_gymnasium:mo-lunar-lander-v3", "--tau", "0.995"]
 ARMS = {
     "lunar/thesis": ["lunar-thesis"],
     "lunar/auto": ["lunar-thesis", "--ranges", "auto"],

@@ -63,7 +63,8 @@ def test_train_lunar_dry_run_prints_the_configuration_and_writes_nothing(tmp_pat
         assert line in out, out
     code, out, _ = dry(["lunar-thesis", "--seed", "3"], capsys)
     assert code == 0 and "no departure from the thesis (Table 3)" in out
-    assert "seed         3" in out and "__dylam__3" in out
+    # its own directory: named by what differs from lunar's settings, never lunar's own
+    assert "seed         3" in out and "__dylam__tau0.995__floor0__hp-" in out and "__3 " in out
     code, out, _ = dry(["soccer"], capsys)
     for line in ("  tau 0 (Table 2: 0.99999; errata 22)",
                  "  sigma_decay_every 300 (Table 2: 3000; errata 20)",

@@ -82,6 +82,32 @@ def test_two_spellings_of_one_configuration_share_their_directory(capsys):
         "runs/LunarLanderStrat-v0__ppo__dwa__1"
 
 
+def test_the_default_directory_tells_apart_runs_that_differ_in_any_other_setting(capsys):
+    # DyLam's tau, E and floor, and the algorithm's hyperparameters (--set, --num-envs):
+    # each moved off the preset's value gets its own directory; at the preset's value, none
+    base = output_dir(capsys, "lunar")
+    moved = {flags: output_dir(capsys, "lunar", *flags) for flags in (
+        ("--tau=0.5",), ("--queue-len=20",), ("--floor=0.05",), ("--num-envs=8",),
+        ("--set", "learning_rate=1e-4"), ("--set", "gamma=0.999"))}
+    assert len(set(moved.values()) | {base}) == len(moved) + 1, moved
+    assert moved[("--tau=0.5",)] == "runs/LunarLanderStrat-v0__ppo__dylam__tau0.5__1"
+    assert moved[("--queue-len=20",)] == "runs/LunarLanderStrat-v0__ppo__dylam__E20__1"
+    assert moved[("--floor=0.05",)] == "runs/LunarLanderStrat-v0__ppo__dylam__floor0.05__1"
+    assert moved[("--num-envs=8",)].startswith("runs/LunarLanderStrat-v0__ppo__dylam__hp-")
+    # the preset's own values spelled out change nothing
+    assert output_dir(capsys, "lunar", "--tau=0", "--floor=0.02", "--queue-len=10",
+                      "--num-envs=4", "--set", "learning_rate=2.5e-4") == base
+
+
+def test_an_env_run_defaults_to_no_smoothing_as_the_presets_do(capsys):
+    # the thesis's tau 0.995 would leave a short run's weights almost where they start
+    from dylam_np.runs.presets import PRESETS
+    code, out, err = dry_run(capsys, "--env", "dylam/GridWorld-v0")
+    assert code == 0, err
+    assert PRESETS["lunar"]["tau"] == 0.0
+    assert "settings     tau 0, queue_len 10" in out, out
+
+
 def test_run_name():
     assert run_name("mo_gymnasium:mo-lunar-lander-v3", "ppo", "dylam", 3, ["tau0.9"]) == \
         "mo-lunar-lander-v3__ppo__dylam__tau0.9__3"

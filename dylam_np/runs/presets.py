@@ -76,8 +76,17 @@ PRESETS = {
         "algo_config": "table2",
     },
 }
-DEFAULTS = {"total_steps": 1_000_000, "tau": 0.995, "queue_len": 10, "seed": 1,
+DEFAULTS = {"total_steps": 1_000_000, "tau": 0.0, "queue_len": 10, "seed": 1,
             "checkpoint_every": 100_000}
+#: With ``--env`` DyLam's smoothing defaults to 0, as in every preset of the project's
+#: own (errata 39): with the thesis's 0.995 the smoothed return has a time constant of about
+#: 200 weight updates, so over a short run the weights lag far behind the returns.
+
+
+def preset_tau(preset):
+    """DyLam's smoothing factor tau of Eq. 4.5 for a run of ``preset`` (``{}`` for an
+    ``--env`` run): the preset's, else ``DEFAULTS["tau"]``."""
+    return preset.get("tau", DEFAULTS["tau"])
 
 #: What each preset is, in a few words (its budget is added and its departures computed).
 ABOUT = {
@@ -294,7 +303,7 @@ def option_help(key):
                   "adv_norm": f"thesis: {fmt(was)}, as errata 7 reads it"}
         thesis_says = beyond.get(key, f"thesis {thesis['table']}: {fmt(was)}")
         parts.append(f"{name} {fmt(value)} ({thesis_says}; errata {ERRATA[name][key]})")
-    with_env = {"tau": DEFAULTS["tau"], "floor": 0.0, "adv_norm": "weighted"}[key]
+    with_env = {"tau": f'{DEFAULTS["tau"]:g} (errata 39)', "floor": 0.0, "adv_norm": "weighted"}[key]
     dylam_only = " (weighted runs; scalar runs: weighted)" if key == "adv_norm" else ""
     return (f"default{dylam_only}: " + ", ".join(parts) + f"; with --env, {fmt(with_env)}; "
             "unmarked values are the thesis's")

@@ -25,7 +25,7 @@ from .locking import check_path_length, make_dirs, remove_made
 from .memory import check_memory
 from .options import (parse_floats, parse_names, parse_params, parse_ranges, parse_set,
                       train_parser)
-from .presets import DEFAULTS, PRESETS, preset_saved
+from .presets import DEFAULTS, PRESETS, preset_saved, preset_tau
 from .run_dir import CONFIG, RUN_KEYS, NotARunDirectory, read_config
 from ..weighting import METHODS, param_values
 from ..weighting.static import check_static_weights
@@ -55,6 +55,21 @@ def weighting_tags(method, ranges, declared, weights, params):
     if weights is not None:
         tags.append("weights-" + digest(weights))
     tags += [f"{k}{v:g}" for k, v in sorted((params or {}).items()) if v != method.params[k][0]]
+    return tags
+
+
+def settings_tags(config, defaults, cfg, default_cfg):
+    """What the default run directory's name adds for the other settings that differ from
+    the environment's first preset's (with ``--env``, from the project's defaults): ``tau0.5``, ``E20`` and
+    ``floor0.05`` for DyLam's smoothing, queue length and floor, and ``hp-`` with 8 hex
+    digits of the SHA-1 of the algorithm's hyperparameters that ``--set``, ``--num-envs`` or
+    ``--adv-norm`` changed. Two runs that differ in any of them get two directories."""
+    tags = [f"{short}{config[key]:g}" for key, short in (("tau", "tau"), ("queue_len", "E"),
+                                                        ("floor", "floor"))
+            if config[key] != defaults[key]]
+    moved = {k: v for k, v in sorted(cfg.items()) if default_cfg.get(k) != v}
+    if moved:
+        tags.append("hp-" + hashlib.sha1(json.dumps(moved).encode()).hexdigest()[:8])
     return tags
 
 
@@ -202,7 +217,7 @@ def resolve_config(args):
         "train_reward_names": names if method.vector else [method.scalar_reward],
         "ranges": ranges,
         "weights": weights,
-        "tau": preset.get("tau", DEFAULTS["tau"]) if args.tau is None else args.tau,
+        "tau": preset_tau(preset) if args.tau is None else args.tau,
         "queue_len": args.queue_len or preset.get("queue_len", DEFAULTS["queue_len"]),
         "floor": (preset.get("floor", 0.0) if args.floor is None else args.floor)
                  if "floor" in method.options else 0.0,
@@ -213,8 +228,18 @@ def resolve_config(args):
     }
     if params is not None:
         config["params"] = params
+    cfg = algo_config(algo, args, saved=preset_saved(preset, weighting))
+    # names are measured from the environment's first preset (lunar, soccer, soccer-vss),
+    # so that lunar-thesis, or lunar with lunar-thesis's flags, get a directory of their own
+    base = next((p for p in PRESETS.values() if p["env"] == env_id), {})
+    default_cfg = algo_config(algo, saved=preset_saved(base, weighting))
+    defaults = {"tau": preset_tau(base),
+                "queue_len": base.get("queue_len", DEFAULTS["queue_len"]),
+                "floor": base.get("floor", 0.0) if "floor" in method.options else 0.0}
     config["out"] = args.out or os.path.join("runs", run_name(
-        env_id, algo, weighting, seed, weighting_tags(method, ranges, declared, weights, params)))
+        env_id, algo, weighting, seed,
+        weighting_tags(method, ranges, declared, weights, params)
+        + settings_tags(config, defaults, cfg.to_dict(), default_cfg.to_dict())))
     try:
         if weights is not None:
             check_static_weights(weights)  # their signs; StaticWeights: that they are finite
@@ -222,7 +247,6 @@ def resolve_config(args):
     except ValueError as e:
         flags = [f"--{k.replace('_', '-')}" for k in method.options] + ["--param"] * bool(params)
         raise UsageError(f"{'/'.join(flags) or '--weighting ' + weighting}: {e}")
-    cfg = algo_config(algo, args, saved=preset_saved(preset, weighting))
     try:
         check_memory(cfg, probe["obs_dim"], probe["n_out"], len(config["train_reward_names"]))
     except ValueError as e:
