@@ -179,3 +179,72 @@ def test_an_episode_that_does_not_end_is_cut_and_said_so():
     assert proc.returncode == 0, proc.stderr
     assert "10 random episodes (seed 0): 50 steps, lengths 5-5; 10 cut at --max-steps 5" \
         in proc.stdout
+
+
+def scripted_returns(env_id, episodes, seed, act):
+    """Per-episode returns of ``act(env, obs)``, computed without the project's code."""
+    import gymnasium as gym
+    import envs  # noqa: F401
+    env = gym.make(env_id)
+    returns = []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=seed + i)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, _ = env.step(act(env.unwrapped, obs))
+            total = total + np.asarray(r, dtype=np.float64)
+            done = term or trunc
+        returns.append(total)
+    env.close()
+    return np.array(returns)
+
+
+def test_a_scripted_policy_plays_instead_of_random_actions():
+    # Gymnasium's own heuristic lander on the project's Lunar Lander: the printed table is
+    # that policy's returns, and the suggested ranges bracket them
+    from gymnasium.envs.box2d.lunar_lander import heuristic
+    proc = check_env("dylam/LunarLanderStrat-v0", "--episodes", "4", "--seed", "3",
+                     "--policy", "gymnasium.envs.box2d.lunar_lander:heuristic")
+    assert proc.returncode == 0, proc.stderr
+    assert "4 episodes of --policy gymnasium.envs.box2d.lunar_lander:heuristic" in proc.stdout
+    assert "what a scripted policy tells" in proc.stdout
+    direct = scripted_returns("dylam/LunarLanderStrat-v0", 4, 3, heuristic)
+    ranges = suggested(proc.stdout)
+    assert np.all(ranges[:, 0] <= direct.min(axis=0)) and np.all(ranges[:, 1] >= direct.max(axis=0))
+    import gymnasium as gym
+    env = gym.make("dylam/LunarLanderStrat-v0")
+    names = list(env.unwrapped.reward_names)
+    env.close()
+    rows = table(proc.stdout, names)
+    assert sorted(rows) == sorted(names)
+    # the min and max columns are the direct rollout's (printed to 4 significant digits)
+    got = np.array([rows[n] for n in names])
+    for column, expected in ((0, direct.min(axis=0)), (6, direct.max(axis=0))):
+        assert np.allclose(got[:, column], expected, rtol=1e-3, atol=1e-6), (column, got)
+
+
+@pytest.mark.parametrize("policy, code, message", [
+    ("nope", 2, "--policy 'nope': expected MODULE:FUNCTION"),
+    ("tests.nope:f", 2, "--policy 'tests.nope:f': cannot import 'tests.nope'"),
+    ("tests.scripted_policies:nope", 2, "module 'tests.scripted_policies' has no 'nope'"),
+    ("os:getcwd", 2, "--policy 'os:getcwd' takes 0 arguments"),
+    ("tests.scripted_policies:raises", 1, "the policy raised RuntimeError: no policy here at "
+                                          "episode 0, step 0"),
+])
+def test_a_bad_policy_is_one_line(policy, code, message):
+    proc = check_env("dylam/GridWorld-v0", "--episodes", "3", "--policy", policy)
+    assert proc.returncode == code and proc.stderr.count("\n") == 1, proc.stderr
+    assert message in proc.stderr, proc.stderr
+    if code == 2:  # refused before any work
+        assert proc.stdout == "", proc.stdout
+
+
+def test_a_policy_of_one_or_two_arguments_is_called_as_it_expects():
+    for name in ("first_action", "first_action_of_env"):
+        proc = check_env("dylam/GridWorld-v0", "--episodes", "3",
+                         "--policy", f"tests.scripted_policies:{name}")
+        assert proc.returncode == 0, proc.stderr
+        direct = scripted_returns("dylam/GridWorld-v0", 3, 0, lambda env, obs: 0)
+        ranges = suggested(proc.stdout)
+        assert np.all(ranges[:, 0] <= direct.min(axis=0) + 1)
+        assert np.all(ranges[:, 1] >= direct.max(axis=0) - 1)

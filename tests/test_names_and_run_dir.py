@@ -111,3 +111,15 @@ def test_an_env_run_defaults_to_no_smoothing_as_the_presets_do(capsys):
 def test_run_name():
     assert run_name("mo_gymnasium:mo-lunar-lander-v3", "ppo", "dylam", 3, ["tau0.9"]) == \
         "mo-lunar-lander-v3__ppo__dylam__tau0.9__3"
+
+
+def test_an_env_that_names_no_components_is_told_how_to_name_them(capsys):
+    pytest.importorskip("mo_gymnasium")
+    from dylam_np.experiments.arms import MO_LUNAR
+    code, out, err = dry_run(capsys, "--env", MO_LUNAR, "--ranges=-1:1,-1:1,-1:1,-1:1")
+    assert code == 0, err
+    assert ("(4 reward components: r0, r1, r2, r3); the environment declares no reward_names: "
+            "--names name0,name1,name2,name3 names them") in out
+    code, out, err = dry_run(capsys, "--env", MO_LUNAR, "--ranges=-1:1,-1:1,-1:1,-1:1",
+                             "--names", "landed,shaping,main,side")
+    assert "(4 reward components: landed, shaping, main, side)" in out

@@ -8,8 +8,8 @@
 In order: Gymnasium's own ``check_env`` (each failure or warning one line; its warning that
 the reward is not a float is silenced, since a vector reward is the contract, and nothing
 else), the project's reward contract (``env_contract``: what the env declares, one reset
-and step), then ``--episodes`` episodes of uniformly random actions, every step checked
-against the contract. It prints each component's per-episode return (min, percentiles,
+and step), then ``--episodes`` episodes of uniformly random actions (or of a scripted
+``--policy MODULE:FUNCTION``), every step checked against the contract. It prints each component's per-episode return (min, percentiles,
 max) beside the declared range, a ``--ranges`` string that brackets every observed return,
 what random play can and cannot say about the ranges, and a warning for each declared range
 that random play always exceeds or never reaches. Exit status: 0 checked (warnings
@@ -64,21 +64,66 @@ def one_line(text):
     return " ".join(ANSI.sub("", text).split())
 
 
-def random_returns(env_id, n, episodes, seed, max_steps, key=None):
+class PolicyError(Exception):
+    """A scripted ``--policy`` that raised: its message names the episode and the step."""
+
+
+def load_policy(spec):
+    """The scripted policy ``MODULE:FUNCTION`` names, as ``act(env, obs) -> action``: a
+    function of one argument is called with the observation, one of two with the unwrapped
+    env and the observation (as Gymnasium's ``lunar_lander.heuristic(env, s)``). UsageError
+    naming ``spec`` if it cannot be imported or is not such a function."""
+    import importlib
+    import inspect
+    module, sep, name = spec.partition(":")
+    if not sep or not module or not name:
+        raise UsageError(f"--policy {spec!r}: expected MODULE:FUNCTION, e.g. "
+                         "gymnasium.envs.box2d.lunar_lander:heuristic")
+    try:
+        fn = getattr(importlib.import_module(module), name)
+    except ImportError as e:
+        raise UsageError(f"--policy {spec!r}: cannot import {module!r} ({e})") from None
+    except AttributeError:
+        raise UsageError(f"--policy {spec!r}: module {module!r} has no {name!r}") from None
+    try:
+        params = [p for p in inspect.signature(fn).parameters.values()
+                  if p.default is p.empty and p.kind in (p.POSITIONAL_ONLY,
+                                                         p.POSITIONAL_OR_KEYWORD)]
+    except (TypeError, ValueError):
+        raise UsageError(f"--policy {spec!r} is not a function") from None
+    if len(params) == 1:
+        return lambda env, obs: fn(obs)
+    if len(params) == 2:
+        return lambda env, obs: fn(env.unwrapped, obs)
+    raise UsageError(f"--policy {spec!r} takes {len(params)} arguments; give a function of "
+                     "the observation, or of the env and the observation")
+
+
+def random_returns(env_id, n, episodes, seed, max_steps, key=None, policy=None):
     """``(returns[episodes, n], lengths, truncated by max_steps)`` of uniformly random
-    actions, episode ``i`` reset with ``seed + i`` and the action space seeded with
-    ``seed``; every step checked against the contract (``EnvContractError`` and
-    ``EnvStepError`` propagate)."""
+    actions (or of ``policy(env, obs)``, ``load_policy``), episode ``i`` reset with
+    ``seed + i`` and the action space seeded with ``seed``; every step checked against the
+    contract (``EnvContractError`` and ``EnvStepError`` propagate; an action the policy
+    gets wrong is the env's to refuse, as it would be in training)."""
     from .env_contract import ContractWrapper
     env = ContractWrapper(make_checked(env_id), n, key)
     env.action_space.seed(seed)
     returns, lengths, cut = np.zeros((episodes, n)), [], 0
     try:
         for i in range(episodes):
-            env.reset(seed=seed + i)
+            obs, _ = env.reset(seed=seed + i)
             done, t = False, 0
             while not done:
-                _, reward, term, trunc, _ = env.step(env.action_space.sample())
+                if policy is None:
+                    action = env.action_space.sample()
+                else:
+                    try:
+                        action = policy(env, obs)
+                    except Exception as e:
+                        raise PolicyError(f"the policy raised {type(e).__name__}: "
+                                          f"{one_line(str(e)) or '(no message)'} at episode "
+                                          f"{i}, step {t}") from None
+                obs, reward, term, trunc, _ = env.step(action)
                 returns[i] += np.asarray(reward, dtype=np.float64)
                 t += 1
                 done = term or trunc
@@ -118,20 +163,21 @@ def fmt(x):
     return f"{x:.4g}"
 
 
-def range_warnings(names, returns, declared):
-    """One line per declared range that random play always exceeds or never reaches."""
+def range_warnings(names, returns, declared, who="random"):
+    """One line per declared range that ``who`` play (random, or the scripted policy's)
+    always exceeds or never reaches."""
     if declared is None:
         return []
     lines = []
     for name, col, (lo, hi) in zip(names, returns.T, declared):
         if col.min() > hi:
-            lines.append(f"{name}: every random episode's return ({fmt(col.min())} to "
+            lines.append(f"{name}: every {who} episode's return ({fmt(col.min())} to "
                          f"{fmt(col.max())}) is above its declared R_max {fmt(hi)}: the range "
                          "is always exceeded, so DyLam counts it mastered from the start and "
                          "gives it the least weight")
         elif col.max() < lo:
-            lines.append(f"{name}: every random episode's return ({fmt(col.min())} to "
-                         f"{fmt(col.max())}) is below its declared R_min {fmt(lo)}: random "
+            lines.append(f"{name}: every {who} episode's return ({fmt(col.min())} to "
+                         f"{fmt(col.max())}) is below its declared R_min {fmt(lo)}: {who} "
                          "play never reaches the range (reachable only by a better policy, "
                          "if at all)")
         elif col.max() < hi and col.min() > lo:
@@ -149,10 +195,17 @@ RANDOM_PLAY = ("what random play tells: how each component's return varies when 
                "bounds.")
 
 
+SCRIPTED_PLAY = ("what a scripted policy tells: the returns that policy earns, so where it "
+                 "is good the suggested R_max is about what a trained agent can reach; "
+                 "combine it with random play's R_min (run once without --policy). The "
+                 "ranges are per-episode returns, not the per-step reward_space bounds.")
+
+
 def report_env(args, out=print):
     """The checks and the report on stdout; returns ``(exit status 0 or 1, the first
     failure or None)``."""
     from .env_contract import EnvContractError, EnvStepError, broken_env_message
+    policy = load_policy(args.policy) if args.policy else None  # bad input before any work
     env = make_checked(args.env_id)  # UsageError for an unknown id or a missing package
     try:
         spaces = algo_for_spaces(env.observation_space, env.action_space)
@@ -182,13 +235,17 @@ def report_env(args, out=print):
     flag = f", success flag info[{probe['success_key']!r}]" if probe["success_key"] else ""
     out(f"reward contract: passed: {n} components {', '.join(probe['reward_names'])}{flag}"
         + ("" if probe["reward_ranges"] else "; no reward_ranges declared"))
+    played = f"episodes of --policy {args.policy}" if policy else "random episodes"
     try:
         returns, lengths, cut = random_returns(args.env_id, n, args.episodes, args.seed,
-                                               args.max_steps, probe["success_key"])
+                                               args.max_steps, probe["success_key"], policy)
     except (EnvContractError, EnvStepError) as e:
-        out(f"random episodes: FAILED: {broken_env_message(args.env_id, e)}")
-        return 1, f"random episodes: {broken_env_message(args.env_id, e)}"
-    out(f"{args.episodes} random episodes (seed {args.seed}): {int(lengths.sum()):,} steps, "
+        out(f"{played}: FAILED: {broken_env_message(args.env_id, e)}")
+        return 1, f"{played}: {broken_env_message(args.env_id, e)}"
+    except PolicyError as e:
+        out(f"{played}: FAILED: {e}")
+        return 1, f"{played}: {e}"
+    out(f"{args.episodes} {played} (seed {args.seed}): {int(lengths.sum()):,} steps, "
         f"lengths {lengths.min()}-{lengths.max()}"
         + (f"; {cut} cut at --max-steps {args.max_steps}" if cut else ""))
     declared = probe["reward_ranges"]
@@ -205,10 +262,12 @@ def report_env(args, out=print):
         + ",".join(f"{fmt(lo)}:{fmt(hi)}" for lo, hi in suggested))
     constant = [name for name, col in zip(probe["reward_names"], returns.T) if np.ptp(col) == 0]
     if constant:
-        out(f"  constant under random play: {', '.join(constant)} (its suggested range is "
+        out(f"  constant under {'the policy' if policy else 'random play'}: "
+            f"{', '.join(constant)} (its suggested range is "
             "the value +- 1: set it by hand)")
-    out(RANDOM_PLAY)
-    for line in range_warnings(probe["reward_names"], returns, declared):
+    out(SCRIPTED_PLAY if policy else RANDOM_PLAY)
+    for line in range_warnings(probe["reward_names"], returns, declared,
+                               "scripted" if policy else "random"):
         out(f"warning: {line}")
     return (1, first) if first else (0, None)
 
@@ -223,6 +282,10 @@ def parser():
     p.add_argument("--max-steps", type=positive_int, default=10_000,
                    help="cut an episode that has not ended after this many steps (default "
                         "10000; its return is then partial, and the report says how many)")
+    p.add_argument("--policy", metavar="MODULE:FUNCTION", default=None,
+                   help="play a scripted policy instead of random actions: a function of the "
+                        "observation, or of the env and the observation, e.g. "
+                        "gymnasium.envs.box2d.lunar_lander:heuristic")
     return p
 
 

@@ -55,8 +55,13 @@ def describe(config, args):
     else:
         lines.append("preset       none (--env)")
     names = config["reward_names"]
+    unnamed = (getattr(args, "names", None) is None and len(names) > 1
+               and names == [f"r{i}" for i in range(len(names))])
     lines.append(f"environment  {env} ({len(names)} reward component"
-                 f"{'s' * (len(names) != 1)}: {', '.join(names)})")
+                 f"{'s' * (len(names) != 1)}: {', '.join(names)})"
+                 + ("; the environment declares no reward_names: --names "
+                    + ",".join(f"name{i}" for i in range(len(names))) + " names them"
+                    if unnamed else ""))
     lines.append(f"algorithm    {config['algo']}, weighting {config['weighting']}")
     method = METHODS[config["weighting"]]
     lines.append(f"method       {method.about}")

@@ -76,6 +76,13 @@ class Progress:
             return float(np.mean(orig))
         return float(np.mean([e["returns"].sum() for e in self.recent]))
 
+    def criterion(self):
+        """What the 100-episode mean (and so best.npz) is taken over, in words."""
+        if self.recent and np.isnan(self.recent[0]["original_return"]):
+            return ("the sum of the reward components: the environment gives no "
+                    "info['original_reward']")
+        return "the environment's original reward"
+
     def improved(self, step):
         """True (and remembers it) if the 100-episode mean is the best so far."""
         mean = self.mean_return()
@@ -269,6 +276,8 @@ def summary(config, progress):
         lines.append(f"best:  100-episode mean return {mean:.1f} at step {step:,} -> "
                      f"{os.path.join(out, BEST)}  (python -m dylam_np.evaluate {out} "
                      "--checkpoint best)")
+    if progress.recent:
+        lines.append(f"       (returns here are of {progress.criterion()})")
     return "\n".join(lines)
 
 
