@@ -18,7 +18,8 @@ arithmetic the outputs depend on, with the BLAS library, its kernel and its thre
 CPU the numbers came from. If a cell fails, the kernel dies or the file cannot be written
 (it is written to a temporary file beside it and renamed into place), the file is left
 untouched, one line says so, and the command exits with status 1 after the other notebooks
-have run. A notebook that could not be written back is refused before any runs.
+have run. Ctrl-C kills the running kernel, leaves its notebook untouched, and is one line,
+exit status 130. A notebook that could not be written back is refused before any runs.
 
 What is written must not depend on the machine beyond float noise: cell timings are not
 recorded, consecutive prints of a cell are merged into one output (the kernel splits them by
@@ -120,6 +121,48 @@ def write_kernel_spec(directory):
     return KernelSpecManager(kernel_dirs=[str(directory)], ensure_native_kernel=False)
 
 
+#: The kernel managers of the notebooks running now (one at a time), and whether Ctrl-C
+#: stopped one: see ``_interrupt``.
+_RUNNING, _INTERRUPTED = [], []
+
+
+def _interrupt():
+    """Ctrl-C while a notebook runs: kill its kernel at once (shut down politely, it would
+    log a traceback for each reply it can no longer send) and remember why it died, so that
+    ``run`` raises KeyboardInterrupt rather than nbclient's dead-kernel error."""
+    _INTERRUPTED.append(True)
+    for km in list(_RUNNING):
+        process = getattr(getattr(km, "provisioner", None), "process", None)
+        if process is not None and process.poll() is None:
+            process.kill()
+
+
+def _take_ctrl_c():
+    """Ctrl-C goes to ``_interrupt`` from here on (nbclient's own handler, installed just
+    before, would shut the kernel down politely while it starts or a cell waits on it)."""
+    import asyncio
+    import signal
+    try:
+        asyncio.get_event_loop().add_signal_handler(signal.SIGINT, _interrupt)
+    except (RuntimeError, NotImplementedError):  # not the main thread, or Windows
+        pass
+
+
+def _client_class():
+    """``nbclient.NotebookClient`` with Ctrl-C taken over as the kernel starts."""
+    import nbclient
+
+    class Client(nbclient.NotebookClient):
+        async def async_start_new_kernel(self, **kwargs):
+            _take_ctrl_c()
+            await super().async_start_new_kernel(**kwargs)
+            if _INTERRUPTED:  # pressed before the kernel process existed
+                _interrupt()
+                raise KeyboardInterrupt
+
+    return Client
+
+
 def run(nb, kernel_spec_manager, timeout_s=600):
     """Execute ``nb`` in place in a fresh kernel, cwd = the repository root.
 
@@ -138,10 +181,20 @@ def run(nb, kernel_spec_manager, timeout_s=600):
         return max(1.0, timeout_s - (time.perf_counter() - start))
 
     km = AsyncKernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=kernel_spec_manager)
-    client = nbclient.NotebookClient(
+    client = _client_class()(
         nb, km=km, timeout_func=remaining, startup_timeout=120, allow_errors=False,
         record_timing=False, resources={"metadata": {"path": str(ROOT)}})
-    client.execute(cwd=str(ROOT))
+    _RUNNING.append(km)
+    try:
+        client.execute(cwd=str(ROOT))
+    except Exception:  # a kernel killed by _interrupt: nbclient's dead-kernel error
+        if _INTERRUPTED:
+            raise KeyboardInterrupt from None
+        raise
+    finally:
+        _RUNNING.remove(km)
+    if _INTERRUPTED:
+        raise KeyboardInterrupt
     coalesce_streams(nb)
     nb.metadata["kernelspec"] = dict(KERNELSPEC)
     return time.perf_counter() - start
@@ -319,13 +372,28 @@ def main(argv=None):
             print(f"{state:>10}  {_relative(path)}")
         return 1 if bad else 0
 
-    import nbclient
+    failed, current = [], [None]
+    try:
+        import nbclient
+        _run_all(notebooks, args, failed, current, nbclient)
+    except KeyboardInterrupt:  # Ctrl-C: the notebook being run is not written; one line
+        where = f"{_relative(current[0])} left unchanged" if current[0] else "nothing written"
+        print(f"{PROG}: interrupted: {where}", file=sys.stderr)
+        return 130
+    if failed:
+        print("failed: " + ", ".join(str(_relative(p)) for p in failed))
+        return 1
+    return 0
 
-    failed = []
+
+def _run_all(notebooks, args, failed, current, nbclient):
+    """Run and write back each notebook; ``failed`` collects those that were not written,
+    ``current[0]`` is the one running (for the line an interrupt prints)."""
     environment = made_with()
     with tempfile.TemporaryDirectory() as kernels:
         ksm = write_kernel_spec(kernels)
         for path, nb in notebooks:
+            current[0] = path
             print(f"{_relative(path)}: running ...", flush=True)
             try:
                 elapsed = run(nb, ksm, args.timeout)
@@ -358,13 +426,10 @@ def main(argv=None):
                       f"({e.strerror or e}); file left unchanged", file=sys.stderr)
                 failed.append(path)
                 continue
+            current[0] = None
             size_kb = path.stat().st_size / 1024
             print(f"{_relative(path)}: executed in {elapsed:.1f} s, written ({size_kb:.0f} kB)",
                   flush=True)
-    if failed:
-        print("failed: " + ", ".join(str(_relative(p)) for p in failed))
-        return 1
-    return 0
 
 
 if __name__ == "__main__":

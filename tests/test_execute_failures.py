@@ -90,3 +90,26 @@ def test_write_notebook_writes_what_nbformat_writes(tmp_path):
     nbformat.write(nb, tmp_path / "direct.ipynb")
     assert path.read_bytes() == (tmp_path / "direct.ipynb").read_bytes()
     assert path.stat().st_mode & 0o777 == 0o640
+
+
+@pytest.mark.parametrize("delay", [0.3, 8])  # while the kernel starts; in the cell's sleep
+def test_ctrl_c_in_a_running_cell_is_one_line_and_exit_130(tmp_path, delay):
+    import signal
+    import time
+    path = notebook(tmp_path, "import time\nprint('started', flush=True)\ntime.sleep(120)")
+    before = path.read_bytes()
+    # as a terminal's Ctrl-C: SIGINT to the whole process group, the kernel included
+    proc = subprocess.Popen([sys.executable, str(ROOT / "notebooks" / "execute.py"), str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        assert proc.stdout.readline().endswith(": running ...\n")
+        time.sleep(delay)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    lines = program_lines(err)
+    assert lines == [f"{PROG}: interrupted: {path} left unchanged"], lines
+    assert path.read_bytes() == before and os.listdir(tmp_path) == ["nb.ipynb"]
