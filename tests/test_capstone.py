@@ -14,15 +14,16 @@ from dylam_np.course.solutions import SOLUTIONS, capstone as solution  # noqa: E
 SOURCE = inspect.getsource(solution)
 
 
-def variant(*edits):
-    """The solution module's ``dylam_ppo_iteration`` with each ``(old, new)`` text edit made."""
+def variant(*edits, name="dylam_ppo_iteration"):
+    """The solution module's ``name`` (stage 1's iteration unless told) with each ``(old, new)``
+    text edit made."""
     text = SOURCE
     for old, new in edits:
         assert text.count(old) == 1, old
         text = text.replace(old, new)
     namespace = {"__name__": "capstone_variant"}
     exec(compile(text.replace("from ...core", "from dylam_np.core"), "variant", "exec"), namespace)
-    return namespace["dylam_ppo_iteration"]
+    return namespace[name]
 
 
 def test_the_solution_passes_bit_for_bit():
@@ -179,3 +180,111 @@ def test_a_right_formula_summed_in_another_order_is_told_it_is_rounding():
     with pytest.raises(ExerciseError) as e:
         check_dylam_ppo_iteration(wrong)
     assert "within rounding" not in str(e.value)
+
+
+# ---- stage 2: the PPO update ----------------------------------------------------------------
+
+from dylam_np.course.exercises import check_ppo_update  # noqa: E402
+from dylam_np.course.exercises.capstone import UPDATE_SLIPS  # noqa: E402
+
+
+def update_variant(*edits):
+    return variant(*edits, name="ppo_update")
+
+
+def test_the_update_solution_and_the_library_pass_bit_for_bit():
+    from dylam_np.course.exercises import REFERENCES
+    for fn in (SOLUTIONS["check_ppo_update"], REFERENCES["check_ppo_update"]):
+        assert check_ppo_update(fn) == "check_ppo_update: passed on 2 random cases"
+
+
+UPDATE_PLANTED = {
+    "surrogate_max": [("policy_loss = np.maximum(unclipped, clipped).mean()",
+                       "policy_loss = np.minimum(unclipped, clipped).mean()")],
+    "surrogate_unclipped": [("policy_loss = np.maximum(unclipped, clipped).mean()",
+                             "policy_loss = unclipped.mean()")],
+    "clip_mask": [("d_logp = np.where(unclipped >= clipped, unclipped, unclipped * inside) / B",
+                   "d_logp = unclipped / B")],
+    "value_unclipped": [("    if cfg.clip_vloss:\n", "    if False:\n")],
+    "value_clipped_off": [("    if cfg.clip_vloss:\n", "    if True:\n")],
+    "value_min": [("np.maximum(err * err, err_clip * err_clip)",
+                   "np.minimum(err * err, err_clip * err_clip)")],
+    "entropy_sign": [("loss = policy_loss - cfg.ent_coef", "loss = policy_loss + cfg.ent_coef")],
+    "no_vf_coef": [("+ cfg.vf_coef * value_loss", "+ value_loss")],
+    "norm_after_clip": [("return policy_loss, value_loss, entropy.mean(), loss, grad_norm",
+                         "return policy_loss, value_loss, entropy.mean(), loss, "
+                         "min(grad_norm, cfg.max_grad_norm)")],
+    "not_clipped": [("        g *= cfg.max_grad_norm / grad_norm\n", "        pass\n")],
+    "per_tensor_clip": [("        g *= cfg.max_grad_norm / grad_norm\n",
+                         "        for gi in agent.actor.grads() + agent.critic.grads():\n"
+                         "            n = np.sqrt(np.sum(gi * gi))\n"
+                         "            if n > cfg.max_grad_norm:\n"
+                         "                gi *= cfg.max_grad_norm / n\n")],
+    "no_zero_grad": [("    agent.flat_grads.fill(0.0)", "    pass")],
+    "no_bias_correction": [("m_hat = m / (1.0 - beta1 ** opt.t)", "m_hat = m"),
+                           ("v_hat = v2 / (1.0 - beta2 ** opt.t)", "v_hat = v2")],
+    "ascent": [("agent.flat_params -= m_hat", "agent.flat_params += m_hat")],
+}
+
+
+@pytest.mark.parametrize("slip", sorted(UPDATE_PLANTED))
+def test_each_planted_update_slip_fails_naming_it(slip):
+    with pytest.raises(ExerciseError) as err:
+        check_ppo_update(update_variant(*UPDATE_PLANTED[slip]))
+    assert UPDATE_SLIPS[slip] in str(err.value), str(err.value)
+    assert "within rounding" not in str(err.value)
+
+
+@pytest.mark.parametrize("slip, edits, what", [
+    ("entropy_sign", [("- cfg.ent_coef / B * d_entropy", "+ cfg.ent_coef / B * d_entropy")],
+     "the clipped gradients in agent.flat_grads differ first at actor layer"),
+    ("no_vf_coef", [("agent.critic.backward(cfg.vf_coef * d_v,", "agent.critic.backward(d_v,")],
+     "the clipped gradients in agent.flat_grads differ first at critic layer"),
+])
+def test_a_slip_only_in_the_gradient_is_named_where_the_gradient_differs(slip, edits, what):
+    with pytest.raises(ExerciseError) as err:
+        check_ppo_update(update_variant(*edits))
+    assert what in str(err.value) and UPDATE_SLIPS[slip] in str(err.value), str(err.value)
+
+
+def test_the_update_names_the_first_differing_quantity():
+    with pytest.raises(ExerciseError, match=r"case 1 of 2 \(clipped value loss, the gradient clip "
+                                            r"binding\), minibatch 1: value_loss is wrong"):
+        check_ppo_update(update_variant(*UPDATE_PLANTED["value_min"]))
+    with pytest.raises(ExerciseError, match=r"minibatch 2: the clipped gradients"):
+        check_ppo_update(update_variant(*UPDATE_PLANTED["no_zero_grad"]))
+    with pytest.raises(ExerciseError, match=r"the parameters after the step differ first at "
+                                            r"actor layer 0's W \[0, 0\]"):
+        check_ppo_update(update_variant(*UPDATE_PLANTED["ascent"]))
+    forgot_t = update_variant(("    opt.t += 1\n", "    t = opt.t + 1\n"),
+                              ("beta1 ** opt.t", "beta1 ** t"), ("beta2 ** opt.t", "beta2 ** t"))
+    with pytest.raises(ExerciseError, match=r"agent.optimizer.t is 0, expected 1"):
+        check_ppo_update(forgot_t)
+
+
+def test_the_update_in_another_order_is_told_it_is_rounding():
+    reordered = update_variant(("        g *= cfg.max_grad_norm / grad_norm\n",
+                                "        g[:] = g * cfg.max_grad_norm / grad_norm\n"))
+    with pytest.raises(ExerciseError, match="within rounding of the expected values everywhere") as e:
+        check_ppo_update(reordered)
+    assert not any(what in str(e.value) for what in UPDATE_SLIPS.values())
+
+
+def test_an_unattempted_update_is_not_written_yet_and_the_library_is_refused(capsys):
+    from dylam_np.course.exercises import attempt
+
+    def stub(agent, mb, lam):
+        raise NotImplementedError
+
+    assert attempt(check_ppo_update, stub) is False
+    assert "not written yet" in capsys.readouterr().out
+
+    def delegates(agent, mb, lam):
+        return agent.loss_and_grads(mb, lam)
+
+    def steps(agent, mb, lam):
+        agent.optimizer.step()
+
+    for fn, name in ((delegates, "PPO.loss_and_grads"), (steps, "Adam.step")):
+        with pytest.raises(ExerciseError, match=f"write what {name} does yourself"):
+            check_ppo_update(fn)

@@ -709,6 +709,15 @@ def capstone_summed_targets(agent, sums):
     return tuple(out)
 
 
+def capstone_update_without_bias_correction(agent, mb, lam):
+    """The capstone's stage 2 with Adam's step undone and retaken without bias correction."""
+    p0 = agent.flat_params.copy()
+    out = sol.SOLUTIONS["check_ppo_update"](agent, mb, lam)
+    opt = agent.optimizer
+    agent.flat_params[:] = p0 - opt.lr * opt.m[0] / (np.sqrt(opt.v[0]) + opt.eps)
+    return out
+
+
 CH4_BUGS = [  # (checker, bug, substrings its message must hold)
     ("check_dylam_in_the_loop", DyLamOneMinusTau,
      ["case 1 of 3 (the notebook's loop: skills (1, 3, 6), E=10, tau=0.9), iteration 1: "
@@ -748,6 +757,8 @@ CH4_BUGS = [  # (checker, bug, substrings its message must hold)
     ("check_dylam_ppo_iteration", capstone_summed_targets,  # more in tests/test_capstone.py
      ["case 1 of 2", "iteration 1: the value targets of component 0 differ at step 0",
       "a single-head (summed) value target"]),
+    ("check_ppo_update", capstone_update_without_bias_correction,  # more in tests/test_capstone.py
+     ["case 1 of 2", "minibatch 1: the parameters after the step differ", "bias correction"]),
 ]
 BUGS = BUGS + CH4_BUGS  # a new list: the parametrised test above keeps the one it was given
 

@@ -26,7 +26,7 @@ import re as _re
 
 from . import capstone, ch1, ch2, ch3, ch4, ch4_ddpg, ch4_slips, ch5, ch6, ch7
 from .checking import REFERENCES, ExerciseError  # noqa: F401
-from .capstone import check_dylam_ppo_iteration  # noqa: F401
+from .capstone import check_dylam_ppo_iteration, check_ppo_update  # noqa: F401
 from .ch1 import (check_first_both_mastered, check_simplex_grid,  # noqa: F401
                   check_skill_gradient_norms, check_zeta_history)
 from .ch2 import (check_categorical_log_prob_grad, check_clipped_surrogate, check_gae,  # noqa: F401

@@ -70,4 +70,71 @@ def dylam_ppo_iteration(agent, sums):
     return sums, episodes, lam, advantages, returns
 
 
-SOLUTIONS = {"check_dylam_ppo_iteration": dylam_ppo_iteration}
+def ppo_update(agent, mb, lam):
+    """Stage 2: one minibatch update, the losses of Eq. 4.13 with PPO's value loss and entropy
+    bonus, their gradients by hand, the global-norm clip and Adam's step."""
+    cfg = agent.config
+    B = len(mb["actions"])
+    rows = np.arange(B)
+    rhat = weighted_advantage(mb["advantages"], lam)
+    obs = np.asarray(mb["obs"], dtype=agent.dtype)
+    agent.flat_grads.fill(0.0)  # backward adds to the gradient arrays: start them at 0
+
+    # the actor: log-softmax of the logits, the ratio, the clipped surrogate
+    logits = agent.actor.forward(obs)
+    z = logits - logits.max(axis=1, keepdims=True)
+    log_p = z - np.log(np.exp(z).sum(axis=1, keepdims=True))
+    p = np.exp(log_p)
+    new_log_prob = log_p[rows, mb["actions"]]
+    ratio = np.exp(new_log_prob - mb["log_probs"])
+    unclipped = -rhat * ratio
+    clipped = -rhat * np.clip(ratio, 1.0 - cfg.clip_coef, 1.0 + cfg.clip_coef)
+    policy_loss = np.maximum(unclipped, clipped).mean()  # minus the min of the two surrogates
+    # d loss / d log pi: -rhat r / B, except where the clipped term is the larger and the clip
+    # binds (clip(r) is a constant there)
+    inside = (ratio > 1.0 - cfg.clip_coef) & (ratio < 1.0 + cfg.clip_coef)
+    d_logp = np.where(unclipped >= clipped, unclipped, unclipped * inside) / B
+    entropy = -(p * log_p).sum(axis=1)
+    d_log_p_a = -p
+    d_log_p_a[rows, mb["actions"]] += 1.0            # d log pi(a) / d logits
+    d_entropy = -p * (log_p + entropy[:, None])      # d H / d logits
+    d_logits = d_logp[:, None] * d_log_p_a - cfg.ent_coef / B * d_entropy
+    agent.actor.backward(d_logits, input_grad=False)
+
+    # the critic: N heads, each on its own component's target
+    v = agent.critic.forward(obs)
+    err = v - mb["returns"]
+    if cfg.clip_vloss:
+        v_clip = mb["values"] + np.clip(v - mb["values"], -cfg.clip_coef, cfg.clip_coef)
+        err_clip = v_clip - mb["returns"]
+        value_loss = 0.5 * np.maximum(err * err, err_clip * err_clip).mean()
+        inside_v = np.abs(v - mb["values"]) < cfg.clip_coef
+        d_v = np.where(err * err >= err_clip * err_clip, err, err_clip * inside_v) / v.size
+    else:
+        value_loss = 0.5 * (err * err).mean()
+        d_v = err / v.size
+    agent.critic.backward(cfg.vf_coef * d_v, input_grad=False)
+    loss = policy_loss - cfg.ent_coef * entropy.mean() + cfg.vf_coef * value_loss
+
+    # one scale for all gradients, from their global norm
+    g = agent.flat_grads
+    grad_norm = float(np.sqrt(np.dot(g, g)))
+    if grad_norm > cfg.max_grad_norm:
+        g *= cfg.max_grad_norm / grad_norm
+
+    # Adam, with bias correction
+    opt = agent.optimizer
+    beta1, beta2 = opt.betas
+    opt.t += 1
+    m, v2 = opt.m[0], opt.v[0]
+    m *= beta1
+    m += g * (1.0 - beta1)
+    v2 *= beta2
+    v2 += g * g * (1.0 - beta2)
+    m_hat = m / (1.0 - beta1 ** opt.t)
+    v_hat = v2 / (1.0 - beta2 ** opt.t)
+    agent.flat_params -= m_hat * opt.lr / (np.sqrt(v_hat) + opt.eps)
+    return policy_loss, value_loss, entropy.mean(), loss, grad_norm
+
+
+SOLUTIONS = {"check_dylam_ppo_iteration": dylam_ppo_iteration, "check_ppo_update": ppo_update}
