@@ -288,3 +288,32 @@ def test_an_unattempted_update_is_not_written_yet_and_the_library_is_refused(cap
     for fn, name in ((delegates, "PPO.loss_and_grads"), (steps, "Adam.step")):
         with pytest.raises(ExerciseError, match=f"write what {name} does yourself"):
             check_ppo_update(fn)
+
+
+# ---- stage 1: a truncation treated as a terminal, and where the first TD error differs --------
+
+def test_a_truncation_treated_as_a_terminal_is_named():
+    fn = variant(("not_term = 1.0 - terminated[t].astype(float)[:, None]",
+                  "not_term = 1.0 - (terminated[t] | truncated[t]).astype(float)[:, None]"))
+    with pytest.raises(ExerciseError) as err:
+        check_dylam_ppo_iteration(fn)
+    message = str(err.value)
+    assert SLIPS["truncation_as_terminal"] in message and SLIPS["terminal_bootstrap"] not in message
+    assert "a truncated step" in message, message
+
+
+def test_the_first_differing_td_error_is_located():
+    """Bootstrapping through a terminal: the advantages differ from the start of the episode, but
+    the TD error that is wrong is at the terminated step, and the message says where."""
+    with pytest.raises(ExerciseError) as err:
+        check_dylam_ppo_iteration(variant(*PLANTED["terminal_bootstrap"]))
+    message = str(err.value)
+    import re
+    found = re.search(r"the first TD error delta_t that differs, read back from your advantages "
+                      r"as .*, is at step (\d+) \(env (\d)\, a terminated step\)", message)
+    assert found, message
+    # a wrong gamma makes every delta wrong: the first is the first valid step
+    wrong_gamma = variant(("gamma, lam_gae = cfg.gamma, cfg.gae_lambda",
+                           "gamma, lam_gae = cfg.gamma * 0.5, cfg.gae_lambda"))
+    with pytest.raises(ExerciseError, match=r"is at step 0 \(env 0"):
+        check_dylam_ppo_iteration(wrong_gamma)

@@ -24,6 +24,10 @@ SLIPS = {
                 "after its episode ends, or each episode's return holds the episodes before it",
     "terminal_bootstrap": "GAE bootstraps through a terminal: at a terminated step delta_t = "
                           "r_t - V(s_t), with no gamma V(s_{t+1}) (a truncated step keeps it)",
+    "truncation_as_terminal": "a truncation treated as a terminal: at a truncated step the "
+                              "episode was cut by the time limit, not ended by the MDP, so GAE "
+                              "bootstraps from V of the final observation, delta_t = r_t + gamma "
+                              "V(s_{t+1}) - V(s_t) (only terminated drops that term)",
     "summed_target": "a single-head (summed) value target: each of the N heads V_i learns its "
                      "own component's return G_i = A_i + V_i, not the sum over components",
     "normalise_first": "the advantages normalised before weighting: the project weights first, "
@@ -189,9 +193,10 @@ def _check_episodes(where, expected, got, no_reset):
                             f"{len(expected)} (a reset step, valid False, ends no episode)")
 
 
-def _check_steps(where, name, expected, got, slips=()):
+def _check_steps(where, name, expected, got, slips=(), deltas=None):
     """``expected`` and ``got`` of shape [T, K, N]: the first entry that differs, by component,
-    step and env, with the slip ``got`` matches."""
+    step and env, with the slip ``got`` matches; ``deltas()``, if given, says where the first
+    GAE delta that differs is."""
     d = _differ(expected, got)
     if d is None:
         return
@@ -199,8 +204,32 @@ def _check_steps(where, name, expected, got, slips=()):
     if isinstance(d, str):
         raise ExerciseError(f"{where}: {name} {d}{hint}")
     (t, k, i), e, g = d
+    at = deltas() if deltas is not None else ""
     raise ExerciseError(f"{where}: {name} of component {i} differ at step {t} (env {k}): "
-                        f"expected {_num(e)}, got {_num(g)}{hint}")
+                        f"expected {_num(e)}, got {_num(g)}{at}{hint}")
+
+
+def _first_delta(buf, cfg, expected, got):
+    """Where the recursion's input first differs: the TD errors ``delta_t`` read back from the
+    student's advantages, ``delta_t = A_t - gamma lambda (1 - done_t) A_{t+1}`` (valid steps), against
+    the library's. GAE runs backwards, so one wrong delta makes every earlier advantage of its
+    episode wrong; the first wrong advantage is seldom where the mistake is."""
+    got = np.asarray(got, dtype=float)
+    done = (buf.terminated | buf.truncated)[..., None]
+    later = np.concatenate([got[1:], np.zeros_like(got[:1])])
+    implied = got - cfg.gamma * cfg.gae_lambda * (1.0 - done) * later
+    true = (buf.rewards + cfg.gamma * buf.values[1:] * (1.0 - buf.terminated[..., None])
+            - buf.values[:-1])
+    valid = buf.valid[..., None]
+    off = valid & ~(np.abs(implied - true) <= 1e-9 * (1.0 + np.abs(true)))
+    if not off.any():
+        return ""
+    t, k, i = (int(j) for j in np.argwhere(off)[0])
+    kind = ("terminated" if buf.terminated[t, k] else "truncated" if buf.truncated[t, k]
+            else "mid-episode")
+    return (f"; the first TD error delta_t that differs, read back from your advantages as A_t - "
+            f"gamma lambda (1 - done_t) A_(t+1), is at step {t} (env {k}, a {kind} step), "
+            f"component {i}: expected {float(true[t, k, i])!r}, yours {float(implied[t, k, i])!r}")
 
 
 #: The library's code for what the capstone asks the student to write: the checker makes it
@@ -323,8 +352,11 @@ def _compare(where, ref, mine, expected, got, calls, slipped, sums0):
         raise ExerciseError(f"{where}: lambda after the update differs ({_say(d)}){hint}")
     flips = gae(buf.rewards, buf.values, np.zeros_like(buf.terminated),
                 buf.terminated | buf.truncated, buf.valid, cfg.gamma, cfg.gae_lambda)
+    cut = gae(buf.rewards, buf.values, buf.terminated | buf.truncated, buf.truncated, buf.valid,
+              cfg.gamma, cfg.gae_lambda)
     _check_steps(where, "the advantages", advantages, got[3],
-                 [("terminal_bootstrap", flips[0])])
+                 [("terminal_bootstrap", flips[0]), ("truncation_as_terminal", cut[0])],
+                 deltas=lambda: _first_delta(buf, cfg, advantages, got[3]))
     summed = np.repeat(returns.sum(axis=2, keepdims=True), n, axis=2)
     _check_steps(where, "the value targets", returns, got[4],
                  [("summed_target", summed), ("summed_target", summed[..., :1]),
