@@ -7,6 +7,13 @@ the N-head value targets and the weighted advantage (passed to ``agent.learn`` a
 ``check_dylam_ppo_iteration`` runs it and ``PPO.iterate`` on two agents built from the same
 seed, iteration after iteration, and compares every quantity with ``np.array_equal``, naming the
 first that differs and, where the answer matches a known slip (``SLIPS``), which slip it is.
+
+Stage 2: the student writes ``fn(agent, mb, lam) -> (policy_loss, value_loss, entropy, loss,
+grad_norm)``, the minibatch update ``agent.learn`` takes (the losses of ``PPO.loss_and_grads``,
+their gradients through the networks, the global-norm clip, Adam's step); ``check_ppo_update``
+runs it and the library's from the same state on the same minibatches and compares the loss
+terms, the clipped gradients, the parameters after the step and Adam's state bit for bit, naming
+the first that differs and the slip (``UPDATE_SLIPS``).
 """
 import copy
 
