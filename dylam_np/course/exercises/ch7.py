@@ -3,10 +3,12 @@
 Each ``check_*`` runs the student's function and the library's on the same seeded inputs
 (``checking.py`` says how); ``REFERENCES`` maps each to the library code it compares with."""
 import copy
+import warnings
 
 import numpy as np
 
-from .checking import REFERENCES, ExerciseError, call_checked, compare_outputs, run_cases
+from .checking import (REFERENCES, ExerciseError, call_checked, compare_outputs, run_cases,
+                       slip_hint)
 
 from ...experiments import stats as _stats
 from ...weighting import DynamicWeightAverage as _DWA, LagrangianWeights as _Lagrangian
@@ -58,17 +60,90 @@ def _pooled_bootstrap_iqm(scores, reps, confidence, seed):
     return (_stats.iqm(runs), *np.quantile(replicates, [alpha, 1.0 - alpha]))
 
 
+def _bootstrap_variant(scores, reps, confidence, seed, statistic=None, point_statistic=None,
+                       levels=None, normal_ddof=None, reseeded=False):
+    """The IQM interval of ``stratified_bootstrap_ci`` drawn as the exercise says, with one of
+    the classic slips made, to name it: another ``statistic`` (for the replicates, and
+    ``point_statistic`` for the point), quantiles at other ``levels``, a normal interval from the
+    replicates' std with ``normal_ddof``, or a generator ``reseeded`` for every replicate."""
+    from statistics import NormalDist
+    statistic = _stats.iqm if statistic is None else statistic
+    point_statistic = statistic if point_statistic is None else point_statistic
+    tasks = [np.asarray(v, dtype=np.float64) for v in scores.values()]
+    if reseeded:
+        rows = []
+        for _ in range(reps):
+            rng = np.random.default_rng(seed)
+            rows.append(np.concatenate([t[rng.integers(0, t.size, t.size)] for t in tasks]))
+    else:
+        rng = np.random.default_rng(seed)
+        drawn = [t[rng.integers(0, t.size, size=(reps, t.size))] for t in tasks]
+        rows = [np.concatenate([d[r] for d in drawn]) for r in range(reps)]
+    replicates = [statistic(row) for row in rows]
+    point = point_statistic(np.concatenate(tasks))
+    if normal_ddof is not None:
+        if reps <= normal_ddof:
+            return None
+        half = NormalDist().inv_cdf(0.5 + confidence / 2.0) * np.std(replicates, ddof=normal_ddof)
+        return point, point - half, point + half
+    alpha = (1.0 - confidence) / 2.0
+    return (point, *np.quantile(replicates, [alpha, 1.0 - alpha] if levels is None else levels))
+
+
+def _bootstrap_slips(args):
+    """``[(outputs, what)]``: the classic slips of the bootstrap exercise on ``args``."""
+    scores, reps, c, seed = args["scores"], args["reps"], args["confidence"], args["seed"]
+    slips = []
+    if len(scores) > 1:  # with one task, pooled and stratified are the same draws
+        slips.append((_pooled_bootstrap_iqm(scores, reps, c, seed),
+                      "your replicates resample all tasks' runs pooled, so a replicate can miss "
+                      "a task: resample each task's runs within the task, stratified"))
+    mean = ("the mean where the IQM goes: the point and every replicate are interquartile "
+            "means of the pooled runs (the statistic Chapter 7 chose because one failed seed "
+            "moves it little)")
+    slips += [(_bootstrap_variant(scores, reps, c, seed, statistic=np.mean), mean),
+              (_bootstrap_variant(scores, reps, c, seed, statistic=np.mean,
+                                  point_statistic=_stats.iqm), mean),
+              (_bootstrap_variant(scores, reps, c, seed, levels=[1.0 - c, c]),
+               f"your interval is the {2 * c - 1:.0%} one, cut at 1 - confidence and "
+               "confidence, so each tail holds 1 - confidence: a percentile level off; the two "
+               "tails share it, take the quantiles at a = (1 - confidence) / 2 and 1 - a")]
+    for other in (0.5, 0.8, 0.9, 0.95, 0.99):
+        if other != c:
+            slips.append((_bootstrap_variant(scores, reps, other, seed),
+                          f"your interval is the {other:.0%} one, the case asks for {c:.0%}: "
+                          "a percentile level off; the levels come from the confidence given"))
+    for ddof in (0, 1):
+        slips.append((_bootstrap_variant(scores, reps, c, seed, normal_ddof=ddof),
+                      f"a normal-approximation interval, iqm +- z std(replicates) with "
+                      f"ddof={ddof}: the exercise's interval is the percentile one, quantiles of "
+                      "the replicates themselves, with no std and so no ddof to choose"))
+    slips.append((_bootstrap_variant(scores, reps, c, seed, reseeded=True),
+                  "every replicate is the same resample: a generator seeded anew for each "
+                  "replicate draws the same indices each time; seed one generator once, "
+                  "before the replicates"))
+    return [(out, what) for out, what in slips if out is not None]
+
+
 def _bootstrap_hint(message, args, got):
-    """What a wrong interval most likely means, to add to the checker's message: the runs
-    resampled pooled rather than within each task, or the replicates drawn or cut otherwise."""
-    if len(args["scores"]) > 1:  # with one task, pooled and stratified are the same draws
-        try:
-            compare_outputs("", ("iqm", "low", "high"),
-                            _pooled_bootstrap_iqm(**copy.deepcopy(args)), got)
-            return (" (your replicates resample all tasks' runs pooled, so a replicate can miss "
-                    "a task: resample each task's runs within the task, stratified)")
-        except ExerciseError:
-            pass
+    """What a wrong interval most likely means, to add to the checker's message: the classic
+    slip it matches (``_bootstrap_slips``), an interval of width 0, or the replicates drawn
+    or cut otherwise."""
+    names = ("iqm", "low", "high")
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        expected = REFERENCES["check_iqm_bootstrap_ci"](*copy.deepcopy(list(args.values())))
+        hint = slip_hint(names, expected, got, _bootstrap_slips(copy.deepcopy(args)))
+    if hint:
+        return hint
+    try:
+        low, high = float(got[1]), float(got[2])
+    except (TypeError, ValueError, IndexError):
+        return ""
+    if low == high and expected[1] != expected[2]:
+        return (" (low equals high: every replicate is the same resample; draw new indices for "
+                "each replicate from one generator seeded once, not a generator re-seeded or one "
+                "draw reused per replicate)")
     if ": low " in message or ": high " in message:  # the point is right, the interval not
         return (" (take the quantiles at a = (1 - confidence) / 2 and 1 - a, and draw the "
                 "replicates as the exercise says: one rng = np.random.default_rng(seed), then "
@@ -145,7 +220,24 @@ def check_probability_of_improvement(fn, seed=0):
               rng.integers(0, 3, 5) * 1.0)]
     cases = [(label, {"x": x, "y": y}) for label, x, y in cases]
     return run_cases("check_probability_of_improvement", fn, cases,
-                     REFERENCES["check_probability_of_improvement"], ("p",))
+                     REFERENCES["check_probability_of_improvement"], ("p",),
+                     slips=_improvement_slips)
+
+
+def _improvement_slips(x, y):
+    """``[(p, what)]``: the classic slips of the probability of improvement on ``x``, ``y``."""
+    higher, tied = x[:, None] > y[None, :], x[:, None] == y[None, :]
+    slips = [(higher.mean(), "a tie counted as a loss for X: a tie counts one half"),
+             ((higher | tied).mean(), "a tie counted as a win for X: a tie counts one half")]
+    if len(x) == len(y):
+        slips.append((np.mean(x > y) + 0.5 * np.mean(x == y),
+                      "the runs treated as paired: you compare run i of X with run i of Y only, "
+                      "but two arms' seeds are independent runs, not pairs; compare every run "
+                      "of X with every run of Y, all n_x n_y pairs"))
+        slips.append((np.mean(x > y), "the runs treated as paired: you compare run i of X with "
+                      "run i of Y only, but two arms' seeds are independent runs, not pairs; "
+                      "compare every run of X with every run of Y, all n_x n_y pairs"))
+    return slips
 # ---- ch7 exercises (round 2)
 # Chapter 7's two rivals of DyLam, written by the student and compared with
 # dylam_np/weighting/lagrangian.py: Dynamic Weight Average's weights from the last two windows of
