@@ -516,7 +516,8 @@ def _near(expected, got):
 _UPDATE_ROUNDING = (" (within rounding of the expected values everywhere: your formula is right, "
                     "but the check is bit for bit, so compute in the library's order: the scale "
                     "factors first, (ent_coef / B) and vf_coef times the value loss's gradient, "
-                    "the clip's one scale max_grad_norm / norm, and Adam as its docstring writes it)")
+                    "the clip's one scale max_grad_norm / norm, and Adam's step as the docstring of "
+                    "dylam_np.core.optim.Adam writes it)")
 
 
 def _float_or(x, default):
