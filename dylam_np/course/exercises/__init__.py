@@ -17,7 +17,7 @@ is and where it is explained. In a notebook::
 
 One module per chapter (``ch1.py`` ... ``ch7.py``; Chapter 4's DDPG losses in ``ch4_ddpg.py``,
 the known slips of its DyLam exercises in ``ch4_slips.py``; the capstone, one DyLam-PPO
-iteration checked bit for bit, in ``capstone.py``).
+iteration and one PPO minibatch update, each checked bit for bit, in ``capstone.py``).
 Each docstring says what the student writes. Plainly written solutions are in
 ``course/solutions/``; ``REFERENCES`` maps each checker to the library code, wrapped to the
 student's signature, that it compares with.
