@@ -188,3 +188,97 @@ def test_folded_holds_back_prints_tables_and_figures_and_shows_them_folded():
     assert html.startswith("<details><summary>Answer 1: the figure</summary><img src=\"data:image/png;base64,")
     assert [_visible(out) for out in outputs[:2]] == ["", ""]
     assert outputs[2]["text"] == "before the error 0.5\n"
+
+
+# --------------------------------------------------------------------------- hints
+#: A hint: from "*Hint:*" (or "**Hint:**", "Hint:") to the end of its paragraph or list item.
+HINT = re.compile(r"\*{0,2}Hints?:?\*{0,2}:?\s*(.*?)(?=\n\s*\n|\n\s*\d+\.\s|\n\s*[-*]\s|\Z)",
+                  re.S | re.I)
+#: A number an answer may state: a decimal, or an integer of three digits or more, with at
+#: least two significant digits (0.95, -23.0, 146, 0.733; not the round thresholds and
+#: settings a hint names, 0.5, 0.9, 100, 300); references such as "Eq. 4.5", "Eqs. 4.6 and
+#: 4.7", "Table 3", "errata 7" or "Section 5.1.2" are not answers.
+NUMBER = re.compile(r"(?<![\w.])-?(?:\d+\.\d+(?:e-?\d+)?|\d{3,}(?:,\d{3})*)(?![\w])")
+REFERENCE = re.compile(r"(?:Eqs?\.|Equations?|Algorithms?|Tables?|Fig(?:ure)?s?\.?|Sections?|"
+                       r"§|errata|entry|entries|Theorem|cell|chapter|ch)"
+                       r"(?:[\s\d.,\-–]|and|or|to)*$", re.I)
+
+
+def _significant(token):
+    """How many significant digits ``token`` has (leading and trailing zeros not counted)."""
+    digits = re.sub(r"e-?\d+$", "", token).lstrip("-").replace(",", "").replace(".", "")
+    return len(digits.strip("0"))
+
+
+def _numbers(text):
+    """The answer-like numbers of ``text``, as floats (references left out)."""
+    found = set()
+    for m in NUMBER.finditer(text):
+        if (_significant(m.group()) < 2
+                or REFERENCE.search(text[max(0, m.start() - 40):m.start()])):
+            continue
+        try:
+            found.add(float(m.group().replace(",", "")))
+        except ValueError:
+            pass
+    return found
+
+
+def _answer_texts(nb):
+    """Everything an answer section holds: its markdown and its code cells' outputs, and
+    the outputs of any cell that runs a worked answer."""
+    texts = []
+    in_section = {i for _, cells in answer_sections(nb) for i in cells}
+    for index, cell in enumerate(nb.cells):
+        if index in in_section and cell.cell_type == "markdown":
+            texts.append(cell.source)
+        if cell.cell_type == "code" and (index in in_section or ANSWER_CALL.search(cell.source)):
+            for out in cell.get("outputs", []):
+                data = out.get("data", {})
+                texts.append(out.get("text", "") + "".join(
+                    v if isinstance(v, str) else "".join(v)
+                    for k, v in data.items() if k in ("text/markdown", "text/plain")))
+    return texts
+
+
+def hint_problems(name, nb):
+    """One message per hint (outside the answer sections) that states a number one of the
+    notebook's answers states."""
+    answers = set().union(*map(_numbers, _answer_texts(nb))) if answer_sections(nb) else set()
+    in_section = {i for _, cells in answer_sections(nb) for i in cells}
+    problems = []
+    for index, cell in enumerate(nb.cells):
+        if cell.cell_type != "markdown" or index in in_section:
+            continue
+        hints = HINT.findall(cell.source)
+        question = HINT.sub("", cell.source)  # the exercises' own statements
+        given = _numbers(question)
+        for hint in hints:
+            # a number the question gives, or a setting the hint tells to run with (in a
+            # code span: `gamma=0.5`), is not an answer given away
+            stated = _numbers(re.sub(r"`[^`]*`", " ", hint))
+            leaked = sorted(stated & answers - given)
+            if leaked:
+                problems.append(f"{name}, cell {index}: a hint states an answer's number "
+                                f"{', '.join(f'{x:g}' for x in leaked)}: {hint[:100]!r}")
+    return problems
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_no_hint_states_an_answers_number(path):
+    problems = hint_problems(path.name, nbformat.read(path, as_version=4))
+    assert not problems, "\n".join(problems)
+
+
+def test_the_hint_rule_catches_a_leak_and_spares_references():
+    shut = dict.fromkeys(COLLAPSED, True)
+    answer = _cell("markdown", "<details><summary>Answer 1</summary>\n\nIt is 0.733, "
+                               "about 146 steps.\n</details>")
+    def nb(hint):
+        return nbformat.v4.new_notebook(cells=[
+            _cell("markdown", f"## Exercises\n1. Find it.\n   *Hint:* {hint}\n2. Next."),
+            _cell("markdown", "## Answers", **shut), answer])
+    assert hint_problems("nb", nb("use Eq. 4.5 and Table 3 (errata 7); 0.5 is a start")) == []
+    assert "0.733" in hint_problems("nb", nb("the weight ends near 0.733"))[0]
+    assert "146" in hint_problems("nb", nb("about 146 steps"))[0]
+    assert hint_problems("nb", nb("compare with Fig. 146")) == []
