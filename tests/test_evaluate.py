@@ -3,6 +3,7 @@ actor, the GIF, bad input."""
 import os
 
 import numpy as np
+import pytest
 
 import tests.toy_envs  # noqa: F401  (registers ToyVec-v0, ToyCont-v0)
 from dylam_np.runs import run_config as cli, evaluate
@@ -66,3 +67,38 @@ def test_best_checkpoint_is_the_best_100_episode_mean_and_evaluate_can_pick_it(t
     config, agent = evaluate.load_policy(out, "best")
     for key, value in agent.actor.state_dict().items():
         assert np.array_equal(value, best["actor"][key]), key
+
+
+def test_a_gif_that_cannot_be_written_is_one_line(tmp_path, capsys, monkeypatch):
+    import errno
+    from matplotlib import animation
+    out = str(tmp_path / "lunar")
+    assert cli_main(["lunar", "--total-steps", "2048", "--quiet", "--out", out]) == 0
+    capsys.readouterr()
+
+    def full(self, filename, *a, **k):
+        with open(filename, "wb") as f:  # part of the GIF reached the disk
+            f.write(b"GIF89a")
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    monkeypatch.setattr(animation.Animation, "save", full)
+    monkeypatch.setattr(evaluate, "check_backend", lambda: None)
+    gif = str(tmp_path / "a.gif")
+    assert evaluate.main([out, "--episodes", "1", "--gif", gif]) == 1
+    err = capsys.readouterr().err
+    assert err == (f"python -m dylam_np.evaluate: error: writing the GIF {gif!r} failed: "
+                   "No space left on device; nothing written\n"), err
+    assert sorted(os.listdir(tmp_path)) == ["lunar"]
+
+
+def test_a_gif_of_an_env_that_does_not_render_is_refused_before_any_episode(tmp_path, capsys,
+                                                                           monkeypatch):
+    out = str(tmp_path / "toy")
+    _train(TOY + ["--out", out])
+    capsys.readouterr()
+    monkeypatch.setattr(evaluate, "evaluate", lambda *a, **k: pytest.fail("an episode ran"))
+    gif = str(tmp_path / "a.gif")
+    assert evaluate.main([out, "--episodes", "1", "--gif", gif]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("python -m dylam_np.evaluate: error: --gif: environment 'tests.toy_envs:ToyVec-v0' "
+                          "cannot render frames with render_mode='rgb_array' (TypeError: ")
+    assert err.count("\n") == 1 and sorted(os.listdir(tmp_path)) == ["toy"]

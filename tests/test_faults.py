@@ -442,3 +442,32 @@ def test_resume_refuses_a_budget_below_its_step_and_an_env_that_cannot_be_made(r
     line = one_error_line(capsys.readouterr().err)
     assert "config.json" in line and "NoSuchEnv" in line
     assert digest(run) == before
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or os.geteuid() != 0,
+                    reason="mounting a small tmpfs needs root on Linux")
+def test_a_disk_already_full_is_one_line_and_leaves_no_directory_behind(finished_run, tmp_path):
+    # the run directory's lock file is made, but its PID cannot be written into it: every
+    # command that writes one says so in one line and takes away what it made
+    disk = str(tmp_path / "disk")
+    if not _tmpfs(disk, "64k"):
+        pytest.skip("this machine does not allow mounting a tmpfs")
+    try:
+        with open(os.path.join(disk, "filler"), "wb") as f:
+            try:
+                while True:
+                    f.write(b"\0" * 4096)
+                    f.flush()
+            except OSError:
+                pass
+        for argv in (TRAIN + ["lunar", "--quiet", "--total-steps", "2048",
+                              "--out", os.path.join(disk, "a", "run")],
+                     [sys.executable, "-m", "dylam_np.run_summary", "--out",
+                      os.path.join(disk, "b", "sums"), finished_run]):
+            proc = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=120,
+                                  env=dict(os.environ, MPLBACKEND="Agg"))
+            assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+            assert "No space left on device" in one_error_line(proc.stderr)
+            assert sorted(os.listdir(disk)) == ["filler"], os.listdir(disk)
+    finally:
+        subprocess.run(["umount", "-l", disk], capture_output=True)

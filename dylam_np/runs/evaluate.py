@@ -145,6 +145,29 @@ def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoi
     return result
 
 
+def check_renders(env_id, seed):
+    """``UsageError`` unless ``env_id`` made with ``render_mode="rgb_array"`` renders an
+    image after reset (what ``--gif`` needs), checked before any episode is played."""
+    import gymnasium as gym
+    import envs  # noqa: F401
+    try:
+        env = gym.make(env_id, render_mode="rgb_array")
+        try:
+            env.reset(seed=seed)
+            frame = env.render()
+        finally:
+            env.close()
+    except Exception as e:
+        raise UsageError(f"--gif: environment {env_id!r} cannot render frames with "
+                         f"render_mode='rgb_array' ({type(e).__name__}: "
+                         f"{' '.join(str(e).split())[:200]})") from None
+    shape = getattr(frame, "shape", None)
+    if shape is None or len(shape) != 3 or shape[-1] not in (3, 4):
+        raise UsageError(f"--gif: environment {env_id!r} rendered "
+                         f"{type(frame).__name__ if shape is None else f'an array of shape {shape}'}"
+                         ", not an RGB image (H, W, 3)")
+
+
 def save_gif(env_id, policy, path, seed, fps=30, max_frames=1000):
     """Render one greedy episode to an animated GIF (matplotlib + Pillow)."""
     import gymnasium as gym
@@ -174,11 +197,18 @@ def save_gif(env_id, policy, path, seed, fps=30, max_frames=1000):
     try:
         anim.save(tmp, writer=PillowWriter(fps=fps))
         os.replace(tmp, path)
+    except OSError as e:  # a full disk, a directory gone read-only meanwhile
+        raise GifWriteError(f"writing the GIF {path!r} failed: {e.strerror or e}; nothing "
+                            "written") from None
     finally:
         plt.close(fig)
         if os.path.exists(tmp):
             os.remove(tmp)
     return path
+
+
+class GifWriteError(Exception):
+    """The GIF could not be written (its message is the command's one line)."""
 
 
 def main(argv=None):
@@ -199,6 +229,8 @@ def main(argv=None):
             check_gif_path(args.gif)
             check_backend()
         loaded = load_policy(args.run_dir, args.checkpoint)  # every file checked: one line
+        if args.gif is not None:
+            check_renders(loaded[0]["env"], args.seed)
         algo = loaded[0]["algo"]
         modes = {"greedy": [True], "sampled": [False], "both": [True, False]}[args.policy]
         if algo == "ddpg":
@@ -217,6 +249,9 @@ def main(argv=None):
         return 1
     except NonFinitePolicy as e:
         print(f"{p.prog}: error: {e}; nothing written", file=sys.stderr)
+        return 1
+    except GifWriteError as e:
+        print(f"{p.prog}: error: {e}", file=sys.stderr)
         return 1
     for result in results:
         line = (f"{result['policy']:>7} policy, {result['episodes']} episodes: mean return "

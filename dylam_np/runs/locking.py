@@ -85,6 +85,8 @@ def remove_made(made):
     for d in reversed(made):
         try:
             os.rmdir(d)
+        except FileNotFoundError:  # removed already (a tidy lock's release)
+            continue
         except OSError:
             break
 SHIPPED = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(
@@ -134,7 +136,12 @@ class DirLock:
                 break
             os.close(fd)  # its holder removed the file as we opened it: take the new one
         self.fd, self.owner = fd, True
-        self.stamp()
+        try:
+            self.stamp()
+        except OSError as e:  # a full disk: the lock file cannot hold its PID
+            self.release()
+            remove_made(made)  # nothing left behind, as for a refused directory
+            raise UsageError(f"cannot write {self.dir!r}: {e.strerror or e}") from None
         return self
 
     def _is_ours(self, fd):

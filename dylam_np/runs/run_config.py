@@ -274,7 +274,9 @@ def check_out_dir(out):
 
 
 def prepare_out_dir(config):
-    """Create the run directory, or UsageError naming the path that cannot be written."""
+    """Create the run directory, or UsageError naming the path that cannot be written.
+    Returns the directories it made (``locking.remove_made`` takes them away again if the
+    run is refused after all)."""
     out = config["out"]
     check_out_dir(out)
     made = []
@@ -286,6 +288,7 @@ def prepare_out_dir(config):
         remove_made(made)
         raise UsageError(f"cannot write the run directory {out!r}: "
                          f"{e.strerror or e}")
+    return made
 
 
 def algo_config(algo, args=None, saved=None):

@@ -41,7 +41,7 @@ from ..core.agent import NonFiniteError
 from ..core.blas import one_blas_thread
 from ..core.distributions import NonFiniteLogits
 from .env_contract import EnvContractError, EnvStepError, broken_env_message
-from .locking import lock_dir, refuse_if_locked, refuse_shipped
+from .locking import lock_dir, refuse_if_locked, refuse_shipped, remove_made
 from .run_dir import (BEST, CHECKPOINT, DamagedRunFile, best_so_far, check_run,
                       checkpoint_step, history, load_checkpoint, run_files)
 from .run_plots import check_backend
@@ -344,20 +344,21 @@ def main(argv=None):
     failed, 2 bad input (nothing written), 130 stopped by SIGINT, 143 by SIGTERM
     (checkpoint written)."""
     parser = options.train_parser()
-    lock = None
+    lock, made = None, []
     try:
         args = parser.parse_args(argv)
         config = check(args)
         if args.dry_run:  # what would run, and nothing written
             print(dry_run.describe(config, args))
             return 0
-        cli.prepare_out_dir(config)
+        made = cli.prepare_out_dir(config)
         lock = lock_dir(config["out"])  # one writer: held until this process ends
         if not args.resume:
             _refuse_others_run(config["out"])  # again, now that no one else can write it
     except (cli.UsageError, DamagedRunFile) as e:
         if lock is not None:
             lock.release()
+        remove_made(made)  # a refused run leaves no directory of its own making
         return options.report(parser.prog, e)
     stop = Stop()
     try:
