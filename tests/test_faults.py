@@ -453,11 +453,10 @@ def test_a_disk_already_full_is_one_line_and_leaves_no_directory_behind(finished
     if not _tmpfs(disk, "64k"):
         pytest.skip("this machine does not allow mounting a tmpfs")
     try:
-        with open(os.path.join(disk, "filler"), "wb") as f:
+        with open(os.path.join(disk, "filler"), "wb", buffering=0) as f:
             try:
                 while True:
                     f.write(b"\0" * 4096)
-                    f.flush()
             except OSError:
                 pass
         for argv in (TRAIN + ["lunar", "--quiet", "--total-steps", "2048",
@@ -467,7 +466,7 @@ def test_a_disk_already_full_is_one_line_and_leaves_no_directory_behind(finished
             proc = subprocess.run(argv, cwd=ROOT, capture_output=True, text=True, timeout=120,
                                   env=dict(os.environ, MPLBACKEND="Agg"))
             assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
-            assert "No space left on device" in one_error_line(proc.stderr)
+            assert proc.stderr.count("\n") == 1 and "No space left on device" in proc.stderr
             assert sorted(os.listdir(disk)) == ["filler"], os.listdir(disk)
     finally:
         subprocess.run(["umount", "-l", disk], capture_output=True)
