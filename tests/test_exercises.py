@@ -1797,6 +1797,23 @@ def surrogate_grad_wrt_ratio(new, old, rhat, c):
     return loss, np.where(unclipped >= clipped, -rhat, 0.0) / len(rhat)
 
 
+def surrogate_objective_not_loss(new, old, rhat, c):
+    """L^CLIP itself, the objective to climb, with its gradient: the loss's sign flipped."""
+    ratio, unclipped, clipped, _ = _surrogate_terms(new, old, rhat, c)
+    objective = np.minimum(-unclipped, -clipped)           # min(rhat r, rhat clip(r))
+    return objective.mean(), np.where(unclipped >= clipped, rhat * ratio, 0.0) / len(rhat)
+
+
+def surrogate_loss_sign_alone(new, old, rhat, c):
+    loss, grad = sol.ch2.clipped_surrogate(new, old, rhat, c)
+    return -loss, grad
+
+
+def surrogate_gradient_sign_alone(new, old, rhat, c):
+    loss, grad = sol.ch2.clipped_surrogate(new, old, rhat, c)
+    return loss, -grad
+
+
 def rhat_std_ddof_1(advantages, lam):
     rhat = advantages @ lam
     return (rhat - rhat.mean()) / (rhat.std(ddof=1) + 1e-8)
@@ -1851,6 +1868,13 @@ NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_clipped_surrogate", surrogate_grad_never_zero,
      ["case 1 of 4", "grad[2] is wrong", "the clip mask is missing"]),
     ("check_clipped_surrogate", surrogate_grad_wrt_ratio, ["d r / d new_log_prob = r"]),
+    ("check_clipped_surrogate", surrogate_objective_not_loss,
+     ["case 1 of 4", "loss is wrong", "a sign flip of the loss", "the objective L^CLIP",
+      "-L^CLIP"]),
+    ("check_clipped_surrogate", surrogate_loss_sign_alone,
+     ["case 1 of 4", "loss is wrong", "a sign flip of the loss alone", "the objective L^CLIP"]),
+    ("check_clipped_surrogate", surrogate_gradient_sign_alone,
+     ["case 1 of 4", "grad[0] is wrong", "a sign flip of the gradient", "the objective's"]),
     ("check_weighted_advantage", rhat_std_ddof_1,
      ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong", "ddof", "ddof = 0", "ddof = 1"]),
     ("check_weighted_advantage", rhat_normalised_before_weighting,

@@ -193,8 +193,16 @@ def _surrogate_slips(new_log_prob, old_log_prob, rhat, clip_coef):
             ((loss, np.where(a >= b, -rhat, 0.0) / B),
              "that is d loss / d r; d r / d new_log_prob = r, so the gradient with respect to "
              "new_log_prob carries a factor r"),
-            ((-loss, -grad), "the sign: the loss is -L^CLIP, minus the objective, so that "
-                             "gradient descent climbs it")]
+            ((-loss, -grad),
+             "a sign flip of the loss: you return the objective L^CLIP and its gradient, the "
+             "quantity PPO climbs; return the loss -L^CLIP, minus the objective, and its "
+             "gradient, which gradient descent minimises"),
+            ((-loss, grad),
+             "a sign flip of the loss alone: your gradient is the loss's, but the value you "
+             "return is the objective L^CLIP; the loss is -L^CLIP, minus the objective"),
+            ((loss, -grad),
+             "a sign flip of the gradient: your loss is -L^CLIP, but your gradient is the "
+             "objective's, d L^CLIP / d new_log_prob; return the loss's, its negative")]
 
 
 def check_clipped_surrogate(fn, seed=0):
