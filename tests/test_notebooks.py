@@ -534,7 +534,9 @@ _SCALE = {"": 1, "%": 1, "k": 1e3, "M": 1e6}
 #: the prose gives it.
 PROSE_ALLOWED = {
     "ch2_background.ipynb": {
-        "1%": "exercise 5's target for the soft update, a question, not a result",
+        "1%": "exercise 4's target for the soft update, a question, not a result",
+    },
+    "appendix_f_ppo_kl_under_clipping.ipynb": {
         "0.00025": "Table 3's learning rate, as the thesis prints it",
     },
     "ch5_experiments.ipynb": {
