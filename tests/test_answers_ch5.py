@@ -25,3 +25,10 @@ def test_exercise_3_early_weights_differ_from_their_mean(capsys):
     assert early.shape == static.shape == (10,)
     assert np.isclose(static.sum(), 1.0, atol=1e-3)
     assert "largest difference: X, 0.079" in capsys.readouterr().out
+
+
+def test_exercise_4_a_weight_rises_when_the_others_are_annulled(capsys):
+    out = ch5.exercise_4()
+    assert [out[s][0] for s in (1, 2, 3)] == ["Land", "X", "X"]
+    text = capsys.readouterr().out
+    assert "seed 3: rises most X (+0.208)" in text and "late weight of the two speeds 0.000" in text

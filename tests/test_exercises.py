@@ -1236,6 +1236,26 @@ def tau_counts_environment_steps(tau, thesis_run, run):
     return a, b, 1.0 - (1.0 - tau) * a / b
 
 
+def weight_shift_last_row_minus_first(lam):
+    return lam[-1] - lam[0]
+
+
+def weight_shift_by_halves(lam):
+    n = len(lam)
+    return lam[n // 2:].mean(axis=0) - lam[:n // 2].mean(axis=0)
+
+
+def weight_shift_early_minus_late(lam):
+    n = len(lam)
+    return lam[:int(0.2 * n)].mean(axis=0) - lam[int(0.8 * n):].mean(axis=0)
+
+
+def weight_shift_fifths_rounded(lam):
+    n = len(lam)
+    k = round(0.2 * n)
+    return lam[n - k:].mean(axis=0) - lam[:k].mean(axis=0)
+
+
 CH5_BUGS = [  # (checker, bug, substrings its message must hold)
     ("check_lunar_rewards", lunar_engines_on_at_reset,
      ["case 1 of 6 (T=30, a crash)", "rewards[0, 5] is wrong: expected -1, got 0",
@@ -1276,6 +1296,10 @@ CH5_BUGS = [  # (checker, bug, substrings its message must hold)
      ["case 1 of 7", "tau_run is wrong: expected 0.9999455172, got 0.99999"]),
     ("check_rescaled_tau", tau_counts_environment_steps,
      ["case 1 of 7", "updates is wrong: expected 395000, got 7900000"]),
+    ("check_weight_shift", weight_shift_early_minus_late,
+     ["case 1 of 5 (T=200, N=10, as weights.csv)", "change[0] is wrong", "a sign flip"]),
+    ("check_weight_shift", weight_shift_fifths_rounded,
+     ["case 3 of 5 (T=7, N=4: fifths of one row and of two)", "is wrong"]),
 ]
 BUGS = BUGS + CH5_BUGS  # a new list: the parametrised tests above keep the ones they were given
 
@@ -1875,6 +1899,9 @@ NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
      ["case 1 of 4", "loss is wrong", "a sign flip of the loss alone", "the objective L^CLIP"]),
     ("check_clipped_surrogate", surrogate_gradient_sign_alone,
      ["case 1 of 4", "grad[0] is wrong", "a sign flip of the gradient", "the objective's"]),
+    ("check_weight_shift", weight_shift_last_row_minus_first,
+     ["case 1 of 5", "change[0] is wrong", "the last row minus the first", "*means*"]),
+    ("check_weight_shift", weight_shift_by_halves, ["case 1 of 5", "halves instead of fifths"]),
     ("check_weighted_advantage", rhat_std_ddof_1,
      ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong", "ddof", "ddof = 0", "ddof = 1"]),
     ("check_weighted_advantage", rhat_normalised_before_weighting,

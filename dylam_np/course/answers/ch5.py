@@ -65,3 +65,32 @@ def exercise_3():
     print(f"largest difference: {names[int(np.argmax(gap))]}, {gap.max():.3f}")
     assert gap.max() > 0.05 and early[names.index("Speed_X")] > 3 * static[names.index("Speed_X")]
     return early, static
+
+
+def exercise_4():
+    """Which of DyLam's weights rise and fall over Fig. 16's three runs, and why a weight can
+    rise while its component's return improves: Eq. 4.7 shares out what the annulled
+    components give up. Early and late are the first and last fifth of the summary steps."""
+    from envs.lunar_lander_strat import REWARD_NAMES, REWARD_RANGES
+
+    r_max = dict(zip(REWARD_NAMES, np.asarray(REWARD_RANGES)[:, 1]))
+    out = {}
+    for seed in (1, 2, 3):
+        run = DATA / "ppo_lunar" / f"dylam__{seed}"
+        weights, metrics = load_csv(run / "weights.csv"), load_csv(run / "metrics.csv")
+        names = [k[len("lambda_"):] for k in weights if k.startswith("lambda_")]
+        change = phase_weights(weights, names, 0.8, 1.0) - phase_weights(weights, names, 0.0, 0.2)
+        n = len(metrics["step"])
+        x_early = metrics["return_X"][:int(0.2 * n)].mean()
+        x_late = metrics["return_X"][int(0.8 * n):].mean()
+        speed = {c: metrics[f"return_{c}"][int(0.8 * n):].mean() for c in ("Speed_X", "Speed_Y")}
+        rises, falls = names[int(np.argmax(change))], names[int(np.argmin(change))]
+        print(f"seed {seed}: rises most {rises} ({change.max():+.3f}), falls most {falls} "
+              f"({change.min():+.3f}); X's return {x_early:.2f} early, {x_late:.2f} late; late "
+              + ", ".join(f"{c} return {v:.2f} against R_max {r_max[c]:g}" for c, v in speed.items())
+              + f"; late weight of the two speeds {phase_weights(weights, ['Speed_X', 'Speed_Y'], 0.8, 1.0).sum():.3f}")
+        assert falls in ("Speed_X", "Speed_Y", "Angle") and x_late > x_early
+        assert all(v > r_max[c] for c, v in speed.items())
+        out[seed] = (rises, falls, change)
+    assert out[2][0] == out[3][0] == "X" and out[1][0] == "Land"
+    return out

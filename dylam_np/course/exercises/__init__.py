@@ -36,7 +36,8 @@ from .ch4 import (check_component_advantage, check_dylam_floor, check_dylam_in_t
                   check_dylam_update, check_dynamic_weights, check_inverse_score,
                   check_smooth_returns, check_weighted_advantage)
 from .ch4_ddpg import check_actor_loss_and_grad, check_critic_loss_and_grad  # noqa: F401
-from .ch5 import check_first_reach, check_lunar_rewards, check_rescaled_tau  # noqa: F401
+from .ch5 import (check_first_reach, check_lunar_rewards, check_rescaled_tau,  # noqa: F401
+                  check_weight_shift)
 from .ch6 import check_ranges_from_data  # noqa: F401
 from .ch7 import (check_dwa_weights, check_iqm, check_iqm_bootstrap_ci,  # noqa: F401
                   check_lagrangian_update, check_probability_of_improvement)

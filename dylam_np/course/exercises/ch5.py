@@ -1,4 +1,5 @@
-"""Chapter 5's exercises: Lunar Lander's ten components, the first step at 200, the rescaled tau.
+"""Chapter 5's exercises: Lunar Lander's ten components, the first step at 200, the rescaled tau,
+and which of DyLam's weights rise and fall over a run.
 
 Each ``check_*`` runs the student's function and the library's on the same seeded inputs
 (``checking.py`` says how); ``REFERENCES`` maps each to the library code it compares with."""
@@ -52,10 +53,18 @@ def _ref_rescaled_tau(tau, thesis_run, run):
     return updates, run_updates, arms.tau_for_run(tau, updates, run_updates)
 
 
+def _ref_weight_shift(lam):
+    from ..ch5 import phase_weights  # what Fig. 16's table prints: 0-20% and 80-100% of the rows
+    names = [str(i) for i in range(lam.shape[1])]
+    weights = {"step": np.arange(len(lam)), **{f"lambda_{c}": lam[:, i] for i, c in enumerate(names)}}
+    return phase_weights(weights, names, 0.8, 1.0) - phase_weights(weights, names, 0.0, 0.2)
+
+
 REFERENCES.update({
     "check_lunar_rewards": _ref_lunar_rewards,
     "check_first_reach": _ref_first_reach,
     "check_rescaled_tau": _ref_rescaled_tau,
+    "check_weight_shift": _ref_weight_shift,
 })
 
 
@@ -210,3 +219,56 @@ def check_rescaled_tau(fn, seed=0):
         compare_outputs(where, ("updates", "run_updates", "tau_run"), expected, got,
                         rtol=0.0, atol=1e-13)
     return f"{check}: passed on {len(cases)} random cases"
+
+
+def _weight_shift_slips(lam):
+    """The weight shift's known slips: each ``(change, what)``."""
+    n = len(lam)
+    early, late = lam[:int(0.2 * n)].mean(axis=0), lam[int(0.8 * n):].mean(axis=0)
+    return [(lam[-1] - lam[0],
+             "the last row minus the first: the change is between the *means* of the first and "
+             "the last fifth of the rows, since the weights jitter from one update to the next "
+             "and the first row is the uniform 1/N of a queue not yet full"),
+            (lam[n // 2:].mean(axis=0) - lam[:n // 2].mean(axis=0),
+             "halves instead of fifths: the first fifth is rows 0 to int(0.2 n) - 1, the last "
+             "rows int(0.8 n) to n - 1"),
+            (late / early, "a ratio: the change is the difference late - early, which stays "
+                           "finite for a weight that starts at 0")]
+
+
+def _weight_rows(rng, T, N, kind):
+    """``T`` rows of ``N`` made-up DyLam weights (each row sums to 1) with trends of ``kind``."""
+    t = np.linspace(0.0, 1.0, T)[:, None]
+    slopes = rng.uniform(-2.0, 2.0, N)
+    logits = slopes * t + 0.3 * rng.standard_normal((T, N))
+    if kind == "annulled":
+        logits[1:, 0] = -np.inf                      # component 0 at 0 after the first row
+    lam = np.exp(logits - logits.max(axis=1, keepdims=True))
+    lam /= lam.sum(axis=1, keepdims=True)
+    if kind != "spike":
+        lam[0] = 1.0 / N                             # the uniform weights of a queue not yet full
+    else:
+        lam[-1] = np.eye(N)[int(np.argmin(slopes))]  # the last row says the opposite of the trend
+    return lam
+
+
+def check_weight_shift(fn, seed=0):
+    """``fn(lam) -> change``: how much each of DyLam's weights moved over a run.
+
+    ``lam[T, N]`` holds the weights in force at a run's ``T`` summary steps, in order (the
+    ``lambda_*`` columns of a shipped ``weights.csv``); returns ``change[N]``, each component's
+    mean weight over the last fifth of the rows (rows ``int(0.8 T)`` to ``T - 1``) minus its
+    mean over the first fifth (rows 0 to ``int(0.2 T) - 1``). Compared with
+    ``course.ch5.phase_weights``, which prints Fig. 16's early and late weights.
+    """
+    rng = np.random.default_rng(seed)
+    cases = []
+    for label, T, N, kind in [("T=200, N=10, as weights.csv", 200, 10, "trend"),
+                              ("T=50, N=3", 50, 3, "trend"),
+                              ("T=7, N=4: fifths of one row and of two", 7, 4, "trend"),
+                              ("T=40, N=4, component 0 annulled after the first row", 40, 4,
+                               "annulled"),
+                              ("T=30, N=5, a last row against the trend", 30, 5, "spike")]:
+        cases.append((label, {"lam": _weight_rows(rng, T, N, kind)}))
+    return run_cases("check_weight_shift", fn, cases, REFERENCES["check_weight_shift"],
+                     ("change",), atol=1e-12, slips=_weight_shift_slips)

@@ -48,10 +48,19 @@ def rescaled_tau(tau, thesis_run, run):
     return updates, run_updates, 1.0 - (1.0 - tau) * updates / run_updates
 
 
+def weight_shift(lam):
+    """Each weight's mean over the last fifth of the rows minus its mean over the first fifth."""
+    n = len(lam)
+    early = lam[:int(0.2 * n)].mean(axis=0)
+    late = lam[int(0.8 * n):].mean(axis=0)
+    return late - early
+
+
 SOLUTIONS.update({
     "check_lunar_rewards": lunar_rewards,
     "check_first_reach": first_reach,
     "check_rescaled_tau": rescaled_tau,
+    "check_weight_shift": weight_shift,
 })
 
 
