@@ -233,7 +233,7 @@ def test_chapter_5_draws_its_results_from_the_shipped_data():
 
 def test_chapter_5_has_a_section_for_every_result_of_the_thesis():
     """Figs. 7-19 and Tables 1-3 each have a heading of their own in ch5 (several may share
-    one, as "Tables 2 and 3"), followed by a code cell that draws or prints it."""
+    one, as "Tables 2 and 3" or "Figs. 10 and 11"), followed by a code cell that draws or prints it."""
     nb = nbformat.read(NOTEBOOK_DIR / "ch5_experiments.ipynb", as_version=4)
     found = set()
     for i, cell in enumerate(nb.cells):
@@ -241,6 +241,7 @@ def test_chapter_5_has_a_section_for_every_result_of_the_thesis():
             continue
         title = cell.source.splitlines()[0]
         numbers = {("Fig.", int(n)) for n in re.findall(r"Figs?\. (\d+)", title)}
+        numbers |= {("Fig.", int(n)) for n in re.findall(r"Figs\. \d+ and (\d+)", title)}
         numbers |= {("Table", int(n)) for n in re.findall(r"Tables? (\d+)(?: and \d+)?", title)}
         numbers |= {("Table", int(n)) for n in re.findall(r"Tables \d+ and (\d+)", title)}
         following = next((c for c in nb.cells[i + 1:] if c.cell_type == "code"), None)
@@ -723,14 +724,16 @@ def test_equation_map_names_exist():
 
 
 def test_equation_map_sections_exist():
-    """Each "notebook.ipynb § Heading" of docs/equations.md is a heading of that notebook."""
+    """Each "notebook.ipynb § Heading" of docs/equations.md is a heading of that notebook (a
+    heading's closing *(optional)* mark is not part of its name)."""
     refs = re.findall(r"(ch\d[a-z]?_\w+\.ipynb) § (.+?)\s*(?=\||<br>|$)", EQUATIONS_MD.read_text(),
                       flags=re.M)
     assert refs, "docs/equations.md points to no notebook section"
     headings = {}
     for p in NOTEBOOKS:
         nb = nbformat.read(p, as_version=4)
-        headings[p.name] = [line.lstrip("#").strip() for cell in nb.cells
+        headings[p.name] = [line.lstrip("#").strip().removesuffix("*(optional)*").strip()
+                            for cell in nb.cells
                             if cell.cell_type == "markdown"
                             for line in cell.source.splitlines() if line.startswith("#")]
     bad = [(nb, h) for nb, h in refs
