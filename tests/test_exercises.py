@@ -602,6 +602,37 @@ class DyLamQueueOneShort(sol.ch4.MyDyLam):
         self.queue.append(np.array(returns, dtype=float))
 
 
+class DyLamQueueOneLong(sol.ch4.MyDyLam):
+    """A reward queue of E + 1 episodes: the off-by-one of Eq. 4.5's window."""
+
+    def add_episode(self, returns):
+        self.queue.append(np.array(returns, dtype=float))
+        if len(self.queue) > self.queue_len + 1:
+            self.queue.pop(0)
+
+    def update(self):
+        if len(self.queue) == self.queue_len + 1:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_bar = r_t if self.r_bar is None else sol.ch4.smooth_returns(self.r_bar, r_t,
+                                                                           self.tau)
+            zeta = sol.ch4.inverse_score(self.r_bar, self.r_min, self.r_max)
+            self.weights = sol.ch4.dynamic_weights(zeta, self.eps)
+        return self.weights.copy()
+
+
+class DyLamSoftmax(sol.ch4.MyDyLam):
+    """A softmax of zeta where Eq. 4.7 normalises e^zeta - 1."""
+
+    def update(self):
+        if len(self.queue) == self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_bar = r_t if self.r_bar is None else sol.ch4.smooth_returns(self.r_bar, r_t,
+                                                                           self.tau)
+            zeta = sol.ch4.inverse_score(self.r_bar, self.r_min, self.r_max)
+            self.weights = np.exp(zeta) / np.exp(zeta).sum()
+        return self.weights.copy()
+
+
 class DyLamReturnsAList(sol.ch4.MyDyLam):
     def update(self):
         return list(super().update())
@@ -1855,6 +1886,7 @@ def inverse_score_clipped_at_0_only(r_bar, r_min, r_max):
 
 ENTRY_1, ENTRY_2, ENTRY_3 = (f"docs/errata.md entry {k}" for k in (1, 2, 3))
 LITERAL, MINUS_EPS, NO_CLIP = "the literal Eq. 4.5", "the printed -eps", "the missing clip"
+QUEUE_ONE_LONG, SOFTMAX = "an off-by-one in the reward queue", "a softmax in place of Eq. 4.7"
 NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_gae", gae_through_a_terminal, ["GAE bootstraps through a terminal"]),
     ("check_gae", gae_truncation_not_bootstrapped, ["a truncated step treated as terminal"]),
@@ -1871,6 +1903,11 @@ NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_dynamic_weights", weights_minus_eps,
      ["case 1 of 6 (N=3)", "rel error 0.000161", MINUS_EPS, "+ eps", ENTRY_3, "not rounding"]),
     ("check_dylam_update", DyLamPrintedEps, ["case 1 of 5", MINUS_EPS, ENTRY_3]),
+    ("check_dylam_update", DyLamQueueOneLong, ["case 1 of 5", QUEUE_ONE_LONG, "queue_len + 1"]),
+    ("check_dylam_in_the_loop", DyLamQueueOneLong, ["case 1 of 3", QUEUE_ONE_LONG, "entry 4"]),
+    ("check_dylam_update", DyLamSoftmax, ["case 1 of 5", SOFTMAX, "e^zeta_i - 1"]),
+    ("check_dylam_in_the_loop", DyLamSoftmax, ["case 1 of 3", SOFTMAX, "e^zeta_i - 1"]),
+    ("check_dynamic_weights", weights_softmax, ["case 1 of 6", SOFTMAX, "e^zeta_i - 1"]),
     ("check_dylam_in_the_loop", DyLamPrintedEps,
      ["case 1 of 3", "rel error 4.7e-05", MINUS_EPS, ENTRY_3]),
     ("check_actor_loss_and_grad", actor_gradient_of_plus_q,
@@ -1937,7 +1974,7 @@ def test_a_classic_slip_fails_with_a_message_that_names_it(check, wrong, parts):
 def test_the_named_slips_cover_the_issues_list():
     names = " ".join(" ".join(parts) for _, _, parts in NAMED_SLIPS)
     for slip in (LITERAL, MINUS_EPS, "a sign flip", "the clip mask", "ddof", "the missing copy",
-                 NO_CLIP):
+                 NO_CLIP, QUEUE_ONE_LONG, SOFTMAX):
         assert slip in names, slip
 
 

@@ -31,6 +31,12 @@ DYLAM_SLIPS = {
                "the last one; store a copy (np.array(returns, dtype=float))",
     "partial_queue": "the weights stay uniform, 1/N, until the queue holds queue_len episodes "
                      "(docs/errata.md entry 5); you computed them from a queue not yet full",
+    "queue_one_long": "an off-by-one in the reward queue: yours holds queue_len + 1 episodes; "
+                      "Eq. 4.5's R_t is the mean of the last E = queue_len episodes, so drop the "
+                      "oldest once the queue holds more than queue_len (docs/errata.md entry 4)",
+    "softmax": "a softmax in place of Eq. 4.7: lambda_i = e^zeta_i / sum_j e^zeta_j never "
+               "reaches 0; Eq. 4.7 normalises e^zeta_i - 1, which is 0 for a mastered "
+               "component, and adds eps to the denominator",
 }
 
 
@@ -48,11 +54,11 @@ class SlippedDyLam:
 
     def add_episode(self, returns):
         self.queue.append(returns if self.slip == "no_copy" else np.array(returns, dtype=float))
-        if len(self.queue) > self.queue_len:
+        if len(self.queue) > self.queue_len + (self.slip == "queue_one_long"):
             self.queue.pop(0)
 
     def update(self):
-        full = len(self.queue) == self.queue_len
+        full = len(self.queue) == self.queue_len + (self.slip == "queue_one_long")
         if full or (self.slip == "partial_queue" and self.queue):
             r_t = np.mean(self.queue, axis=0)
             old = self.r_prev if self.slip == "literal" else self.r_bar
@@ -65,6 +71,8 @@ class SlippedDyLam:
                 zeta = np.clip(zeta, 0.0, 1.0)
             g = np.expm1(zeta)
             lam = g / (g.sum() - self.eps if self.slip == "minus_eps" else g.sum() + self.eps)
+            if self.slip == "softmax":
+                lam = np.exp(zeta) / np.exp(zeta).sum()
             self.weights = (1.0 - len(lam) * self.floor) * lam + self.floor
         return self.weights.copy()
 
@@ -120,9 +128,7 @@ def weights_slips(zeta, eps):
     return [(g / (g.sum() - eps), DYLAM_SLIPS["minus_eps"]),
             (g / g.sum(), "the eps of Eq. 4.7 is missing: without it the weights are 0 / 0 "
                           "once every component is mastered (docs/errata.md entry 3)"),
-            (np.exp(zeta) / np.exp(zeta).sum(), "that is a softmax of zeta; Eq. 4.7 uses "
-                                                "e^zeta_i - 1, which is 0 for a mastered "
-                                                "component"),
+            (np.exp(zeta) / np.exp(zeta).sum(), DYLAM_SLIPS["softmax"]),
             (g / (g.sum() + 1e-4), "use the eps you are given, not 1e-4")]
 
 
