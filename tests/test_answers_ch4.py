@@ -13,25 +13,12 @@ def test_the_answers_rerun_the_notebooks_loop():
     assert first_reaching(ch4.dylam_loop().expected_returns).tolist() == [26, 71, 135]
 
 
-def test_exercise_1_the_notebooks_setting_masters_all_three_first(capsys):
-    variants = ch4.exercise_1()
-    last = {label: first_reaching(run.expected_returns).max() for label, run in variants.items()}
-    assert last == {"E = 10, tau = 0.9": 135, "E = 1, tau = 0.0": 187, "E = 50, tau = 0.99": 172}
-    assert "the weights sum to 0.16 on average and move by up to 1.000" in capsys.readouterr().out
-
-
-def test_exercise_2_a_range_set_too_low_freezes_its_skill(capsys):
-    broken = ch4.exercise_2()
-    assert round(broken.expected_returns[-1, 0], 4) == 0.6028
-    assert "reach 0.9 at iterations [ 64 128]" in capsys.readouterr().out
-
-
-def test_exercise_3_a_negative_weight_unlearns_the_skill():
-    negative = ch4.exercise_3()
+def test_exercise_1_a_negative_weight_unlearns_the_skill():
+    negative = ch4.exercise_1()
     assert negative.expected_returns[-1, 2] < negative.expected_returns[0, 2]
 
 
-def test_exercise_4_longer_streams_bring_the_uncertain_column_to_the_prediction():
+def test_exercise_2_longer_streams_bring_the_uncertain_column_to_the_prediction():
     from dylam_np.core.gradcheck import numerical_grad
     from dylam_np.theory import dylam_gap_study, fig3_mdp, policy_gradient, smoothed_return_noise
     from dylam_np.weighting import dynamic_weights, inverse_score
@@ -47,17 +34,17 @@ def test_exercise_4_longer_streams_bring_the_uncertain_column_to_the_prediction(
         (D @ np.array([1.0, -1.0])) @ grads)
     predicted = np.array([[c * smoothed_return_noise(E, tau) for tau in study.taus]
                           for E in study.queue_lens])
-    after = ch4.exercise_4(study, predicted, theta)
+    after = ch4.exercise_2(study, predicted, theta)
     assert np.all(np.abs(after - 1) < 0.1)
 
 
-def test_exercise_5_the_printed_minus_eps_changes_nothing_in_the_loop(capsys):
-    typo = ch4.exercise_5()
+def test_exercise_3_the_printed_minus_eps_changes_nothing_in_the_loop(capsys):
+    typo = ch4.exercise_3()
     assert first_reaching(typo.expected_returns).tolist() == [26, 71, 135]
     assert "56 times eps" in capsys.readouterr().out
 
 
-def test_exercise_6_joint_normalisation_breaks_the_equivalence():
+def test_exercise_4_joint_normalisation_breaks_the_equivalence():
     pytest.importorskip("Box2D")
     from dylam_np.course.ch4 import toy_minibatch
     from dylam_np.core.nn import MLP
@@ -65,5 +52,5 @@ def test_exercise_6_joint_normalisation_breaks_the_equivalence():
     lam10 = rng.dirichlet(np.ones(10))
     actor = MLP([8, 64, 64, 4], "tanh", rng=np.random.default_rng(1))
     mb, mb1 = toy_minibatch(actor, lam10, rng)
-    loss10, loss1 = ch4.exercise_6(mb, mb1, lam10)
+    loss10, loss1 = ch4.exercise_4(mb, mb1, lam10)
     assert loss10 != loss1

@@ -724,8 +724,8 @@ def test_equation_map_names_exist():
 
 
 def test_equation_map_sections_exist():
-    """Each "notebook.ipynb § Heading" of docs/equations.md is a heading of that notebook (a
-    heading's closing *(optional)* mark is not part of its name)."""
+    """Each "notebook.ipynb § Heading" of docs/equations.md is a heading of that notebook (both
+    read without a closing *(optional)* mark and the asterisks at their ends)."""
     refs = re.findall(r"(ch\d[a-z]?_\w+\.ipynb) § (.+?)\s*(?=\||<br>|$)", EQUATIONS_MD.read_text(),
                       flags=re.M)
     assert refs, "docs/equations.md points to no notebook section"
@@ -733,11 +733,11 @@ def test_equation_map_sections_exist():
     for p in NOTEBOOKS:
         nb = nbformat.read(p, as_version=4)
         headings[p.name] = [line.lstrip("#").strip().removesuffix("*(optional)*").strip()
-                            for cell in nb.cells
+                            .strip("*").strip() for cell in nb.cells
                             if cell.cell_type == "markdown"
                             for line in cell.source.splitlines() if line.startswith("#")]
     bad = [(nb, h) for nb, h in refs
-           for heading in [h.strip().strip("*").strip()]
+           for heading in [h.strip().removesuffix("*(optional)*").strip().strip("*").strip()]
            if heading not in headings.get(nb, [])]
     assert not bad, f"docs/equations.md points to missing notebook sections: {bad}"
 

@@ -19,7 +19,7 @@ def check_static_weights(weights):
     finiteness is ``StaticWeights``'s check): the command line's rule, and ``from_config``'s.
     A negative weight would have the actor maximise that component's penalty; all zero train
     on nothing. (``StaticWeights`` itself takes any real weights: Theorem 4.1.1 holds for
-    them, and Chapter 4's exercise 3 shows what a negative one does.)"""
+    them, and Chapter 4's open exercise 1 shows what a negative one does.)"""
     weights = [float(w) for w in weights]
     if all(math.isfinite(w) for w in weights):
         if min(weights) < 0:

@@ -3,9 +3,10 @@
 Read this once you have tried the exercises: it gives them away. One function per exercise;
 each runs the experiment its answer describes, prints every number the answer quotes and
 asserts what the answer claims, so that the notebook's folded answer is followed by one line,
-``ch4.exercise_k(...)``, whose output backs it. Exercises 1, 2, 3 and 5 rerun the notebook's
-*DyLam in the loop* (``LOOP`` on ``skills()``, seed 0) with other settings; 4 takes the
-notebook's gap study and its prediction; 6 the notebook's toy minibatch.
+``ch4.exercise_k(...)``, whose output backs it. Exercises 1 and 3 rerun the notebook's
+*DyLam in the loop* (``LOOP`` on ``skills()``, seed 0) with other settings; 2 takes the
+notebook's gap study and its prediction; 4 the notebook's toy minibatch. (What E and tau, and a
+range set too low, do to the loop are Chapter 1's exercises 3 and 4 and Chapter 6.)
 """
 from functools import lru_cache
 
@@ -37,59 +38,9 @@ def dylam_loop(queue_len=10, tau=0.9, r_max=(1.0, 1.0, 1.0), seed=SEED):
 # ---- exercise 1 -----------------------------------------------------------------------------
 
 def exercise_1():
-    """E and tau in the loop: the notebook's E = 10, tau = 0.9 against E = 1, tau = 0 (noisy
-    weights) and E = 50, tau = 0.99 (late ones). The notebook's setting masters all three
-    skills first."""
-    variants = {"E = 10, tau = 0.9": dylam_loop(),
-                "E = 1, tau = 0.0": dylam_loop(1, 0.0),
-                "E = 50, tau = 0.99": dylam_loop(50, 0.99)}
-    last_mastered = {}
-    for label, run in variants.items():
-        G, lam = run.expected_returns[:-1], run.lam
-        low, nearly = G[:, 2] < 0.1, G.min(axis=1) > 0.8     # hard skill unlearned; every skill nearly learned
-        both = nearly[1:] & nearly[:-1]
-        reached = first_reaching(run.expected_returns)
-        last_mastered[label] = reached.max()
-        print(f"{label:>17}: 0.9 at iterations {reached}; the hard skill's lambda > 0.5 in "
-              f"{np.mean(lam[low, 2] > 0.5):.0%} of its {low.sum()} iterations below 0.1; once all are above "
-              f"0.8, the weights sum to {lam[nearly].sum(axis=1).mean():.2f} on average and move by up to "
-              f"{np.abs(np.diff(lam, axis=0))[both].max():.3f} per iteration")
-        print(f"{'':>17}  the hard skill's weight passes 0.5 at iteration {int(np.argmax(lam[:, 2] > 0.5))}, "
-              f"the medium skill reaches 0.9 at {reached[1]}")
-    assert min(last_mastered, key=last_mastered.get) == "E = 10, tau = 0.9"
-    return variants
-
-
-# ---- exercise 2 -----------------------------------------------------------------------------
-
-def exercise_2():
-    """A broken range: the easy skill's R_max at 0.5. Its weight drops to 0 for good once its
-    smoothed return passes 0.5, and its parameters never move again (the skills share no
-    state); the other two skills, which get its weight, are learned sooner."""
-    broken = dylam_loop(r_max=(0.5, 1.0, 1.0))
-    mastered = first_reaching(dylam_loop().expected_returns)
-    zero = broken.lam[:, 0] == 0
-    annulled_from = int(np.flatnonzero(~zero)[-1] + 1)          # lambda_easy = 0 from here to the end
-    easy_states = [s for s, name in enumerate(skills().state_names) if name.startswith("skill0")]
-    frozen = np.abs(broken.theta[-1][easy_states] - broken.theta[annulled_from][easy_states]).max()
-    print(f"easy skill: success {broken.expected_returns[annulled_from, 0]:.4f} at iteration {annulled_from}, "
-          f"when its weight drops to 0 for good; {broken.expected_returns[-1, 0]:.4f} after "
-          f"{LOOP['n_iterations']} iterations; its parameters move by less than 1e-12 in between "
-          "(round-off)")
-    print("the other two skills reach 0.9 at iterations", first_reaching(broken.expected_returns)[1:],
-          " with the range [0, 1]:", mastered[1:])
-    assert frozen < 1e-12
-    assert abs(broken.expected_returns[-1, 0] - broken.expected_returns[annulled_from, 0]) < 1e-12
-    assert broken.expected_returns[-1, 0] < 0.9
-    assert np.all(first_reaching(broken.expected_returns)[1:] < mastered[1:])
-    return broken
-
-
-# ---- exercise 3 -----------------------------------------------------------------------------
-
-def exercise_3():
     """A negative static weight on the hard skill: the agent unlearns it. DyLam cannot give a
-    negative weight: every weight of every DyLam loop of exercises 1 and 2 is at least 0."""
+    negative weight: every weight of the notebook's DyLam loop, and of three variants of it (E = 1,
+    tau = 0; E = 50, tau = 0.99; the easy skill's range set too low), is at least 0."""
     negative = weighted_policy_ascent(skills(), StaticWeights([0.5, 0.5, -0.5]), seed=SEED, **LOOP)
     print("success probabilities at the start:", negative.expected_returns[0],
           " after 400 iterations:", negative.expected_returns[-1])
@@ -97,15 +48,15 @@ def exercise_3():
     loops = [dylam_loop(), dylam_loop(1, 0.0), dylam_loop(50, 0.99), dylam_loop(r_max=(0.5, 1.0, 1.0))]
     smallest = min(run.lam.min() for run in loops)
     print(f"e^zeta - 1 for zeta in [0, 1]: from {g_range[0]:g} to {g_range[1]:.4f}; the smallest DyLam "
-          f"weight in this notebook's loops: {smallest:g}")
+          f"weight in the notebook's loop and three variants of it: {smallest:g}")
     assert negative.expected_returns[-1, 2] < negative.expected_returns[0, 2] / 4   # unlearned
     assert smallest >= 0
     return negative
 
 
-# ---- exercise 4 -----------------------------------------------------------------------------
+# ---- exercise 2 -----------------------------------------------------------------------------
 
-def exercise_4(study, predicted, theta):
+def exercise_2(study, predicted, theta):
     """How precise is the study of Theorem 4.2.1? The tau = 0.98 column again, with 16
     streams of 2,000 updates instead of 4 of 300: it moves to within 10% of the prediction.
     ``study``, ``predicted`` and ``theta`` are the notebook's (the fixed policy's logits)."""
@@ -122,7 +73,7 @@ def exercise_4(study, predicted, theta):
     return after
 
 
-# ---- exercise 5 -----------------------------------------------------------------------------
+# ---- exercise 3 -----------------------------------------------------------------------------
 
 class PrintedEpsDyLam(DyLam):
     """DyLam with Eq. 4.7 as printed, ``- eps`` in the denominator; records each denominator."""
@@ -140,7 +91,7 @@ class PrintedEpsDyLam(DyLam):
         return self.weights.copy()
 
 
-def exercise_5():
+def exercise_3():
     """The printed ``- eps`` in the loop: nothing changes, because the denominator stays far
     above eps (each skill still fails now and then)."""
     printed = PrintedEpsDyLam([0.0] * 3, [1.0] * 3, queue_len=10, tau=0.9, keep_history=False)
@@ -158,9 +109,9 @@ def exercise_5():
     return typo
 
 
-# ---- exercise 6 -----------------------------------------------------------------------------
+# ---- exercise 4 -----------------------------------------------------------------------------
 
-def exercise_6(mb, mb1, lam10, seed=SEED):
+def exercise_4(mb, mb1, lam10, seed=SEED):
     """The N = 10 against N = 1 check with ``adv_norm="joint"``: the policy losses and the
     actor gradients differ, though the two Rhat are perfectly correlated. ``mb``, ``mb1`` and
     ``lam10`` are the notebook's toy minibatch and weights."""

@@ -1,4 +1,4 @@
-"""Chapter 4's exercises on DyLam: Eqs. 4.5-4.7, the weighted advantage with and without per-component normalisation, DyLam's update and its floor, DyLam in the loop.
+"""Chapter 4's exercises on DyLam: Eqs. 4.5-4.7, the weighted advantage, DyLam's update, DyLam in the loop; and Appendix D's: the weighted advantage with per-component normalisation, DyLam's floor.
 
 Each ``check_*`` runs the student's function and the library's on the same seeded inputs
 (``checking.py`` says how) and, on a mismatch, names the known slip the answer makes

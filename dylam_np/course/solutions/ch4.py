@@ -99,7 +99,7 @@ SOLUTIONS.update({
 
 
 # ---- ch4 exercises (round 2) ---------------------------------------------------------------
-# The lunar preset's two departures from the thesis: Eq. 4.12 with each component's advantage
+# The lunar preset's two departures from the thesis (Appendix D's exercises): Eq. 4.12 with each component's advantage
 # standardised first (adv_norm="component"), and a floor under DyLam's weights.
 
 def component_advantage(advantages, lam):
