@@ -81,7 +81,7 @@ def answer_problems(name, nb):
     """What of ``nb``'s answers a reader sees before asking: one message per slip."""
     problems, in_section = [], set()
     sections = answer_sections(nb)
-    if not sections and name.startswith("ch"):       # an appendix holds no exercises
+    if not sections and name.startswith("ch"):       # an appendix need hold no exercises
         problems.append(f"{name}: no answer section (a heading naming solutions or answers)")
     for heading, cells in sections:
         title = nb.cells[heading].source.splitlines()[0]

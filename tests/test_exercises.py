@@ -620,6 +620,24 @@ class DyLamQueueOneLong(sol.ch4.MyDyLam):
         return self.weights.copy()
 
 
+class DyLamPopsBeforeAppending(sol.ch4.MyDyLam):
+    """The oldest episode dropped before the new one is added: E + 1 episodes once full."""
+
+    def add_episode(self, returns):
+        if len(self.queue) > self.queue_len:
+            self.queue.pop(0)
+        self.queue.append(np.array(returns, dtype=float))
+
+    def update(self):
+        if len(self.queue) >= self.queue_len:
+            r_t = np.mean(self.queue, axis=0)
+            self.r_bar = r_t if self.r_bar is None else sol.ch4.smooth_returns(self.r_bar, r_t,
+                                                                           self.tau)
+            zeta = sol.ch4.inverse_score(self.r_bar, self.r_min, self.r_max)
+            self.weights = sol.ch4.dynamic_weights(zeta, self.eps)
+        return self.weights.copy()
+
+
 class DyLamSoftmax(sol.ch4.MyDyLam):
     """A softmax of zeta where Eq. 4.7 normalises e^zeta - 1."""
 
@@ -1905,6 +1923,8 @@ NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_dylam_update", DyLamPrintedEps, ["case 1 of 5", MINUS_EPS, ENTRY_3]),
     ("check_dylam_update", DyLamQueueOneLong, ["case 1 of 5", QUEUE_ONE_LONG, "queue_len + 1"]),
     ("check_dylam_in_the_loop", DyLamQueueOneLong, ["case 1 of 3", QUEUE_ONE_LONG, "entry 4"]),
+    ("check_dylam_update", DyLamPopsBeforeAppending, ["case 1 of 5", QUEUE_ONE_LONG, "queue_len + 1"]),
+    ("check_dylam_in_the_loop", DyLamPopsBeforeAppending, ["case 1 of 3", QUEUE_ONE_LONG]),
     ("check_dylam_update", DyLamSoftmax, ["case 1 of 5", SOFTMAX, "e^zeta_i - 1"]),
     ("check_dylam_in_the_loop", DyLamSoftmax, ["case 1 of 3", SOFTMAX, "e^zeta_i - 1"]),
     ("check_dynamic_weights", weights_softmax, ["case 1 of 6", SOFTMAX, "e^zeta_i - 1"]),

@@ -34,6 +34,10 @@ DYLAM_SLIPS = {
     "queue_one_long": "an off-by-one in the reward queue: yours holds queue_len + 1 episodes; "
                       "Eq. 4.5's R_t is the mean of the last E = queue_len episodes, so drop the "
                       "oldest once the queue holds more than queue_len (docs/errata.md entry 4)",
+    "queue_pop_before_append": "an off-by-one in the reward queue: yours holds queue_len + 1 "
+                               "episodes once full (the oldest is dropped before the new one "
+                               "is added); Eq. 4.5's R_t is the mean of the last E = queue_len "
+                               "episodes (docs/errata.md entry 4)",
     "softmax": "a softmax in place of Eq. 4.7: lambda_i = e^zeta_i / sum_j e^zeta_j never "
                "reaches 0; Eq. 4.7 normalises e^zeta_i - 1, which is 0 for a mastered "
                "component, and adds eps to the denominator",
@@ -53,12 +57,16 @@ class SlippedDyLam:
         self.weights = np.full(len(self.r_min), 1.0 / len(self.r_min))
 
     def add_episode(self, returns):
+        if self.slip == "queue_pop_before_append" and len(self.queue) > self.queue_len:
+            self.queue.pop(0)
         self.queue.append(returns if self.slip == "no_copy" else np.array(returns, dtype=float))
-        if len(self.queue) > self.queue_len + (self.slip == "queue_one_long"):
+        if len(self.queue) > self.queue_len + (self.slip in ("queue_one_long", "queue_pop_before_append")):
             self.queue.pop(0)
 
     def update(self):
         full = len(self.queue) == self.queue_len + (self.slip == "queue_one_long")
+        if self.slip == "queue_pop_before_append":
+            full = len(self.queue) >= self.queue_len
         if full or (self.slip == "partial_queue" and self.queue):
             r_t = np.mean(self.queue, axis=0)
             old = self.r_prev if self.slip == "literal" else self.r_bar
