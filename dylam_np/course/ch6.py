@@ -86,6 +86,26 @@ def first_updates(budget, n=2, seed=1):
     return out
 
 
+def plot_two_budgets(run_dirs, out_path=None):
+    """One seed's Lunar Lander runs under two budgets (Appendix G): the learning rate each used
+    (``losses.csv``) and its 100-episode mean return (``metrics.csv``), against the step; the
+    dotted line is the return 200 the thesis counts as solved. ``run_dirs``: {label: run dir}."""
+    from ..runs.run_dir import load_csv
+
+    fig, axes = new_figure((12, 3.4), ncols=2)
+    for k, (label, d) in enumerate(run_dirs.items()):
+        losses, metrics = load_csv(f"{d}/losses.csv"), load_csv(f"{d}/metrics.csv")
+        axes[0, 0].plot(losses["step"], losses["learning_rate"], color=f"C{k}", lw=1.5, label=label)
+        axes[0, 1].plot(metrics["step"], metrics["original_return"], color=f"C{k}", lw=1, label=label)
+    axes[0, 1].axhline(200, color="k", ls=":", lw=1)
+    axes[0, 0].set(title="learning rate, annealed over each budget", xlabel="step", ylabel="learning rate")
+    axes[0, 1].set(title="return (100-episode mean)", xlabel="step")
+    for ax in axes[0]:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=9)
+    return finish(fig, out_path)
+
+
 def smoothing_study(mdp, taus=(0.0, 0.5, 0.9, 0.99), seed=0, window=20):
     """DyLam's loop with each smoothing factor: per ``tau`` the run, the mean weight jump per
     update ``||lam_t - lam_t-1||_1``, the standard deviation of the actor's loss
