@@ -537,7 +537,7 @@ PROSE_ALLOWED = {
     "ch2_background.ipynb": {
         "1%": "exercise 4's target for the soft update, a question, not a result",
     },
-    "appendix_f_ppo_kl_under_clipping.ipynb": {
+    "appendix_e_ppo_kl_under_clipping.ipynb": {
         "0.00025": "Table 3's learning rate, as the thesis prints it",
     },
     "ch5_experiments.ipynb": {
@@ -767,3 +767,23 @@ def test_chapter_5_draws_no_empty_figure(kernel_spec_manager):
                 for out in cell.get("outputs", []))
     checked = int(re.search(r"figures checked: (\d+)", nb.cells[-1].outputs[0]["text"])[1])
     assert shown > 20 and checked >= shown, (shown, checked)
+
+
+#: The longest a chapter of the thesis's straight line may be (issue 30): the project's own
+#: studies live in the appendices, each pointed to from the chapter it extends.
+MAX_CHAPTER_CELLS = 70
+
+
+@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if re.match(r"ch[1-6]_", p.name)],
+                         ids=lambda p: p.stem)
+def test_a_chapter_is_short_and_points_to_its_appendices(path):
+    nb = nbformat.read(path, as_version=4)
+    assert len(nb.cells) <= MAX_CHAPTER_CELLS, (
+        f"{path.name} has {len(nb.cells)} cells, more than {MAX_CHAPTER_CELLS}: move a study "
+        "beyond the thesis into an appendix notebook, or merge one-step cells")
+    text = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+    linked = set(re.findall(r"appendix_[a-z]_\w+\.ipynb", text))
+    assert linked or "No appendix extends this chapter" in text or "appendix_a_..." in text, (
+        f"{path.name} neither points to an appendix nor says that none extends it")
+    for name in linked:
+        assert (NOTEBOOK_DIR / name).is_file(), f"{path.name} points to a missing {name}"

@@ -7,7 +7,7 @@ was drawn (``figures.notebook.drawn``). Nothing here implements an equation: the
 gradients and losses come from ``theory``, ``buffers``, ``nn`` and ``ppo``, and the notebook
 checks them before they are drawn.
 
-``kl_under_ppo_epochs`` is the experiment of appendix F (``appendix_f_ppo_kl_under_clipping``),
+``kl_under_ppo_epochs`` is the experiment of appendix E (``appendix_e_ppo_kl_under_clipping``),
 Eq. 2.13 measured: one Lunar
 Lander rollout, then epochs of the real ``core.ppo.PPO`` update on it, with the exact mean KL
 divergence from the old policy after each epoch.

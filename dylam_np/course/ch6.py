@@ -87,7 +87,7 @@ def first_updates(budget, n=2, seed=1):
 
 
 def plot_two_budgets(run_dirs, out_path=None):
-    """One seed's Lunar Lander runs under two budgets (Appendix G): the learning rate each used
+    """One seed's Lunar Lander runs under two budgets (Appendix F): the learning rate each used
     (``losses.csv``) and its 100-episode mean return (``metrics.csv``), against the step; the
     dotted line is the return 200 the thesis counts as solved. ``run_dirs``: {label: run dir}."""
     from ..runs.run_dir import load_csv

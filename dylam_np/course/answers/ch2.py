@@ -8,7 +8,7 @@ asserts what the answer claims, so that the notebook's folded answer is followed
 are the notebook's.
 
 ``exercise_4`` (how fast PPO may learn) is asked and answered in
-``notebooks/appendix_f_ppo_kl_under_clipping.ipynb``, beside the KL experiment it extends, so
+``notebooks/appendix_e_ppo_kl_under_clipping.ipynb``, beside the KL experiment it extends, so
 ``exercise_5`` answers the chapter's fourth exercise (soft updates).
 """
 import copy
@@ -175,7 +175,7 @@ def exercise_3(T_long=200, gamma=0.99, seed=0):
 def exercise_4(seed=0, kl_at_4_epochs=None):
     """How fast PPO may learn: the mean KL after Table 3's 4 epochs on one Lunar Lander
     rollout, for learning rates 0.001 to 0.008, doubling. It passes delta = 0.01 between
-    0.002 and 0.004. ``kl_at_4_epochs``: appendix F's Eq. 2.13 run at 0.001 after 4 epochs,
+    0.002 and 0.004. ``kl_at_4_epochs``: appendix E's Eq. 2.13 run at 0.001 after 4 epochs,
     which the first rate must reproduce."""
     from ...core.ppo import PPOConfig
 
