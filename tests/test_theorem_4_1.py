@@ -184,7 +184,7 @@ def test_theorem_4_1_ppo_weighted_actor_gradient_equals_composed_actor_gradient(
 
 
 def test_theorem_4_1_ppo_joint_normalisation_breaks_the_equivalence():
-    """The author code's joint normalisation (one mean/std over [B, N]) is not scalar PPO
+    """Joint normalisation (one mean/std over [B, N], another reading) is not scalar PPO
     on the composed reward: the reason this project normalises Rhat by default."""
     g_joint, g_composed = _weighted_and_composed_actor_grads("joint")
     diff = max(np.abs(a - b).max() / np.abs(b).max() for a, b in zip(g_joint, g_composed))

@@ -50,7 +50,7 @@ class PPOConfig(AgentConfig):
     """Global gradient-norm bound (Table 3: 0.5)."""
     adv_norm: str = param("weighted", choices=ADV_NORMS)
     """Advantage normalisation: "weighted" (of Rhat, per minibatch; this project's default),
-    "joint" (one mean/std over the [B, N] advantages, as the author code), "none", or
+    "joint" (one mean/std over the [B, N] advantages, another reading of the thesis), "none", or
     "component" (each A_i to mean 0 and std 1 first, then Rhat normalised: lambda_i is then
     component i's share of Rhat whatever the spread of its advantage; docs/errata.md 38)."""
     hidden: tuple = param((64, 64))
@@ -85,7 +85,7 @@ class DDPGConfig(AgentConfig):
     critic_lr: float = param(1e-4, "> 0")
     """Adam learning rate of the critic (Table 2: alpha = 0.0001)."""
     adam_eps: float = param(1e-8, "> 0")
-    """Adam's epsilon (PyTorch's default, as in the author code)."""
+    """Adam's epsilon (PyTorch's default)."""
     gamma: float = param(0.95, "[0, 1]")
     """Discount factor (Table 2)."""
     soft_update_rate: float = param(0.005, "(0, 1]")

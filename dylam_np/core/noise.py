@@ -95,7 +95,7 @@ class SigmaSchedule:
     ``n`` counts gradient updates: sigma starts at 0.8 and is multiplied by 0.99 every 3000
     updates until it reaches the floor 0.15 (after 167 decays, about 500k updates).
 
-    The author code multiplied while ``sigma > sigma_min``, so its last decay lands slightly
+    A loop that multiplies while ``sigma > sigma_min`` lands its last decay slightly
     *below* the floor (0.8 * 0.99^167 = 0.1497); here the floor is exact.
     """
 

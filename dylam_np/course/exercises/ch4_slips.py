@@ -157,7 +157,7 @@ def advantage_slips(advantages, lam):
              (rhat, "PPO normalises rhat over the batch: (rhat - mean) / (std + 1e-8)")]
     joint = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
     return slips + [(joint @ lam, "that normalises the [B, N] advantages jointly, before the "
-                                  "weighting, as the author code did (docs/errata.md entry 7); "
+                                  "weighting, another reading of the thesis (docs/errata.md entry 7); "
                                   "weight first, then normalise rhat")]
 
 
