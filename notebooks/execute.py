@@ -187,8 +187,12 @@ def run(nb, kernel_spec_manager, timeout_s=600):
     _RUNNING.append(km)
     try:
         client.execute(cwd=str(ROOT))
-    except Exception:  # a kernel killed by _interrupt: nbclient's dead-kernel error
-        if _INTERRUPTED:
+    except BaseException as e:
+        # a kernel killed by _interrupt surfaces as nbclient's dead-kernel error; either
+        # way, nbclient's exit-time cleanup must not go looking for the killed kernel
+        if _INTERRUPTED or isinstance(e, KeyboardInterrupt):
+            import atexit
+            atexit.unregister(client._cleanup_kernel)
             raise KeyboardInterrupt from None
         raise
     finally:

@@ -75,7 +75,7 @@ def test_the_brief_s_example_of_the_tau_help():
         "DyLam smoothing factor of Eq. 4.5, in [0, 1); default: lunar 0 (thesis Table 3: 0.995; "
         "errata 39), lunar-thesis 0.995, soccer 0 (thesis Table 2: 0.99999; errata 22), "
         "soccer-table2 0.99999, soccer-vss 0 (thesis Table 2: 0.99999; errata 44), "
-        "soccer-vss-table2 0.99999; with --env, 0.995")
+        "soccer-vss-table2 0.99999; with --env, 0 (errata 39)")
 
 
 def test_ranges_auto_is_marked_as_beyond_the_thesis():
