@@ -116,6 +116,21 @@ def test_the_tuned_static_arms_are_the_best_of_their_searches_on_the_tuning_seed
     assert best == arms.TUNED_STATIC_NAME == arms.best_static(finals)
     assert arms.TUNED_STATIC == dict((e.name, e.weights) for e in sweeps.SWEEPS["lunar-static-search"])[best]
     assert ("static_tuned", arms.TUNED_STATIC) in [(e.name, e.weights) for e in sweeps.SWEEPS["lunar-compare"]]
+    # plain PPO's search on Gymnasium's reward, by the same rule: its winner is RL Zoo's
+    # settings, whose report-seed runs are lunar-compare's scalar_zoo (and dylam_zoo) arms
+    finals = {}
+    for e in sweeps.SWEEPS["lunar-ppo-search"]:
+        finals[e.name] = []
+        for seed in arms.TUNING_SEEDS:
+            with open(os.path.join(root, "lunar_ppo_search", f"{e.name}__{seed}",
+                                   "facts.json")) as f:
+                finals[e.name].append(json.load(f)["final_return"])
+        assert e.sets == arms.ppo_candidates()[int(e.name[3:])]
+    best = max(finals, key=lambda n: iqm(np.array(finals[n])))
+    assert best == arms.TUNED_PPO_NAME == arms.best_static(finals)
+    assert arms.TUNED_PPO == arms.PPO_ZOO
+    compare = {e.name: e for e in sweeps.SWEEPS["lunar-compare"]}
+    assert compare["scalar_zoo"].sets == compare["dylam_zoo"].sets == arms.TUNED_PPO
     goal = {name: np.mean([load_csv(os.path.join(root, "soccer_grid", f"{name}__{s}",
                                                  "metrics.csv"))["goal"][-1] for s in (1, 2)])
             for name in arms.TABLE_1}

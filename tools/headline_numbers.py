@@ -602,6 +602,7 @@ def compare_facts(group=COMPARE):
 
 
 STATIC_SEARCH = os.path.join(DATA, "lunar_static_search")
+PPO_SEARCH = os.path.join(DATA, "lunar_ppo_search")
 VSS_COMPARE = os.path.join(DATA, "vss_compare")
 VSS_RANGES = os.path.join(DATA, "vss_ranges")
 MO_LUNAR_COMPARE = os.path.join(DATA, "mo_lunar_compare")
@@ -612,6 +613,27 @@ def static_search_block(group=STATIC_SEARCH):
     search on the tuning seeds."""
     from dylam_np.experiments import compare
     return compare.table_lines(compare.collect([group], 200.0))
+
+
+def ppo_search_block(group=PPO_SEARCH):
+    """``python -m dylam_np.compare docs/data/lunar_ppo_search``: plain PPO's search on
+    Gymnasium's reward, on the tuning seeds, with the per-seed finals."""
+    from dylam_np.experiments import compare
+    arms = compare.collect([group], 200.0)
+    return compare.table_lines(arms) + compare.seed_lines(arms)
+
+
+def ppo_search_line(group=PPO_SEARCH):
+    """results.md's sentence on the search's choice, from its facts."""
+    from dylam_np.experiments import arms as arm_sets, compare, stats
+    import numpy as np
+    runs = compare.collect([group], 200.0)
+    finals = {a: [f["final_return"] for f in runs[a].values()] for a in runs}
+    best = arm_sets.best_static(finals)
+    order = sorted(finals, key=lambda a: -stats.iqm(np.asarray(finals[a])))
+    return (f"The search's best by the IQM of the final return over the tuning seeds is {best} "
+            f"({stats.iqm(np.asarray(finals[best])):.1f}; the next, {order[1]}, "
+            f"{stats.iqm(np.asarray(finals[order[1]])):.1f})")
 
 
 def vss_compare_block(group=VSS_COMPARE):
@@ -778,6 +800,8 @@ def results_blocks():
             "compare_seeds": compare_seed_block(),
             "compare_text": compare_facts(), "ranges": ranges_block(), "fig16": [fig16_line()], "thesis_2m_eval": thesis_2m_eval_lines(),
             "static_search": static_search_block(),
+            **_optional("ppo_search", ppo_search_block, PPO_SEARCH),
+            **_optional("ppo_search_text", lambda: [ppo_search_line()], PPO_SEARCH),
             **_optional("vss_compare", vss_compare_block, VSS_COMPARE),
             **_optional("vss_ranges", vss_ranges_block, VSS_RANGES),
             **_optional("vss3v3_compare", vss3v3_block, VSS3V3_COMPARE),

@@ -155,6 +155,19 @@ def ppo_candidates(n=PPO_SEARCH_SIZE, seed=0):
     return tuple(found)
 
 
+TUNED_PPO_NAME = "ppo0"
+"""The candidate of ``lunar-ppo-search`` (plain PPO on Gymnasium's reward) with the highest
+IQM final return over the tuning seeds 1-5, ``best_static``'s rule (docs/data/lunar_ppo_search;
+a test recomputes it). It is the first candidate, RL Zoo's own settings: none of the eight
+random draws around them beat them on the tuning seeds."""
+
+
+TUNED_PPO = ppo_candidates()[int(TUNED_PPO_NAME[len("ppo"):])]
+"""The tuned plain PPO's hyperparameters (``--set`` pairs). Being ``PPO_ZOO``, its
+report-seed runs are the ``scalar_zoo`` arm of ``lunar-compare`` (and DyLam on them,
+``dylam_zoo``), which ran before the search; the search chose on the tuning seeds only."""
+
+
 def mean_weights(run_dirs):
     """DyLam's weights averaged over each run's ``weights.csv`` rows, then over the runs,
     rounded to 4 decimals: the static control for "moving the weights". ``(N,)``."""
