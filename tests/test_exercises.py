@@ -1,7 +1,7 @@
-"""Tests of dylam_np/course/exercises/checkers.py, the checkers of the notebooks' build-it-yourself exercises.
+"""Tests of dylam_np/course/exercises/ (the chapters' modules and checking.py), the checkers of the notebooks' build-it-yourself exercises.
 
 Each checker must pass the library's reference and the written-out solution of
-dylam_np/course/exercises/solutions.py, and fail the bugs a student plausibly writes (a transposed
+dylam_np/course/solutions/, and fail the bugs a student plausibly writes (a transposed
 weight gradient, GAE without the done mask, the clip on the wrong side, Eq. 4.7 with
 ``- eps``, Eq. 4.5 with ``1 - tau``, ...) with one line that names the case and what is wrong;
 and, for the classic slips (the literal Eq. 4.5, the printed - eps, a sign flip, the clip mask,

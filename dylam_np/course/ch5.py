@@ -3,7 +3,7 @@ one idea each: the environments' components and frames, Tables 2 and 3 beside th
 two small training runs drawn from their CSV files, and the numbers the result sections read
 off the shipped run summaries (``docs/data``).
 
-The drawing functions follow ``dylam_np.plots``: ``out_path=None`` returns the figure, so the
+The drawing functions follow ``dylam_np.figures.curves``: ``out_path=None`` returns the figure, so the
 notebook shows them with ``figures.notebook.show`` (which refuses an empty panel). Nothing
 here implements an equation: the environments, ``weighting``, ``experiments`` and
 ``thesis_figures`` do, and these helpers call them.

@@ -5,7 +5,7 @@ few episodes of LunarLanderStrat; and the table of every number the chapter quot
 ``docs/results.md`` (``RESULTS_QUOTES``; ``tests/test_ch6_quotes.py`` checks each passage
 against that file, so the chapter cannot drift from it).
 
-The drawing functions follow ``dylam_np.plots``: ``out_path=None`` returns the figure, for
+The drawing functions follow ``dylam_np.figures.curves``: ``out_path=None`` returns the figure, for
 ``figures.notebook.show``. The equations live in ``weighting`` and ``theory``.
 """
 import warnings

@@ -1,7 +1,7 @@
 """Chapter 7's demonstrations: DyLam against its rivals, read off the shipped run summaries.
 
 The rivals are ``dylam_np.weighting``'s classes (``dwa.py``, ``lagrangian.py``), the statistics
-``dylam_np.stats``' and the comparison table ``dylam_np.compare``'s; nothing here
+``dylam_np.experiments.stats``' and the comparison table ``dylam_np.compare``'s; nothing here
 re-implements them. This module drives the student's versions of the rivals as the classes
 are driven (``toy_weights``), shows the written-out solutions (``show_solutions``) and prints
 the tables the notebook reads: each run's first step at 200, the weights each method gave,

@@ -16,7 +16,7 @@ from ...weighting import DynamicWeightAverage as _DWA, LagrangianWeights as _Lag
 
 # ---- ch7 exercises
 # The statistics of Chapter 7 (Agarwal et al., NeurIPS 2021), written by the student and
-# compared with dylam_np.stats: the interquartile mean, its stratified bootstrap interval and
+# compared with dylam_np.experiments.stats: the interquartile mean, its stratified bootstrap interval and
 # the probability of improvement.
 
 REFERENCES.update({
