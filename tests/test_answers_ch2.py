@@ -49,20 +49,20 @@ def test_exercise_3_only_lambda_1_is_free_of_the_critic(capsys):
     assert "off by -56.13 on average" in capsys.readouterr().out
 
 
-def test_exercise_4_the_kl_passes_delta_between_0002_and_0004(capsys):
+def test_exercise_appendix_e_the_kl_passes_delta_between_0002_and_0004(capsys):
     pytest.importorskip("Box2D")
-    out = ch2.exercise_4()
+    out = ch2.exercise_appendix_e()
     assert out["kl"][1] < 0.01 < out["kl"][2]
     assert "KL growth per doubling of the rate: 3.5, 3.5, 1.0" in capsys.readouterr().out
 
 
-def test_exercise_5_the_gap_reaches_1_percent_where_the_formula_says(capsys):
+def test_exercise_4_the_gap_reaches_1_percent_where_the_formula_says(capsys):
     init = np.random.default_rng(1)
     online = MLP([5, 8, 1], "tanh", rng=init)
     target = MLP([5, 8, 1], "tanh", rng=init)
     start = [p.copy() for p in target.params()]
     online_before = copy.deepcopy(online)
-    assert ch2.exercise_5(online, start) == {0.005: 919, 0.05: 90}
+    assert ch2.exercise_4(online, start) == {0.005: 919, 0.05: 90}
     assert all(np.array_equal(p, q) for p, q in zip(target.params(), start))   # inputs untouched
     assert all(np.array_equal(p, q) for p, q in zip(online.params(), online_before.params()))
     assert "n is about 4.6 / tau_P" in capsys.readouterr().out

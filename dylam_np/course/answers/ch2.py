@@ -7,9 +7,9 @@ asserts what the answer claims, so that the notebook's folded answer is followed
 (Fig. 3's MDP with the reward ``r1 + r2 / 2``, the random policy ``theta``, ...); the seeds
 are the notebook's.
 
-``exercise_4`` (how fast PPO may learn) is asked and answered in
-``notebooks/appendix_e_ppo_kl_under_clipping.ipynb``, beside the KL experiment it extends, so
-``exercise_5`` answers the chapter's fourth exercise (soft updates).
+``exercise_k`` answers the chapter's exercise k (``exercise_4``: soft updates);
+``exercise_appendix_e`` (how fast PPO may learn) is asked and answered in
+``notebooks/appendix_e_ppo_kl_under_clipping.ipynb``, beside the KL experiment it extends.
 """
 import copy
 
@@ -170,9 +170,9 @@ def exercise_3(T_long=200, gamma=0.99, seed=0):
     return out
 
 
-# ---- exercise 4 -----------------------------------------------------------------------------
+# ---- appendix E's exercise ---------------------------------------------------------------------
 
-def exercise_4(seed=0, kl_at_4_epochs=None):
+def exercise_appendix_e(seed=0, kl_at_4_epochs=None):
     """How fast PPO may learn: the mean KL after Table 3's 4 epochs on one Lunar Lander
     rollout, for learning rates 0.001 to 0.008, doubling. It passes delta = 0.01 between
     0.002 and 0.004. ``kl_at_4_epochs``: appendix E's Eq. 2.13 run at 0.001 after 4 epochs,
@@ -193,9 +193,9 @@ def exercise_4(seed=0, kl_at_4_epochs=None):
     return {"rates": rates, "kl": kl4, "clipfrac": np.array([run.clipfrac for run in runs])}
 
 
-# ---- exercise 5 -----------------------------------------------------------------------------
+# ---- exercise 4 -----------------------------------------------------------------------------
 
-def exercise_5(online, target_start, rates=(0.005, 0.05)):
+def exercise_4(online, target_start, rates=(0.005, 0.05)):
     """Soft updates towards a fixed ``online`` network from a target whose parameters are
     ``target_start``: the gap is within 1% of its start after ``ceil(ln 0.01 / ln(1 - rate))``
     updates, and not one update sooner."""
