@@ -16,6 +16,7 @@ import pytest
 
 from dylam_np.course import solutions as sol, exercises as ex
 from dylam_np.course.exercises import ExerciseError
+from dylam_np.course.exercises.checking import NORMALISED_BEFORE_WEIGHTING, SURROGATE_MIN_MAX
 
 NAMES = list(ex.CHECKS)
 
@@ -1908,7 +1909,8 @@ QUEUE_ONE_LONG, SOFTMAX = "an off-by-one in the reward queue", "a softmax in pla
 NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_gae", gae_through_a_terminal, ["GAE bootstraps through a terminal"]),
     ("check_gae", gae_truncation_not_bootstrapped, ["a truncated step treated as terminal"]),
-    ("check_gae", gae_only_terminated_stops, ["only terminated stops the recursion"]),
+    ("check_gae", gae_only_terminated_stops,
+     ["you let only terminated stop the recursion; a truncated step ends it too"]),
     ("check_gae", gae_without_done_mask, ["the recursion runs across episode ends"]),
     ("check_gae", gae_without_lambda, ["gae_lambda left out of the recursion"]),
     ("check_zeta_history", zeta_literal_eq_4_5,
@@ -1941,7 +1943,7 @@ NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_clipped_surrogate", surrogate_clip_without_the_max,
      ["case 1 of 4", "loss is wrong", "the clip without the max", "Eq. 2.14"]),
     ("check_clipped_surrogate", surrogate_wrong_side,  # the min of the negated terms
-     ["case 1 of 4", "loss is wrong", "the min for the max", "Eq. 2.14"]),
+     ["case 1 of 4", "loss is wrong", "min instead of max", SURROGATE_MIN_MAX, "Eq. 2.14"]),
     ("check_clipped_surrogate", surrogate_mask_from_the_ratio_alone,
      ["case 1 of 4", "grad[0] is wrong", "the clip mask from the ratio alone"]),
     ("check_clipped_surrogate", surrogate_mask_on_the_wrong_side,
@@ -1962,7 +1964,8 @@ NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_weighted_advantage", rhat_std_ddof_1,
      ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong", "ddof", "ddof = 0", "ddof = 1"]),
     ("check_weighted_advantage", rhat_normalised_before_weighting,
-     ["case 1 of 6", "jointly", "docs/errata.md entry 7"]),
+     ["case 1 of 6", "the advantages normalised before weighting", NORMALISED_BEFORE_WEIGHTING,
+      "jointly", "docs/errata.md entry 7"]),
     ("check_component_advantage", component_std_ddof_1, ["case 1 of 6 (B=8, N=3)", "ddof = 1"]),
     ("check_inverse_score", inverse_score_unclipped, ["case 3 of 5", NO_CLIP, ENTRY_2]),
     ("check_inverse_score", inverse_score_clipped_at_0_only,

@@ -23,7 +23,8 @@ from ...core.blas import one_blas_thread
 from ...core.buffers import gae
 from ...core.ppo import PPO, PPOConfig, normalise, weighted_advantage
 from ...weighting.dylam import DyLam
-from .checking import REFERENCES, ExerciseError, call_checked
+from .checking import (NORMALISED_BEFORE_WEIGHTING, REFERENCES, SURROGATE_MIN_MAX, ExerciseError,
+                       call_checked)
 
 #: Each planted slip of the capstone -> what the checker says about it.
 SLIPS = {
@@ -37,9 +38,7 @@ SLIPS = {
                               "V(s_{t+1}) - V(s_t) (only terminated drops that term)",
     "summed_target": "a single-head (summed) value target: each of the N heads V_i learns its "
                      "own component's return G_i = A_i + V_i, not the sum over components",
-    "normalise_first": "the advantages normalised before weighting: the project weights first, "
-                       "Rhat = sum_i lam_i A_i, then normalises Rhat over the minibatch as scalar "
-                       "PPO does (docs/errata.md entry 7)",
+    "normalise_first": NORMALISED_BEFORE_WEIGHTING,
     "not_normalised": "Rhat not normalised: after weighting, Rhat = sum_i lam_i A_i is "
                       "normalised over the minibatch, (Rhat - mean) / (std + 1e-8) "
                       "(docs/errata.md entry 7)",
@@ -406,9 +405,7 @@ def _compare(where, ref, mine, expected, got, calls, slipped, sums0):
 
 #: Each classic slip of stage 2 -> what the checker says about it.
 UPDATE_SLIPS = {
-    "surrogate_max": "the clipped surrogate takes the larger of the two terms: PPO's objective "
-                     "is the smaller, min(r Rhat, clip(r, 1 - eps, 1 + eps) Rhat), a pessimistic "
-                     "bound, so the loss (its negative) is the larger of the two negated terms",
+    "surrogate_max": SURROGATE_MIN_MAX,
     "surrogate_unclipped": "the surrogate is not clipped: the loss is built from both "
                            "r Rhat and clip(r, 1 - eps, 1 + eps) Rhat (Eq. 4.13)",
     "clip_mask": "the gradient flows through the clipped term where the clip binds: there "

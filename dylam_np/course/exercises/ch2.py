@@ -7,7 +7,7 @@ import copy
 import numpy as np
 
 from ... import theory
-from .checking import REFERENCES, call_checked, compare_outputs, run_cases
+from .checking import SURROGATE_MIN_MAX, REFERENCES, call_checked, compare_outputs, run_cases
 from ...core.buffers import gae as _lib_gae
 from ...core.distributions import Categorical
 from ...core.nn import Linear, Tanh
@@ -152,8 +152,9 @@ def _gae_slips(rewards, values, terminated, truncated, gamma, gae_lambda):
         (_gae_variant(*args, bootstrap=both), "a truncated step treated as terminal: an episode "
          "cut by the time limit still has a future, so delta_t keeps gamma V(s_{t+1}); only the "
          "recursion stops there"),
-        (_gae_variant(*args, stop=terminated), "only terminated stops the recursion: at a "
-         "truncated step the next row is another episode's, so A_t = delta_t there too"),
+        (_gae_variant(*args, stop=terminated), "you let only terminated stop the recursion; a "
+         "truncated step ends it too: there the next row is another episode's, so A_t = "
+         "delta_t at a truncated step as well (its delta_t still bootstraps)"),
         (_gae_variant(*args, stop=never), "the recursion runs across episode ends: A_t = delta_t "
          "where the episode ended at t (terminated or truncated)"),
         (_gae_variant(*args, lam=1.0), "gae_lambda left out of the recursion: A_t = delta_t + "
@@ -176,10 +177,7 @@ def _surrogate_slips(new_log_prob, old_log_prob, rhat, clip_coef):
     return [((b.mean(), np.where(inside, a, 0.0) / B),
              "the clip without the max: you clip the ratio and drop the unclipped term; the "
              f"loss is mean(max(-rhat r, -rhat clip(r, 1 - c, 1 + c))) {_CLIP}, and {wins}"),
-            ((np.minimum(a, b).mean(), np.where(a <= b, a, 0.0) / B),
-             "the min for the max: the loss -L^CLIP is the mean of max(-rhat r, -rhat clip(r)), "
-             f"minus the min of L^CLIP's two terms {_CLIP}; the min of the negated terms is "
-             "the optimistic bound"),
+            ((np.minimum(a, b).mean(), np.where(a <= b, a, 0.0) / B), f"{SURROGATE_MIN_MAX} {_CLIP}"),
             ((loss, np.where(inside, a, 0.0) / B),
              "the clip mask from the ratio alone: the gradient is 0 only where the clipped term "
              f"is the larger (r > 1 + c with rhat > 0, r < 1 - c with rhat < 0); {wins}"),

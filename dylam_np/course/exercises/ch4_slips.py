@@ -9,7 +9,7 @@ slip whose weights the student's have had at every update.
 """
 import numpy as np
 
-from .checking import matches
+from .checking import NORMALISED_BEFORE_WEIGHTING, matches
 
 #: Each slip of a DyLam class -> what the checker says about it.
 DYLAM_SLIPS = {
@@ -156,9 +156,8 @@ def advantage_slips(advantages, lam):
                                            "is 1e-8 relative"),
              (rhat, "PPO normalises rhat over the batch: (rhat - mean) / (std + 1e-8)")]
     joint = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-    return slips + [(joint @ lam, "that normalises the [B, N] advantages jointly, before the "
-                                  "weighting, another reading of the thesis (docs/errata.md entry 7); "
-                                  "weight first, then normalise rhat")]
+    return slips + [(joint @ lam, NORMALISED_BEFORE_WEIGHTING + "; yours normalises the [B, N] "
+                                  "advantages jointly, another reading of the thesis")]
 
 
 def component_slips(advantages, lam):

@@ -23,6 +23,16 @@ import numpy as np
 RTOL, ATOL = 1e-8, 1e-10  # |got - expected| <= ATOL + RTOL |expected| for every entry
 
 
+#: Slips that more than one chapter names, in the same words (ch2's and ch4's checkers, the capstone's).
+SURROGATE_MIN_MAX = ("min instead of max (max instead of min, written as the objective): the loss "
+                     "-L^CLIP is the mean of max(-Rhat r, -Rhat clip(r, 1 - eps, 1 + eps)); PPO's "
+                     "objective keeps the smaller of r Rhat and clip(r, 1 - eps, 1 + eps) Rhat, a "
+                     "pessimistic bound, and the min of the negated terms keeps the optimistic one")
+NORMALISED_BEFORE_WEIGHTING = ("the advantages normalised before weighting: the project weights "
+                               "first, Rhat = sum_i lam_i A_i, then normalises Rhat over the "
+                               "minibatch as scalar PPO does (docs/errata.md entry 7)")
+
+
 class ExerciseError(AssertionError):
     """A student's code disagrees with the reference; the one-line message says how."""
 
