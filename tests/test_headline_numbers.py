@@ -39,6 +39,8 @@ def test_every_headline_sentence_is_in_the_readme_word_for_word():
 
 def test_the_readme_table_is_what_the_shipped_facts_print():
     readme = _readme().splitlines()
+    assert headline_numbers.readme_table_header() in readme  # DyLam is the lunar preset
+    assert "DyLam (`lunar` preset" in headline_numbers.readme_table_header()
     for row in headline_numbers.readme_table():
         assert row in readme, row
 

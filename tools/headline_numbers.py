@@ -733,6 +733,19 @@ def kernels_line(runs=KERNEL_RUNS):
             f"{_k(max(first))} steps")
 
 
+def readme_table_header():
+    """The README's results table's header. Its DyLam column is the project's presets, not the
+    thesis's configuration (``lunar-thesis``): read from the sweeps the rows come from, the
+    Lunar Lander rows' (``lunar-compare``, ``mo-lunar-compare``) and the soccer rows'."""
+    from dylam_np.experiments.sweeps import SWEEPS
+
+    def preset(name):
+        return SWEEPS[name].presets[0]
+    assert preset("lunar-compare") == preset("mo-lunar-compare")
+    return (f"| comparison | DyLam (`{preset('lunar-compare')}` preset; soccer: "
+            f"`{preset('vss-compare')}`, `{preset('vss3v3-compare')}`) | the other arm | reading |")
+
+
 def readme_table():
     """The README's table of results: per comparison, DyLam's number, the rival's and the
     reading, each computed from docs/data (the exact tests as ``compare`` prints them)."""
