@@ -224,6 +224,12 @@ UPDATE_PLANTED = {
     "no_bias_correction": [("m_hat = m / (1.0 - beta1 ** opt.t)", "m_hat = m"),
                            ("v_hat = v2 / (1.0 - beta2 ** opt.t)", "v_hat = v2")],
     "ascent": [("agent.flat_params -= m_hat", "agent.flat_params += m_hat")],
+    "value_grad_per_row": [("d_v = np.where(err * err >= err_clip * err_clip, err, err_clip * "
+                            "inside_v) / v.size",
+                            "d_v = np.where(err * err >= err_clip * err_clip, err, err_clip * "
+                            "inside_v) / B"),
+                           ("d_v = err / v.size", "d_v = err / B")],
+    "entropy_grad_per_row": [("- cfg.ent_coef / B * d_entropy", "- cfg.ent_coef * d_entropy")],
 }
 
 
@@ -240,6 +246,10 @@ def test_each_planted_update_slip_fails_naming_it(slip):
      "the clipped gradients in agent.flat_grads differ first at actor layer"),
     ("no_vf_coef", [("agent.critic.backward(cfg.vf_coef * d_v,", "agent.critic.backward(d_v,")],
      "the clipped gradients in agent.flat_grads differ first at critic layer"),
+    ("value_grad_per_row", UPDATE_PLANTED["value_grad_per_row"],
+     "the clipped gradients in agent.flat_grads differ first at critic layer"),
+    ("entropy_grad_per_row", UPDATE_PLANTED["entropy_grad_per_row"],
+     "the clipped gradients in agent.flat_grads differ first at actor layer"),
 ])
 def test_a_slip_only_in_the_gradient_is_named_where_the_gradient_differs(slip, edits, what):
     with pytest.raises(ExerciseError) as err:
@@ -317,3 +327,40 @@ def test_the_first_differing_td_error_is_located():
                            "gamma, lam_gae = cfg.gamma * 0.5, cfg.gae_lambda"))
     with pytest.raises(ExerciseError, match=r"is at step 0 \(env 0"):
         check_dylam_ppo_iteration(wrong_gamma)
+
+
+def test_adams_docstring_is_its_order_of_operations():
+    """The docstring of ``Adam`` writes the step in the order the code computes it: run as
+    written, it gives Adam.step's bits, in float64 and float32 (review of issue 30)."""
+    import inspect
+    import re
+
+    from dylam_np.core.optim import Adam
+    block = inspect.getdoc(Adam).split("::", 1)[1].split("\n\n")[1]
+    lines = [line.strip() for line in block.splitlines() if line.strip()]
+    assert [line.split(" = ")[0] for line in lines] == ["m", "v", "m_hat", "v_hat", "p"], lines
+    assert "(g * g) * (1 - beta2)" in block
+    for dtype in (np.float64, np.float32):
+        rng = np.random.default_rng(3)
+        p, g = rng.normal(size=500).astype(dtype), np.zeros(500, dtype)
+        opt = Adam([p], [g], lr=3e-4, eps=1e-5)
+        env = {"np": np, "p": p.copy(), "m": np.zeros_like(p), "v": np.zeros_like(p),
+               "beta1": opt.betas[0], "beta2": opt.betas[1], "lr": opt.lr, "eps": opt.eps}
+        for t in range(1, 6):
+            g[:] = rng.normal(size=500).astype(dtype) * 10.0 ** rng.uniform(-3, 1)
+            opt.step()
+            env.update(g=g.copy(), t=t)
+            for line in lines:
+                exec(re.sub(r"\s+", " ", line), env)
+            assert env["p"].dtype == dtype
+            for name, lib in (("p", p), ("m", opt.m[0]), ("v", opt.v[0])):
+                assert np.array_equal(env[name], lib), (dtype, t, name)
+
+
+def test_adam_in_another_order_is_told_the_librarys_order():
+    """``(1 - beta2) * g * g`` is Adam's formula but not its bits: the message says rounding
+    and points at the docstring's order."""
+    other = update_variant(("v2 += g * g * (1.0 - beta2)", "v2 += (1.0 - beta2) * g * g"))
+    with pytest.raises(ExerciseError, match="within rounding of the expected values") as e:
+        check_ppo_update(other)
+    assert "(g * g) * (1 - beta2), not (1 - beta2) * g * g" in str(e.value), str(e.value)

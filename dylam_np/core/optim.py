@@ -7,11 +7,17 @@ from .state_dicts import check_array, check_int, check_parts, check_real
 class Adam:
     """Adam (Kingma and Ba, 2015) with bias correction, updating arrays in place.
 
-    For each parameter ``p`` with gradient ``g``, at step ``t = 1, 2, ...``::
+    For each parameter ``p`` with gradient ``g``, at step ``t = 1, 2, ...``, written as NumPy
+    evaluates it, each product and quotient in the order ``step`` computes it (left to right,
+    inner parentheses first). Floating-point products do not associate, so a re-implementation
+    that wants the same bits must keep this order: ``(1 - beta2) * g * g`` is
+    ``((1 - beta2) * g) * g``, which can differ from ``(g * g) * (1 - beta2)`` in the last bit::
 
-        m <- beta1 m + (1 - beta1) g            v <- beta2 v + (1 - beta2) g^2
-        m_hat = m / (1 - beta1^t)               v_hat = v / (1 - beta2^t)
-        p <- p - lr * m_hat / (sqrt(v_hat) + eps)
+        m = m * beta1 + g * (1 - beta1)
+        v = v * beta2 + (g * g) * (1 - beta2)
+        m_hat = m / (1 - beta1 ** t)
+        v_hat = v / (1 - beta2 ** t)
+        p = p - (m_hat * lr) / (np.sqrt(v_hat) + eps)
 
     ``lr`` is a plain attribute so a schedule can anneal it between steps. PPO uses
     ``eps = 1e-5`` (as the thesis's reference PPO implementation does); the default 1e-8 is

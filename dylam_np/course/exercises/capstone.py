@@ -421,6 +421,12 @@ UPDATE_SLIPS = {
                     "the mean entropy, so that minimising it keeps the policy spread",
     "no_vf_coef": "the value loss coefficient is missing: the value loss enters the total "
                   "loss, and the critic's gradient, times config.vf_coef",
+    "value_grad_per_row": "the value loss's gradient is not divided by the N heads: value_loss "
+                          "is a mean over the minibatch and the N heads, so d value_loss / d V "
+                          "carries 1 / (B N), one over V.size, not 1 / B",
+    "entropy_grad_per_row": "the entropy bonus's gradient is not divided by B: entropy is a "
+                            "mean over the minibatch, so each row's logits get ent_coef / B "
+                            "times d H / d logits, not ent_coef times it",
     "norm_after_clip": "grad_norm is the global norm before the clip, the one the clip tests",
     "not_clipped": "the gradients are not clipped: when their global norm exceeds "
                    "config.max_grad_norm, every gradient is scaled by max_grad_norm / norm",
@@ -464,8 +470,9 @@ def _variant_grads(agent, mb, lam, slip):
     if slip == "clip_mask":
         d_logp = -rhat * ratio / len(rhat)
     ent = -cfg.ent_coef if slip == "entropy_sign" else cfg.ent_coef
-    d_logits = d_logp[:, None] * dist.grad_log_prob(mb["actions"]) \
-        - ent / len(rhat) * dist.grad_entropy()
+    d_ent = ent * dist.grad_entropy() if slip == "entropy_grad_per_row" \
+        else ent / len(rhat) * dist.grad_entropy()
+    d_logits = d_logp[:, None] * dist.grad_log_prob(mb["actions"]) - d_ent
     agent.actor.backward(d_logits, input_grad=False)
     v = agent.critic.forward(obs)
     clip = cfg.clip_vloss != (slip in ("value_unclipped", "value_clipped_off"))
@@ -476,6 +483,8 @@ def _variant_grads(agent, mb, lam, slip):
         inside = np.abs(v - mb["values"]) < cfg.clip_coef
         d_v = np.where(err * err <= (v_clip - mb["returns"]) ** 2, err,
                        (v_clip - mb["returns"]) * inside) / v.size
+    if slip == "value_grad_per_row":
+        d_v = d_v * v.shape[1]  # divided by B alone, not by B N
     agent.critic.backward(d_v if slip == "no_vf_coef" else cfg.vf_coef * d_v, input_grad=False)
     return agent.flat_grads.copy()
 
@@ -513,8 +522,9 @@ def _near(expected, got):
 _UPDATE_ROUNDING = (" (within rounding of the expected values everywhere: your formula is right, "
                     "but the check is bit for bit, so compute in the library's order: the scale "
                     "factors first, (ent_coef / B) and vf_coef times the value loss's gradient, "
-                    "the clip's one scale max_grad_norm / norm, and Adam's step as the docstring of "
-                    "dylam_np.core.optim.Adam writes it)")
+                    "the clip's one scale max_grad_norm / norm, and Adam's step in the order the "
+                    "docstring of dylam_np.core.optim.Adam writes it, e.g. (g * g) * (1 - beta2), "
+                    "not (1 - beta2) * g * g)")
 
 
 def _float_or(x, default):
@@ -620,6 +630,7 @@ def check_ppo_update(fn, seed=0, steps=4):
             raw = probe.flat_grads.copy()
             slips = {k: _variant_grads(probe, mb, lam, k) for k in
                      ("clip_mask", "entropy_sign", "no_vf_coef", "value_min",
+                      "value_grad_per_row", "entropy_grad_per_row",
                       "value_unclipped" if clip_vloss else "value_clipped_off")}
             expected = REFERENCES[check](ref, {k: v.copy() for k, v in mb.items()}, lam.copy())
             kept = {k: v.copy() for k, v in mb.items()}
