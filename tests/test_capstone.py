@@ -1,4 +1,4 @@
-"""The capstone's checker (``course/exercises/capstone.py``): the written-out solution passes bit for
+"""The capstone's checker (``course/exercises/capstone.py`` and ``capstone_update.py``): the written-out solution passes bit for
 bit, and each planted slip fails with a message that names it."""
 import inspect
 
@@ -185,7 +185,7 @@ def test_a_right_formula_summed_in_another_order_is_told_it_is_rounding():
 # ---- stage 2: the PPO update ----------------------------------------------------------------
 
 from dylam_np.course.exercises import check_ppo_update  # noqa: E402
-from dylam_np.course.exercises.capstone import UPDATE_SLIPS  # noqa: E402
+from dylam_np.course.exercises.capstone_update import UPDATE_SLIPS  # noqa: E402
 
 
 def update_variant(*edits):

@@ -782,7 +782,7 @@ def readme_table():
         f"{reach['dylam']} | best fixed or rival weighting: {best} {iqm[best]:.1f}, "
         f"{reach[best]}; plain PPO {iqm['scalar']:.1f} | "
         + ("every run above every run of theirs" if separated else "not separated") + " |",
-        f"| Lunar Lander, plain PPO tuned (RL Zoo's settings) | {iqm['dylam']:.1f}, 200 in "
+        f"| Lunar Lander, plain PPO tuned with DyLam's budget (RL Zoo's settings won) | {iqm['dylam']:.1f}, 200 in "
         f"{reach['dylam']} | {iqm['scalar_zoo']:.1f}, 200 in {reach['scalar_zoo']} | level at "
         f"the end (p = {p_zoo:.2f}); DyLam reaches 200 sooner (p = {p_first:.2g}) |",
         f"| Lunar Lander, DyLam's mean weights fixed | {iqm['dylam']:.1f} | "

@@ -41,7 +41,7 @@ def _at(idx):
     return "[" + ", ".join(str(int(i)) for i in idx) + "]" if len(idx) else ""
 
 
-def _mismatch(name, expected, got, rtol, atol):
+def mismatch(name, expected, got, rtol, atol):
     """None if ``got`` matches ``expected``; else one phrase saying how it differs."""
     exp = np.asarray(expected, dtype=np.float64)
     if exp.ndim == 0:
@@ -85,7 +85,7 @@ def matches(names, expected, got, rtol=RTOL, atol=ATOL):
             return False
     else:
         expected, got = (expected,), (got,)
-    return all(_mismatch(n, e, g, rtol, atol) is None for n, e, g in zip(names, expected, got))
+    return all(mismatch(n, e, g, rtol, atol) is None for n, e, g in zip(names, expected, got))
 
 
 def slip_hint(names, expected, got, slips):
@@ -139,7 +139,7 @@ def compare_outputs(where, names, expected, got, rtol=RTOL, atol=ATOL):
     else:
         expected, got = (expected,), (got,)
     for name, e, g in zip(names, expected, got):
-        problem = _mismatch(name, e, g, rtol, atol)
+        problem = mismatch(name, e, g, rtol, atol)
         if problem:
             raise ExerciseError(f"{where}: {problem}")
 
