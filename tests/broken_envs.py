@@ -27,6 +27,8 @@ BROKEN_DECLARED = {
     "NamesRepeated-v0": ("reward_names", ("progress", "progress")),
     "NamesEmpty-v0": ("reward_names", ("progress", "")),
     "RewardSpace2D-v0": ("reward_space", gym.spaces.Box(-1.0, 1.0, (2, 1), np.float64)),
+    "NamesNotColumns-v0": ("reward_names", ("prog ress", "cost,x")),  # --names refuses them
+    "RangesStrings-v0": ("reward_ranges", np.array([["a", "b"], ["c", "d"]])),  # 2-line repr
 }
 #: id -> what goes wrong in ``step`` (kwargs of ``BrokenStep``).
 BROKEN_STEPS = {
@@ -40,6 +42,19 @@ BROKEN_STEPS = {
     "FloatLater-v0": dict(what="float", after=700),
     "LongerRewardCont-v0": dict(what="longer", after=700, continuous=True),
     "RaisesCont-v0": dict(what="raise", after=700, continuous=True),
+    "NaNReward-v0": dict(what="nan", after=1),
+    "NaNLater-v0": dict(what="nan", after=700),
+    "NaNObs-v0": dict(what="obs_nan", after=1),
+    "FlagSeven-v0": dict(what="flag7", after=1),  # info["landed"] = 7
+    "FlagSevenLater-v0": dict(what="flag7", after=700),
+    "TermString-v0": dict(what="term_str", after=1),  # terminated = "no"
+    "TermNoneLater-v0": dict(what="term_none", after=700),
+    "SysExitFirst-v0": dict(what="sysexit", after=1),
+    "SysExit-v0": dict(what="sysexit", after=700),
+    "ResetNoInfo-v0": dict(what="reset_info", after=1),  # reset returns (obs, None)
+    "ResetNoInfoLater-v0": dict(what="reset_info", after=700),
+    "ResetObsOnly-v0": dict(what="reset_obs", after=1),  # reset returns obs alone
+    "ResetObsOnlyLater-v0": dict(what="reset_obs", after=700),
 }
 
 
@@ -54,21 +69,45 @@ class BrokenDeclared(ToyWalk):
 class BrokenStep(ToyWalk):
     """``ToyWalk`` whose ``step`` breaks the contract one way (``what``) from its
     ``after``-th step on: ``float`` returns the reward's sum as a float, ``longer`` a
-    vector of 3, ``obs`` an observation of 4 entries, ``flag`` a string in
-    ``info["landed"]``, ``raise`` raises RuntimeError."""
+    vector of 3, ``nan`` a NaN cost, ``obs`` an observation of 4 entries, ``obs_nan`` one
+    whose first entry is NaN, ``flag`` a string in ``info["landed"]``, ``flag7`` the number 7
+    there, ``term_str`` and ``term_none`` a string and None for ``terminated``, ``raise``
+    raises RuntimeError, ``sysexit`` calls ``sys.exit(3)``; ``reset_info`` and ``reset_obs``
+    break each ``reset`` from then on (an info of None, the observation alone)."""
 
     def __init__(self, what, after, **kwargs):
         super().__init__(**kwargs)
         self.what, self.after, self.steps = what, int(after), 0
 
+    def reset(self, *, seed=None, options=None):
+        obs, info = super().reset(seed=seed, options=options)
+        if self.steps >= self.after - 1 and self.what == "reset_info":
+            return obs, None
+        if self.steps >= self.after - 1 and self.what == "reset_obs":
+            return obs
+        return obs, info
+
     def step(self, action):
         obs, reward, terminated, truncated, info = super().step(action)
         self.steps += 1
         info = dict(info, landed=bool(terminated))
-        if self.steps < self.after:
+        if self.steps < self.after or self.what.startswith("reset_"):
             return obs, reward, terminated, truncated, info
         if self.what == "raise":
             raise RuntimeError("the simulator lost its state (a bug of the user's env)")
+        if self.what == "sysexit":
+            raise SystemExit(3)
+        if self.what == "nan":
+            reward = np.array([reward[0], np.nan])
+        elif self.what == "obs_nan":
+            obs = obs.copy()
+            obs[0] = np.nan
+        elif self.what == "flag7":
+            info["landed"] = 7
+        elif self.what == "term_str":
+            terminated = "no"
+        elif self.what == "term_none":
+            terminated = None
         if self.what == "float":
             reward = float(reward.sum())
         elif self.what == "longer":
@@ -113,7 +152,20 @@ class NeedsBox2D(ToyWalk):
             '`pip install "gymnasium[box2d]"`')
 
 
+class RenderRaises(ToyWalk):
+    """Declares ``rgb_array`` rendering, but its ``render`` raises."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(self, render_mode=None, **kwargs):
+        super().__init__(**kwargs)
+        self.render_mode = render_mode
+
+    def render(self):
+        raise RuntimeError("the renderer lost its window")
+
+
 for _name, _entry in (("NeedsPackage-v0", "tests.missing_dependency:Env"),
-                      ("NeedsBox2D-v0", NeedsBox2D)):
+                      ("NeedsBox2D-v0", NeedsBox2D), ("RenderRaises-v0", RenderRaises)):
     if _name not in registry:
         register(id=_name, entry_point=_entry, disable_env_checker=True)

@@ -8,7 +8,8 @@ import sys
 import numpy as np
 import pytest
 
-from dylam_np.runs.env_contract import (ContractError, check_declared, check_flag, check_obs,
+from dylam_np.runs.env_contract import (ContractError, check_declared, check_done,
+                                        check_finite, check_flag, check_obs, check_reset,
                                         check_reward, check_step)
 from tests.broken_envs import BROKEN_DECLARED, BROKEN_STEPS
 
@@ -57,9 +58,52 @@ def test_the_success_flag_is_a_number_or_a_bool():
     for ok in (True, np.bool_(False), 1, 0.0, np.float32(1), np.array(True)):
         check_flag({"landed": ok}, "landed")
     check_flag({}, "landed")
-    for bad in ("yes", None, [1], np.zeros(2)):
+    for bad in ("yes", None, [1], np.zeros(2), 7, -1, 0.5, float("nan"), np.inf):
         with pytest.raises(ContractError, match=r'info\["landed"\]'):
             check_flag({"landed": bad}, "landed")
+
+
+def test_terminated_and_truncated_are_bools_or_0_or_1():
+    for ok in (True, False, np.bool_(True), 0, 1, np.int64(1), np.array(False)):
+        check_done(ok, "terminated")
+    for bad in ("no", "", None, 2, 0.0, 1.0, np.array([True]), [False]):
+        with pytest.raises(ContractError, match="terminated: must be a bool"):
+            check_done(bad, "terminated")
+    import gymnasium as gym
+    space = gym.spaces.Box(-1, 1, (3,))
+    with pytest.raises(ContractError, match="truncated"):
+        check_step(space, 2, (np.zeros(3), np.zeros(2), False, None, {}), None)
+
+
+def test_a_reset_is_a_pair_of_an_observation_and_a_dict():
+    import gymnasium as gym
+    space = gym.spaces.Box(-1, 1, (3,))
+    obs = np.zeros(3, np.float32)
+    assert check_reset((obs, {}), space)[0] is obs
+    for bad, message in [(obs, "reset: must return \\(obs, info\\)"),
+                         ((obs, {}, {}), "reset: must return"),
+                         ((obs, None), "reset: its info must be a dict, got NoneType None")]:
+        with pytest.raises(ContractError, match=message):
+            check_reset(bad, space)
+
+
+def test_a_non_finite_reward_or_observation_names_its_component():
+    check_finite(np.zeros(3), np.ones(2), ["progress", "cost"], "its first step")
+    with pytest.raises(ContractError, match="reward: component 'cost' is nan at its first"):
+        check_finite(np.zeros(3), np.array([0.0, np.nan]), ["progress", "cost"],
+                     "its first step")
+    with pytest.raises(ContractError, match="observation: entry 1 .* is inf"):
+        check_finite(np.array([0.0, np.inf]), np.ones(2), ["progress", "cost"], "x")
+    check_finite(np.array([1, 2]), np.array([1, 2]), ["a", "b"], "x")  # integers
+
+
+def test_contract_messages_are_one_line():
+    with pytest.raises(ContractError) as e:
+        check_declared(Declares(reward_dim=2, reward_ranges=np.array([["a", "b"], ["c", "d"]])))
+    assert "\n" not in str(e.value)
+    with pytest.raises(ContractError) as e:
+        check_reward(np.arange(40.0).reshape(20, 2).tolist(), 2)
+    assert "\n" not in str(e.value)
 
 
 def test_an_observation_of_another_shape_is_refused():
@@ -83,6 +127,11 @@ def test_what_an_env_declares():
                       (dict(reward_dim=True), "reward_dim"),
                       (dict(reward_dim=2, reward_names="ab"), "reward_names"),
                       (dict(reward_dim=2, reward_names=("a", 3)), "reward_names"),
+                      (dict(reward_dim=2, reward_names=("a b", "c")), "reward_names"),
+                      (dict(reward_dim=2, reward_names=("a", "c,d")), "reward_names"),
+                      (dict(reward_dim=2, reward_names=('a"b', "c")), "reward_names"),
+                      (dict(reward_dim=2, reward_names=("a", "c\nd")), "reward_names"),
+                      (dict(reward_dim=2, reward_names=("../x", "y")), "reward_names"),
                       (dict(reward_dim=2, reward_ranges=[["a", 1], [0, 1]]), "reward_ranges"),
                       (dict(reward_dim=2, reward_ranges=[[0, 0], [0, 1]]), "reward_ranges"),
                       (dict(reward_ranges=[[0, 1]]), "reward_ranges")]:
@@ -102,7 +151,20 @@ DECLARED_FIELD = {"RangesRows-v0": "reward_ranges: has shape (3, 2)",
                   "RewardSpace2D-v0": "reward_space: must be 1-D",
                   "FloatReward-v0": "at its first step: reward: must be a 1-D vector of 2",
                   "StrFlag-v0": 'at its first step: info["landed"]',
-                  "RaisesFirst-v0": "failed its first reset and step: RuntimeError"}
+                  "RaisesFirst-v0": "failed its first reset and step: RuntimeError",
+                  "NamesNotColumns-v0": "reward_names: 'prog ress' is not a name of letters",
+                  "RangesStrings-v0": "reward_ranges: must be numbers of shape (2, 2), got an "
+                                      "array of shape (2, 2) and dtype <U1",
+                  "NaNReward-v0": "at its first step: reward: component 'cost' is nan",
+                  "NaNObs-v0": "at its first step: observation: entry 0 (flat index) is nan",
+                  "FlagSeven-v0": 'at its first step: info["landed"]: the success flag must be '
+                                  "a bool, 0 or 1, got int 7",
+                  "TermString-v0": "at its first step: terminated: must be a bool (or the "
+                                   "integer 0 or 1), got str 'no'",
+                  "SysExitFirst-v0": "failed its first reset and step: SystemExit: 3",
+                  "ResetNoInfo-v0": "at its first reset: reset: its info must be a dict",
+                  "ResetObsOnly-v0": "at its first reset: reset: must return (obs, info), got "
+                                     "an array of shape (3,)"}
 
 
 def test_every_broken_env_has_a_case():
@@ -128,7 +190,11 @@ MIDRUN = {"LongerReward-v0": "reward: must be a 1-D vector of 2 numbers",
           "FlagLater-v0": 'info["landed"]: the success flag must be a number or a bool',
           "Raises-v0": "failed at step",
           "LongerRewardCont-v0": "reward: must be a 1-D vector of 2 numbers",
-          "RaisesCont-v0": "its step raised RuntimeError: the simulator lost its state"}
+          "RaisesCont-v0": "its step raised RuntimeError: the simulator lost its state",
+          "FlagSevenLater-v0": 'info["landed"]: the success flag must be a bool, 0 or 1',
+          "TermNoneLater-v0": "terminated: must be a bool (or the integer 0 or 1), got "
+                              "NoneType None",
+          "SysExit-v0": "its step raised SystemExit: 3"}
 
 
 @pytest.mark.parametrize("env_id", sorted(MIDRUN))
@@ -150,6 +216,30 @@ def test_a_contract_broken_mid_run_stops_it_with_a_checkpoint(tmp_path, env_id):
     # and the run continues from it (here to break again at its env's step 700)
     again = train("--resume", out, "--total-steps", "6000", "--quiet")
     assert again.returncode == 1 and "of the run (the environment's step 700)" in again.stderr
+
+
+@pytest.mark.parametrize("env_id, message", [
+    ("ResetNoInfoLater-v0", "reset: its info must be a dict, got NoneType None"),
+    ("ResetObsOnlyLater-v0", "reset: must return (obs, info), got an array of shape (3,)")])
+def test_a_reset_broken_mid_run_stops_it_with_a_checkpoint(tmp_path, env_id, message):
+    out = str(tmp_path / "out")
+    proc = train("--env", f"tests.broken_envs:{env_id}", "--total-steps", "6000", "--quiet",
+                 "--out", out, "--checkpoint-every", "100000")
+    assert proc.returncode == 1, proc.stderr
+    line = one_line(proc.stderr)
+    assert "broke the reward contract at step" in line and message in line, line
+    step = int(line.split(" of the run")[0].rsplit("at step ", 1)[1].replace(",", ""))
+    assert f"the checkpoint at step {step:,} is kept" in line
+
+
+def test_an_import_error_of_the_users_module_is_named_as_such(tmp_path):
+    proc = train("--env", "tests.raises_on_import:X-v0", "--out", str(tmp_path / "x"))
+    assert proc.returncode == 2, proc.stderr
+    assert one_line(proc.stderr) == (
+        PROG + "environment 'tests.raises_on_import:X-v0': importing module "
+        "'tests.raises_on_import' raised ImportError: the module's own bug: a name it imports "
+        "from itself was renamed")
+    assert not os.listdir(tmp_path)
 
 
 def test_gymnasiums_reward_type_warning_alone_is_silenced_in_a_run(tmp_path):
@@ -177,6 +267,9 @@ def test_the_wrappers_fast_path_refuses_what_check_step_refuses():
              (obs, r.astype(complex), False, False, {}), (obs, r[:1], False, False, {}),
              (obs, np.float64(1.0), False, False, {}), (obs.astype(object), r, False, False, {}),
              (obs[:2], r, False, False, {}), (obs, r, False, False, {"landed": "yes"}),
+             (obs, r, False, False, {"landed": 7}), (obs, r, False, False, {"landed": np.nan}),
+             (obs, r, "no", False, {}), (obs, r, False, None, {}), (obs, r, 1, 0, {}),
+             (obs, r, np.bool_(True), False, {}),
              (obs, r, False, False, []), (obs, r, False, False), [obs, r, False, False, {}]]
 
     class Replay(gym.Env):

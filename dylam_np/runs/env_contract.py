@@ -16,6 +16,7 @@ every step of a run and turns a broken contract into ``EnvContractError`` and an
 raised by the environment into ``EnvStepError``, both naming the environment's own step.
 """
 import contextlib
+import re
 import warnings
 
 import gymnasium as gym
@@ -25,13 +26,27 @@ import numpy as np
 REWARD_WARNING = r".*The reward returned by `step\(\)` must be a float"
 NUMERIC = "iuf"  # the dtype kinds a reward may have: integers and floats (not bool, complex, str)
 PLAIN_FLAGS = (bool, int, float, np.bool_, np.float64, np.float32, np.int64)
+#: The types of a plain ``terminated``/``truncated`` (the fast path's; ``check_done`` takes more).
+PLAIN_DONE = (bool, np.bool_)
+#: What a reward component's name may hold: it becomes a CSV column (``--names``' rule).
+NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+#: The exceptions of an environment's own ``step``/``reset`` that are reported as its failure
+#: (a ``SystemExit`` too: an env that calls ``sys.exit`` fails its step, it does not end the
+#: command); a ``KeyboardInterrupt`` is Ctrl-C and passes through.
+ENV_FAILURES = (Exception, SystemExit)
+
+
+def one_line(text):
+    """``text`` with each run of white space that holds a line break made one space (a
+    NumPy repr spans lines)."""
+    return re.sub(r"\s*\n\s*", " ", str(text))
 
 
 class ContractError(ValueError):
     """A value the environment declares or returns breaks the contract; ``field`` names it."""
 
     def __init__(self, field, message):
-        super().__init__(f"{field}: {message}")
+        super().__init__(one_line(f"{field}: {message}"))
         self.field = field
 
 
@@ -40,7 +55,7 @@ class EnvContractError(Exception):
     environment's own count of steps since it was made) and the message."""
 
     def __init__(self, field, message, env_step):
-        super().__init__(f"{field}: {message}")
+        super().__init__(one_line(f"{field}: {message}"))
         self.field, self.env_step = field, int(env_step)
 
 
@@ -87,6 +102,9 @@ def check_names(names, n):
         if not isinstance(name, str) or not name.strip():
             raise ContractError("reward_names", f"{name!r} is not a non-empty string "
                                 f"(in {names!r})")
+        if not NAME.match(name):
+            raise ContractError("reward_names", f"{name!r} is not a name of letters, digits, "
+                                f"'_', '.' and '-' (each becomes a CSV column; in {names!r})")
     twice = sorted({x for x in names if names.count(x) > 1})
     if twice:
         raise ContractError("reward_names", f"{', '.join(map(repr, twice))} given twice; "
@@ -101,7 +119,7 @@ def check_ranges(ranges, n):
         rr = np.asarray(ranges, dtype=np.float64)
     except (TypeError, ValueError):
         raise ContractError("reward_ranges", f"must be numbers of shape ({n}, 2), got "
-                            f"{ranges!r}") from None
+                            f"{_show(ranges)}") from None
     if rr.shape != (n, 2):
         raise ContractError("reward_ranges", f"has shape {rr.shape}, expected ({n}, 2): one "
                             "[R_min, R_max] row per component")
@@ -161,6 +179,52 @@ def check_flag(info, key):
     if not isinstance(value, (bool, int, float, np.bool_, np.integer, np.floating)):
         raise ContractError(f'info["{key}"]', f"the success flag must be a number or a bool, "
                             f"got {_show(value)}")
+    if not (value == 0 or value == 1):
+        raise ContractError(f'info["{key}"]', f"the success flag must be a bool, 0 or 1, "
+                            f"got {_show(value)}")
+
+
+def check_done(value, field):
+    """``ContractError`` unless ``terminated``/``truncated`` (``field``) is a bool (Python's
+    or NumPy's) or the integer 0 or 1: a string or None would be read as true or false."""
+    v = value[()] if isinstance(value, np.ndarray) and value.shape == () else value
+    if isinstance(v, (bool, np.bool_)):
+        return
+    if isinstance(v, (int, np.integer)) and v in (0, 1):
+        return
+    raise ContractError(field, f"must be a bool (or the integer 0 or 1), got {_show(value)}")
+
+
+def check_reset(result, space):
+    """``(obs, info)`` of one ``reset``; ``ContractError`` unless it is such a pair with an
+    observation of the space's shape and a dict."""
+    if not isinstance(result, tuple) or len(result) != 2:
+        raise ContractError("reset", f"must return (obs, info), got {_show(result)}")
+    obs, info = result
+    check_obs(obs, space)
+    if not isinstance(info, dict):
+        raise ContractError("reset", f"its info must be a dict, got {_show(info)}")
+    return obs, info
+
+
+def check_finite(obs, reward, names, where):
+    """``ContractError`` naming the first reward component (by ``names``) or observation
+    entry of ``where`` (e.g. "its first step") that is NaN or infinite."""
+    r = np.asarray(reward, dtype=np.float64).reshape(-1)
+    bad = np.flatnonzero(~np.isfinite(r))
+    if len(bad):
+        i = int(bad[0])
+        name = names[i] if i < len(names) else f"r{i}"
+        raise ContractError("reward", f"component {name!r} is {r[i]} at {where}; each "
+                            "component must be a finite number")
+    if obs is not None:
+        o = np.asarray(obs)
+        if o.dtype.kind == "f":
+            bad = np.flatnonzero(~np.isfinite(o.reshape(-1)))
+            if len(bad):
+                raise ContractError("observation", f"entry {int(bad[0])} (flat index) is "
+                                    f"{o.reshape(-1)[bad[0]]} at {where}; an observation must "
+                                    "be finite numbers")
 
 
 def check_step(space, n, step, key=None):
@@ -168,9 +232,11 @@ def check_step(space, n, step, key=None):
     if not isinstance(step, tuple) or len(step) != 5:
         raise ContractError("step", "must return (obs, reward, terminated, truncated, info), "
                             f"got {_show(step)}")
-    obs, reward, _, _, info = step
+    obs, reward, terminated, truncated, info = step
     check_reward(reward, n)
     check_obs(obs, space)
+    check_done(terminated, "terminated")
+    check_done(truncated, "truncated")
     if not isinstance(info, dict):
         raise ContractError("info", f"must be a dict, got {_show(info)}")
     check_flag(info, key)
@@ -180,7 +246,7 @@ def _show(value):
     """A short description of a returned value: its type, shape and dtype, or its repr."""
     if isinstance(value, np.ndarray):
         return f"an array of shape {value.shape} and dtype {value.dtype}"
-    text = repr(value)
+    text = " ".join(repr(value).split()) if "\n" in repr(value) else repr(value)
     return f"{type(value).__name__} {text[:60] + '...' if len(text) > 60 else text}"
 
 
@@ -210,21 +276,23 @@ class ContractWrapper(gym.Wrapper):
         arrays of the right shapes and kinds and a flag of a plain type."""
         if type(result) is not tuple or len(result) != 5:
             return False
-        obs, reward, _, _, info = result
+        obs, reward, terminated, truncated, info = result
         key = self.key
         return (type(reward) is np.ndarray and reward.shape == self._reward_shape
                 and reward.dtype.kind in NUMERIC and type(obs) is np.ndarray
                 and obs.shape == self._obs_shape and obs.dtype.kind in "biuf"
+                and type(terminated) in PLAIN_DONE and type(truncated) in PLAIN_DONE
                 and type(info) is dict
-                and (key is None or key not in info or type(info[key]) in PLAIN_FLAGS))
+                and (key is None or key not in info
+                     or (type(info[key]) in PLAIN_FLAGS and info[key] in (0, 1))))
 
     def reset(self, **kwargs):
         try:
-            obs, info = self.env.reset(**kwargs)
-        except Exception as e:
+            result = self.env.reset(**kwargs)
+        except ENV_FAILURES as e:
             raise EnvStepError("reset", e, self.steps) from e
         try:
-            check_obs(obs, self.observation_space)
+            obs, info = check_reset(result, self.observation_space)
         except ContractError as e:
             raise EnvContractError(e.field, str(e).partition(": ")[2], self.steps) from None
         return obs, info
@@ -237,7 +305,7 @@ class ContractWrapper(gym.Wrapper):
                     result = self.env.step(action)
             else:
                 result = self.env.step(action)
-        except Exception as e:
+        except ENV_FAILURES as e:
             raise EnvStepError("step", e, self.steps) from e
         if self._sound(result):
             return result

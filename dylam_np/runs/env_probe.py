@@ -81,6 +81,31 @@ def _unknown_message(env_id, error):
             "mo_gymnasium:mo-lunar-lander-v3")
 
 
+class _ModuleRaised(Exception):
+    """The user's module of a ``module:Name-v0`` id raised (args: the exception, the module)
+    on import, other than for a package it needs that is missing."""
+
+
+def _import_module_of(env_id):
+    """Import the module of a ``module:Name-v0`` id (what ``gym.make`` does first), so that an
+    exception raised inside it is told apart from a missing package: ``_ModuleRaised`` for
+    the former; a ``ModuleNotFoundError`` of the module itself or of a package it imports
+    passes through (``make_checked`` tells those two apart)."""
+    import importlib
+    if ":" not in env_id:
+        return
+    module = env_id.split(":")[0]
+    try:
+        importlib.import_module(module)
+    except ModuleNotFoundError:
+        raise
+    except (Exception, SystemExit) as e:
+        import gymnasium as gym
+        if isinstance(e, gym.error.DependencyNotInstalled) or _missing_module(e) is not None:
+            raise
+        raise _ModuleRaised(e, module) from None
+
+
 def make_checked(env_id):
     """``gym.make(env_id)``, or UsageError telling an unknown id (with the registered
     namespaces and the ``module:`` form), a missing optional dependency (with its install
@@ -88,7 +113,13 @@ def make_checked(env_id):
     import gymnasium as gym
     import envs  # noqa: F401  (registers dylam/ environments)
     try:
+        _import_module_of(env_id)
         return gym.make(env_id)
+    except _ModuleRaised as e:
+        cause = e.args[0]
+        raise UsageError(f"environment {env_id!r}: importing module {e.args[1]!r} raised "
+                         f"{type(cause).__name__}: {' '.join(str(cause).split()) or '(no message)'}"
+                         ) from None
     except (gym.error.DependencyNotInstalled, ImportError) as e:
         missing, said = _missing_module(e), " ".join(str(e).split())
         module = env_id.split(":")[0] if ":" in env_id else None
@@ -118,37 +149,41 @@ def probe_env(env_id):
     """Make one env to learn its reward layout, its spaces and so the algorithm
     (``algo_for_spaces``), and check its reward contract (``env_contract``: what it
     declares, then one reset and one step); UsageError naming the field if it can't."""
-    from .env_contract import (ContractError, check_declared, check_obs, check_step,
-                                quiet_reward_warning)
+    from .env_contract import (ENV_FAILURES, ContractError, check_declared, check_finite,
+                                check_reset, check_step, one_line, quiet_reward_warning)
     env = make_checked(env_id)
     broken = f"environment {env_id!r} breaks the reward contract"
     try:
         try:
             declared = check_declared(env.unwrapped)
         except ContractError as e:
-            raise UsageError(f"{broken}: {e}") from None
+            raise UsageError(f"{broken}: {one_line(e)}") from None
         try:
             spaces = algo_for_spaces(env.observation_space, env.action_space)
         except ValueError as e:
-            raise UsageError(f"environment {env_id!r} has {e}")
+            raise UsageError(f"environment {env_id!r} has {one_line(e)}") from None
         # one step tells which info key flags success: "landed" (Lunar Lander), "goal" (soccer)
+        names = declared["reward_names"]
         try:
             with quiet_reward_warning():
-                obs = env.reset(seed=0)[0]
+                reset = env.reset(seed=0)
                 step = env.step(env.action_space.sample())
-        except Exception as e:
+        except ENV_FAILURES as e:  # an env's sys.exit() is its failure too
             raise UsageError(f"environment {env_id!r} failed its first reset and step: "
-                             f"{type(e).__name__}: {' '.join(str(e).split())}") from None
+                             f"{type(e).__name__}: {' '.join(str(e).split()) or '(no message)'}"
+                             ) from None
         try:
-            check_obs(obs, env.observation_space)
+            obs = check_reset(reset, env.observation_space)[0]
+            check_finite(obs, np.zeros(0), names, "its first reset")
         except ContractError as e:
             raise UsageError(f"{broken} at its first reset: {e}") from None
         info = step[4] if isinstance(step, tuple) and len(step) == 5 else {}
         key = next((k for k in SUCCESS_KEYS if isinstance(info, dict) and k in info), None)
         try:
             check_step(env.observation_space, declared["reward_dim"], step, key)
+            check_finite(step[0], step[1], names, "its first step")
         except ContractError as e:
-            raise UsageError(f"{broken} at its first step: {e}") from None
+            raise UsageError(f"{broken} at its first step: {one_line(e)}") from None
     finally:
         env.close()
     return {**declared, **spaces, "success_key": key}  # spaces: algo, obs_dim, n_out
