@@ -122,6 +122,8 @@ def test_gymnasiums_checker_failure_is_one_line_and_the_rest_still_runs():
     (["nope-v0"], "unknown environment 'nope-v0'"),
     (["dylam/GridWorld-v0", "--episodes", "0"], "--episodes: expected a positive integer"),
     (["dylam/GridWorld-v0", "--seed", "-1"], "--seed: expected an integer >= 0"),
+    (["tests.toy_envs:ToyVec-v0", "--episodes", "100000000000", "--max-steps", "1"],
+     "--episodes: expected a positive integer up to 1,000,000"),  # not a 1.5 TiB allocation
 ])
 def test_bad_input_is_one_line_exit_2(argv, message):
     proc = check_env(*argv)
@@ -230,6 +232,10 @@ def test_a_scripted_policy_plays_instead_of_random_actions():
     ("os:getcwd", 2, "--policy 'os:getcwd' takes 0 arguments"),
     ("tests.scripted_policies:raises", 1, "the policy raised RuntimeError: no policy here at "
                                           "episode 0, step 0"),
+    ("tests.scripted_policies:out_of_range", 1, "the policy's action 7 at episode 0, step 0 "
+                                                "is not in Discrete(4) (out of range)"),
+    ("tests.scripted_policies:a_string", 1, "the policy's action 'left' at episode 0, step 0 "
+                                            "is not in Discrete(4) (not an integer)"),
 ])
 def test_a_bad_policy_is_one_line(policy, code, message):
     proc = check_env("dylam/GridWorld-v0", "--episodes", "3", "--policy", policy)
@@ -248,3 +254,42 @@ def test_a_policy_of_one_or_two_arguments_is_called_as_it_expects():
         ranges = suggested(proc.stdout)
         assert np.all(ranges[:, 0] <= direct.min(axis=0) + 1)
         assert np.all(ranges[:, 1] >= direct.max(axis=0) - 1)
+
+
+@pytest.mark.parametrize("policy, message", [
+    ("not_finite", "the policy's action array([nan], dtype=float32) at episode 0, step 0 is "
+                   "not in Box(1,) (not finite)"),
+    ("wrong_shape", "is not in Box(1,) (of shape (5,), not (1,))")])
+def test_a_policys_action_outside_a_box_is_one_line(policy, message):
+    proc = check_env("tests.toy_envs:ToyCont-v0", "--episodes", "3", "--policy",
+                     f"tests.scripted_policies:{policy}")
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1, proc.stderr
+    assert message in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("env_id, message", [
+    ("NaNLater-v0", "random episodes: environment 'tests.broken_envs:NaNLater-v0' returned a "
+                    "non-finite reward at episode "),
+    ("NaNReward-v0", "reward: component 'cost' is nan at its first step"),
+    ("SysExit-v0", "failed at the environment's step 700: its step raised SystemExit: 3"),
+    ("SysExitFirst-v0", "failed its first reset and step: SystemExit: 3"),
+    ("ResetNoInfoLater-v0", "reset: its info must be a dict, got NoneType None"),
+    ("TermNoneLater-v0", "terminated: must be a bool")])
+def test_a_check_fails_in_one_line_on_what_the_fuzz_found(env_id, message):
+    """Non-finite returns are refused (not suggested as nan ranges), an env's sys.exit() is
+    its failure, and a broken reset or terminated is named."""
+    proc = check_env(f"tests.broken_envs:{env_id}", "--episodes", "200")
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1, proc.stderr
+    assert message in proc.stderr, proc.stderr
+    assert "suggested" not in proc.stdout and "Traceback" not in proc.stderr
+    if env_id == "NaNLater-v0":
+        assert "component 'cost' is nan" in proc.stderr
+
+
+def test_a_render_that_raises_is_one_line_for_the_gif():
+    import tests.broken_envs  # noqa: F401
+    from dylam_np.runs.errors import UsageError
+    from dylam_np.runs.evaluate import check_renders
+    with pytest.raises(UsageError, match="cannot render frames .*RuntimeError: the renderer "
+                                         "lost its window"):
+        check_renders("RenderRaises-v0", 0)

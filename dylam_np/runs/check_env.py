@@ -28,6 +28,8 @@ from .errors import UsageError
 from .options import ArgumentParser, positive_int, report, seed_int
 
 PROG = "python -m dylam_np.check_env"
+#: The most ``--episodes`` one check plays: far more than any range estimate needs.
+MAX_EPISODES = 1_000_000
 PERCENTILES = (5, 25, 50, 75, 95)
 ANSI = re.compile(r"\x1b\[[0-9;]*m")
 
@@ -43,7 +45,7 @@ def gymnasium_check(env):
         try:
             check_env(env.unwrapped, skip_render_check=True)
             failure = None
-        except Exception as e:
+        except (Exception, SystemExit) as e:  # an env's sys.exit() is a failure of the check
             failure = f"{type(e).__name__}: {one_line(str(e)) or '(no message)'}"
     lines = []
     for w in caught:
@@ -65,7 +67,45 @@ def one_line(text):
 
 
 class PolicyError(Exception):
-    """A scripted ``--policy`` that raised: its message names the episode and the step."""
+    """A scripted ``--policy`` that raised or returned an action outside the action space:
+    its message names the episode and the step."""
+
+
+class NonFiniteReturn(Exception):
+    """The environment returned a NaN or infinite reward component: its message names the
+    episode, the step and the component."""
+
+
+def action_problem(space, action):
+    """Why ``action`` is not an action of ``space`` (a Discrete's integer in range, a Box's
+    finite numbers of its shape within its bounds; other spaces' ``contains``), or None."""
+    from gymnasium import spaces
+    a = action[()] if isinstance(action, np.ndarray) and action.shape == () else action
+    if isinstance(space, spaces.Discrete):
+        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
+            return "not an integer"
+        return None if space.start <= a < space.start + space.n else "out of range"
+    if isinstance(space, spaces.Box):
+        try:
+            x = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            return "not numbers"
+        if x.shape != space.shape:
+            return f"of shape {x.shape}, not {space.shape}"
+        if not np.isfinite(x).all():
+            return "not finite"
+        return None if np.all(x >= space.low) and np.all(x <= space.high) else "out of bounds"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return None if space.contains(action) else "not in it"
+    except Exception:
+        return "not in it"
+
+
+def show_action(action):
+    text = one_line(repr(action))
+    return text if len(text) <= 60 else text[:60] + "..."
 
 
 def load_policy(spec):
@@ -99,20 +139,22 @@ def load_policy(spec):
                      "the observation, or of the env and the observation")
 
 
-def random_returns(env_id, n, episodes, seed, max_steps, key=None, policy=None):
+def random_returns(env_id, n, episodes, seed, max_steps, key=None, policy=None, names=None):
     """``(returns[episodes, n], lengths, truncated by max_steps)`` of uniformly random
     actions (or of ``policy(env, obs)``, ``load_policy``), episode ``i`` reset with
     ``seed + i`` and the action space seeded with ``seed``; every step checked against the
-    contract (``EnvContractError`` and ``EnvStepError`` propagate; an action the policy
-    gets wrong is the env's to refuse, as it would be in training)."""
+    contract (``EnvContractError`` and ``EnvStepError`` propagate) and for finite rewards
+    (``NonFiniteReturn``, naming the component by ``names``); a policy's action outside the
+    action space is ``PolicyError``."""
     from .env_contract import ContractWrapper
     env = ContractWrapper(make_checked(env_id), n, key)
     env.action_space.seed(seed)
-    returns, lengths, cut = np.zeros((episodes, n)), [], 0
+    names = names or [f"r{i}" for i in range(n)]
+    returns, lengths, cut = [], [], 0  # grown per episode: --episodes is not preallocated
     try:
         for i in range(episodes):
             obs, _ = env.reset(seed=seed + i)
-            done, t = False, 0
+            done, t, total = False, 0, np.zeros(n)
             while not done:
                 if policy is None:
                     action = env.action_space.sample()
@@ -123,16 +165,29 @@ def random_returns(env_id, n, episodes, seed, max_steps, key=None, policy=None):
                         raise PolicyError(f"the policy raised {type(e).__name__}: "
                                           f"{one_line(str(e)) or '(no message)'} at episode "
                                           f"{i}, step {t}") from None
+                    why = action_problem(env.action_space, action)
+                    if why is not None:
+                        raise PolicyError(f"the policy's action {show_action(action)} at "
+                                          f"episode {i}, step {t} is not in "
+                                          f"{space_name(env.action_space)} ({why})")
                 obs, reward, term, trunc, _ = env.step(action)
-                returns[i] += np.asarray(reward, dtype=np.float64)
+                r = np.asarray(reward, dtype=np.float64).reshape(-1)
+                if not np.isfinite(r).all():
+                    c = int(np.flatnonzero(~np.isfinite(r))[0])
+                    raise NonFiniteReturn(
+                        f"environment {env_id!r} returned a non-finite reward at episode {i}, "
+                        f"step {t} (the environment's step {env.steps:,}): component "
+                        f"{names[c]!r} is {r[c]}")
+                total += r
                 t += 1
                 done = term or trunc
                 if not done and t >= max_steps:
                     cut, done = cut + 1, True
             lengths.append(t)
+            returns.append(total)
     finally:
         env.close()
-    return returns, np.array(lengths), cut
+    return np.array(returns).reshape(-1, n), np.array(lengths), cut
 
 
 def outward(x, down):
@@ -238,11 +293,12 @@ def report_env(args, out=print):
     played = f"episodes of --policy {args.policy}" if policy else "random episodes"
     try:
         returns, lengths, cut = random_returns(args.env_id, n, args.episodes, args.seed,
-                                               args.max_steps, probe["success_key"], policy)
+                                               args.max_steps, probe["success_key"], policy,
+                                               probe["reward_names"])
     except (EnvContractError, EnvStepError) as e:
         out(f"{played}: FAILED: {broken_env_message(args.env_id, e)}")
         return 1, f"{played}: {broken_env_message(args.env_id, e)}"
-    except PolicyError as e:
+    except (PolicyError, NonFiniteReturn) as e:
         out(f"{played}: FAILED: {e}")
         return 1, f"{played}: {e}"
     out(f"{args.episodes} {played} (seed {args.seed}): {int(lengths.sum()):,} steps, "
@@ -272,11 +328,21 @@ def report_env(args, out=print):
     return (1, first) if first else (0, None)
 
 
+def episodes_int(text):
+    """argparse type of ``--episodes``: a positive integer up to ``MAX_EPISODES``."""
+    import argparse
+    n = positive_int(text)
+    if n > MAX_EPISODES:
+        raise argparse.ArgumentTypeError(f"expected a positive integer up to "
+                                         f"{MAX_EPISODES:,}, got {text!r}")
+    return n
+
+
 def parser():
     p = ArgumentParser(prog=PROG, description=__doc__.split("\n")[0])
     p.add_argument("env_id", help="any gymnasium id (module:Name-v0 ok)")
-    p.add_argument("--episodes", type=positive_int, default=200,
-                   help="random episodes to play (default 200)")
+    p.add_argument("--episodes", type=episodes_int, default=200,
+                   help=f"random episodes to play (default 200, at most {MAX_EPISODES:,})")
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the first episode and "
                    "of the actions (default 0)")
     p.add_argument("--max-steps", type=positive_int, default=10_000,
