@@ -3,15 +3,17 @@
 An environment's unwrapped object declares (all optional but the reward's length):
 
 ``reward_space``   a 1-D Box of shape (N,) (or ``reward_dim``, N, with it or instead)
-``reward_names``   N unique, non-empty strings
+``reward_names``   N unique names of letters, digits, ``_ . -`` (``--names``' rule)
 ``reward_ranges``  shape (N, 2), finite, ``R_min < R_max`` per row (DyLam's per-episode
                    return ranges, not the per-step ``reward_space`` bounds)
 
-and each ``step`` returns a 1-D reward vector of N numbers (integer or float dtype; a
-scalar where (N,) is declared is refused, not broadcast), an observation of the
-observation space's shape, and, where ``info`` has the success key (``landed``, ``goal``),
-a number or a bool there. ``check_declared`` checks what is declared, ``check_step`` one
-step's values (each raises ``ContractError`` naming the field); ``ContractWrapper`` checks
+each ``reset`` returns ``(obs, info)`` (``check_reset``), and each ``step`` returns a 1-D
+reward vector of N numbers (integer or float dtype; a scalar where (N,) is declared is
+refused, not broadcast), an observation of the observation space's shape, ``terminated``
+and ``truncated`` each a bool or 0/1, and, where ``info`` has the success key (``landed``,
+``goal``), a bool, 0 or 1 there. ``check_declared`` checks what is declared, ``check_step``
+one step's values, ``check_finite`` that a probed step's numbers are finite (each raises
+``ContractError`` naming the field, in one line); ``ContractWrapper`` checks
 every step of a run and turns a broken contract into ``EnvContractError`` and an exception
 raised by the environment into ``EnvStepError``, both naming the environment's own step.
 """
