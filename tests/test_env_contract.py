@@ -63,6 +63,16 @@ def test_the_success_flag_is_a_number_or_a_bool():
             check_flag({"landed": bad}, "landed")
 
 
+def test_soccers_goal_flag_may_be_minus_one_a_goal_conceded():
+    for ok in (-1, 0, 1, True):
+        check_flag({"goal": ok}, "goal")
+    for bad in (2, -2, 0.5, float("nan")):
+        with pytest.raises(ContractError, match=r'info\["goal"\]: .* -1, 0 or 1'):
+            check_flag({"goal": bad}, "goal")
+    with pytest.raises(ContractError):
+        check_flag({"landed": -1}, "landed")
+
+
 def test_terminated_and_truncated_are_bools_or_0_or_1():
     for ok in (True, False, np.bool_(True), 0, 1, np.int64(1), np.array(False)):
         check_done(ok, "terminated")
@@ -268,6 +278,7 @@ def test_the_wrappers_fast_path_refuses_what_check_step_refuses():
              (obs, np.float64(1.0), False, False, {}), (obs.astype(object), r, False, False, {}),
              (obs[:2], r, False, False, {}), (obs, r, False, False, {"landed": "yes"}),
              (obs, r, False, False, {"landed": 7}), (obs, r, False, False, {"landed": np.nan}),
+             (obs, r, False, False, {"landed": -1}),
              (obs, r, "no", False, {}), (obs, r, False, None, {}), (obs, r, 1, 0, {}),
              (obs, r, np.bool_(True), False, {}),
              (obs, r, False, False, []), (obs, r, False, False), [obs, r, False, False, {}]]

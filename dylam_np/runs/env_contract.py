@@ -11,7 +11,7 @@ each ``reset`` returns ``(obs, info)`` (``check_reset``), and each ``step`` retu
 reward vector of N numbers (integer or float dtype; a scalar where (N,) is declared is
 refused, not broadcast), an observation of the observation space's shape, ``terminated``
 and ``truncated`` each a bool or 0/1, and, where ``info`` has the success key (``landed``,
-``goal``), a bool, 0 or 1 there. ``check_declared`` checks what is declared, ``check_step``
+``goal``), a bool, 0 or 1 there (soccer's ``goal`` -1 too: ``FLAG_VALUES``). ``check_declared`` checks what is declared, ``check_step``
 one step's values, ``check_finite`` that a probed step's numbers are finite (each raises
 ``ContractError`` naming the field, in one line); ``ContractWrapper`` checks
 every step of a run and turns a broken contract into ``EnvContractError`` and an exception
@@ -28,6 +28,9 @@ import numpy as np
 REWARD_WARNING = r".*The reward returned by `step\(\)` must be a float"
 NUMERIC = "iuf"  # the dtype kinds a reward may have: integers and floats (not bool, complex, str)
 PLAIN_FLAGS = (bool, int, float, np.bool_, np.float64, np.float32, np.int64)
+#: The values a success flag may take: a landing happened or not; soccer's ``goal`` is +1 for
+#: a goal scored and -1 for one conceded (``envs/vss_strat.py``). Any other key: 0 or 1.
+FLAG_VALUES = {"goal": (-1, 0, 1)}
 #: The types of a plain ``terminated``/``truncated`` (the fast path's; ``check_done`` takes more).
 PLAIN_DONE = (bool, np.bool_)
 #: What a reward component's name may hold: it becomes a CSV column (``--names``' rule).
@@ -181,8 +184,10 @@ def check_flag(info, key):
     if not isinstance(value, (bool, int, float, np.bool_, np.integer, np.floating)):
         raise ContractError(f'info["{key}"]', f"the success flag must be a number or a bool, "
                             f"got {_show(value)}")
-    if not (value == 0 or value == 1):
-        raise ContractError(f'info["{key}"]', f"the success flag must be a bool, 0 or 1, "
+    allowed = FLAG_VALUES.get(key, (0, 1))
+    if not any(value == v for v in allowed):
+        said = ", ".join(map(str, allowed[:-1])) + f" or {allowed[-1]}"
+        raise ContractError(f'info["{key}"]', f"the success flag must be a bool, {said}, "
                             f"got {_show(value)}")
 
 
@@ -270,6 +275,7 @@ class ContractWrapper(gym.Wrapper):
     def __init__(self, env, n, key=None):
         super().__init__(env)
         self.n, self.key, self.steps = n, key, 0
+        self._flags = FLAG_VALUES.get(key, (0, 1))
         self._reward_shape = () if n is None else (n,)
         self._obs_shape = self.observation_space.shape
 
@@ -286,7 +292,7 @@ class ContractWrapper(gym.Wrapper):
                 and type(terminated) in PLAIN_DONE and type(truncated) in PLAIN_DONE
                 and type(info) is dict
                 and (key is None or key not in info
-                     or (type(info[key]) in PLAIN_FLAGS and info[key] in (0, 1))))
+                     or (type(info[key]) in PLAIN_FLAGS and info[key] in self._flags)))
 
     def reset(self, **kwargs):
         try:
