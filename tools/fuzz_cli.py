@@ -588,7 +588,8 @@ C("execute works: a scratch notebook", "execute", ["{W}/tiny.ipynb"], "works", [
 BROKEN = "tests.broken_envs:"
 for name in ("RangesRows", "Ranges1D", "RangesInverted", "RangesNaN", "NamesFew", "NamesRepeated",
              "NamesEmpty", "RewardSpace2D", "FloatReward", "StrFlag", "RaisesFirst",
-             "NeedsPackage", "NeedsBox2D"):
+             "NamesNotColumns", "RangesStrings", "NaNReward", "NaNObs", "FlagSeven", "TermString",
+             "SysExitFirst", "ResetNoInfo", "ResetObsOnly", "NeedsPackage", "NeedsBox2D"):
     C(f"train own-env: broken {name}", "train", ["--env", f"{BROKEN}{name}-v0", "--total-steps", "600",
                                               "--quiet", "--out", "{W}/out"])
     C(f"check_env own-env: broken {name}", "check_env", [f"{BROKEN}{name}-v0", "--episodes", "5"],
@@ -604,7 +605,8 @@ def checkpointed(rel="out"):
     return check
 
 
-for name in ("LongerReward", "ObsShape", "FlagLater", "Raises", "FloatLater"):
+for name in ("LongerReward", "ObsShape", "FlagLater", "Raises", "FloatLater", "FlagSevenLater",
+             "TermNoneLater", "SysExit", "ResetNoInfoLater", "ResetObsOnlyLater"):
     C(f"train own-env: {name} mid-run", "train", ["--env", f"{BROKEN}{name}-v0", "--total-steps", "6000",
                                               "--quiet", "--out", "{W}/out"], "stops", code=1,
       check=checkpointed(), timeout=120)
@@ -614,6 +616,10 @@ for name in ("LongerRewardCont", "RaisesCont"):
       ["--env", f"{BROKEN}{name}-v0", "--total-steps", "3000", "--set", "learning_starts=100",
        "--set", "batch_size=32", "--quiet", "--out", "{W}/out"], "stops", code=1,
       check=checkpointed(), timeout=120)
+C("check_env own-env: a NaN reward mid-episodes", "check_env", [f"{BROKEN}NaNLater-v0"], "stops",
+  code=1)
+C("train own-env: an ImportError of the module itself", "train",
+  ["--env", "tests.raises_on_import:X-v0", "--out", "{W}/out"])
 C("check_env own-env: Gymnasium's checker fails", "check_env", [f"{BROKEN}Unseeded-v0", "--episodes", "5"],
   "stops", code=1)
 # ids as a user types them: without the module, a module that is not there, a namespace

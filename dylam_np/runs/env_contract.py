@@ -253,7 +253,8 @@ def _show(value):
     """A short description of a returned value: its type, shape and dtype, or its repr."""
     if isinstance(value, np.ndarray):
         return f"an array of shape {value.shape} and dtype {value.dtype}"
-    text = " ".join(repr(value).split()) if "\n" in repr(value) else repr(value)
+    text = repr(value)
+    text = " ".join(text.split()) if "\n" in text else text  # a NumPy repr spans lines
     return f"{type(value).__name__} {text[:60] + '...' if len(text) > 60 else text}"
 
 
