@@ -45,6 +45,7 @@ BROKEN_STEPS = {
     "NaNReward-v0": dict(what="nan", after=1),
     "NaNLater-v0": dict(what="nan", after=700),
     "NaNObs-v0": dict(what="obs_nan", after=1),
+    "NaNObsLater-v0": dict(what="obs_nan", after=700),
     "FlagSeven-v0": dict(what="flag7", after=1),  # info["landed"] = 7
     "FlagSevenLater-v0": dict(what="flag7", after=700),
     "TermString-v0": dict(what="term_str", after=1),  # terminated = "no"

@@ -98,13 +98,15 @@ def test_a_reset_is_a_pair_of_an_observation_and_a_dict():
 
 
 def test_a_non_finite_reward_or_observation_names_its_component():
-    check_finite(np.zeros(3), np.ones(2), ["progress", "cost"], "its first step")
+    import gymnasium as gym
+    check_finite(np.ones(2), ["progress", "cost"], "its first step")
     with pytest.raises(ContractError, match="reward: component 'cost' is nan at its first"):
-        check_finite(np.zeros(3), np.array([0.0, np.nan]), ["progress", "cost"],
-                     "its first step")
+        check_finite(np.array([0.0, np.nan]), ["progress", "cost"], "its first step")
+    check_finite(np.array([1, 2]), ["a", "b"], "x")  # integers
+    space = gym.spaces.Box(-np.inf, np.inf, (2,))
     with pytest.raises(ContractError, match="observation: entry 1 .* is inf"):
-        check_finite(np.array([0.0, np.inf]), np.ones(2), ["progress", "cost"], "x")
-    check_finite(np.array([1, 2]), np.array([1, 2]), ["a", "b"], "x")  # integers
+        check_obs(np.array([0.0, np.inf]), space)
+    check_obs(np.array([1, 2]), space)
 
 
 def test_contract_messages_are_one_line():
@@ -166,7 +168,8 @@ DECLARED_FIELD = {"RangesRows-v0": "reward_ranges: has shape (3, 2)",
                   "RangesStrings-v0": "reward_ranges: must be numbers of shape (2, 2), got an "
                                       "array of shape (2, 2) and dtype <U1",
                   "NaNReward-v0": "at its first step: reward: component 'cost' is nan",
-                  "NaNObs-v0": "at its first step: observation: entry 0 (flat index) is nan",
+                  "NaNObs-v0": "at its first step: observation: entry 0 (flat index) is nan; "
+                               "an observation must be finite numbers",
                   "FlagSeven-v0": 'at its first step: info["landed"]: the success flag must be '
                                   "a bool, 0 or 1, got int 7",
                   "TermString-v0": "at its first step: terminated: must be a bool (or the "
@@ -204,7 +207,8 @@ MIDRUN = {"LongerReward-v0": "reward: must be a 1-D vector of 2 numbers",
           "FlagSevenLater-v0": 'info["landed"]: the success flag must be a bool, 0 or 1',
           "TermNoneLater-v0": "terminated: must be a bool (or the integer 0 or 1), got "
                               "NoneType None",
-          "SysExit-v0": "its step raised SystemExit: 3"}
+          "SysExit-v0": "its step raised SystemExit: 3",
+          "NaNObsLater-v0": "observation: entry 0 (flat index) is nan"}  # not "diverged"
 
 
 @pytest.mark.parametrize("env_id", sorted(MIDRUN))
@@ -278,7 +282,7 @@ def test_the_wrappers_fast_path_refuses_what_check_step_refuses():
              (obs, np.float64(1.0), False, False, {}), (obs.astype(object), r, False, False, {}),
              (obs[:2], r, False, False, {}), (obs, r, False, False, {"landed": "yes"}),
              (obs, r, False, False, {"landed": 7}), (obs, r, False, False, {"landed": np.nan}),
-             (obs, r, False, False, {"landed": -1}),
+             (obs, r, False, False, {"landed": -1}), (obs * np.nan, r, False, False, {}),
              (obs, r, "no", False, {}), (obs, r, False, None, {}), (obs, r, 1, 0, {}),
              (obs, r, np.bool_(True), False, {}),
              (obs, r, False, False, []), (obs, r, False, False), [obs, r, False, False, {}]]

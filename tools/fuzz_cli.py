@@ -606,7 +606,7 @@ def checkpointed(rel="out"):
 
 
 for name in ("LongerReward", "ObsShape", "FlagLater", "Raises", "FloatLater", "FlagSevenLater",
-             "TermNoneLater", "SysExit", "ResetNoInfoLater", "ResetObsOnlyLater"):
+             "TermNoneLater", "SysExit", "ResetNoInfoLater", "ResetObsOnlyLater", "NaNObsLater"):
     C(f"train own-env: {name} mid-run", "train", ["--env", f"{BROKEN}{name}-v0", "--total-steps", "6000",
                                               "--quiet", "--out", "{W}/out"], "stops", code=1,
       check=checkpointed(), timeout=120)

@@ -12,7 +12,7 @@ reward vector of N numbers (integer or float dtype; a scalar where (N,) is decla
 refused, not broadcast), an observation of the observation space's shape, ``terminated``
 and ``truncated`` each a bool or 0/1, and, where ``info`` has the success key (``landed``,
 ``goal``), a bool, 0 or 1 there (soccer's ``goal`` -1 too: ``FLAG_VALUES``). ``check_declared`` checks what is declared, ``check_step``
-one step's values, ``check_finite`` that a probed step's numbers are finite (each raises
+one step's values, ``check_finite`` that a probed step's reward is finite (each raises
 ``ContractError`` naming the field, in one line); ``ContractWrapper`` checks
 every step of a run and turns a broken contract into ``EnvContractError`` and an exception
 raised by the environment into ``EnvStepError``, both naming the environment's own step.
@@ -167,11 +167,17 @@ def check_reward(reward, n):
 
 
 def check_obs(obs, space):
-    """``ContractError`` unless ``obs`` has the observation space's shape and numbers."""
+    """``ContractError`` unless ``obs`` has the observation space's shape and numbers, finite
+    ones (a NaN would only show later, as the policy's output gone NaN)."""
     shape = np.shape(obs)
-    if shape != space.shape or np.asarray(obs).dtype.kind not in "biuf":
+    o = np.asarray(obs)
+    if shape != space.shape or o.dtype.kind not in "biuf":
         raise ContractError("observation", f"must have the observation space's shape "
                             f"{space.shape}, got {_show(obs)}")
+    if o.dtype.kind == "f" and not np.isfinite(o).all():
+        i = int(np.flatnonzero(~np.isfinite(o.reshape(-1)))[0])
+        raise ContractError("observation", f"entry {i} (flat index) is {o.reshape(-1)[i]}; "
+                            "an observation must be finite numbers")
 
 
 def check_flag(info, key):
@@ -214,9 +220,10 @@ def check_reset(result, space):
     return obs, info
 
 
-def check_finite(obs, reward, names, where):
-    """``ContractError`` naming the first reward component (by ``names``) or observation
-    entry of ``where`` (e.g. "its first step") that is NaN or infinite."""
+def check_finite(reward, names, where):
+    """``ContractError`` naming the first reward component (by ``names``) of ``where`` (e.g.
+    "its first step") that is NaN or infinite. (Mid-run, ``NonFiniteError`` of the agent
+    names it, as the observation's finiteness is ``check_obs``'.)"""
     r = np.asarray(reward, dtype=np.float64).reshape(-1)
     bad = np.flatnonzero(~np.isfinite(r))
     if len(bad):
@@ -224,14 +231,6 @@ def check_finite(obs, reward, names, where):
         name = names[i] if i < len(names) else f"r{i}"
         raise ContractError("reward", f"component {name!r} is {r[i]} at {where}; each "
                             "component must be a finite number")
-    if obs is not None:
-        o = np.asarray(obs)
-        if o.dtype.kind == "f":
-            bad = np.flatnonzero(~np.isfinite(o.reshape(-1)))
-            if len(bad):
-                raise ContractError("observation", f"entry {int(bad[0])} (flat index) is "
-                                    f"{o.reshape(-1)[bad[0]]} at {where}; an observation must "
-                                    "be finite numbers")
 
 
 def check_step(space, n, step, key=None):
@@ -290,6 +289,7 @@ class ContractWrapper(gym.Wrapper):
         return (type(reward) is np.ndarray and reward.shape == self._reward_shape
                 and reward.dtype.kind in NUMERIC and type(obs) is np.ndarray
                 and obs.shape == self._obs_shape and obs.dtype.kind in "biuf"
+                and (obs.dtype.kind != "f" or np.isfinite(obs).all())
                 and type(terminated) in PLAIN_DONE and type(truncated) in PLAIN_DONE
                 and type(info) is dict
                 and (key is None or key not in info

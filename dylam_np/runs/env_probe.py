@@ -173,15 +173,14 @@ def probe_env(env_id):
                              f"{type(e).__name__}: {' '.join(str(e).split()) or '(no message)'}"
                              ) from None
         try:
-            obs = check_reset(reset, env.observation_space)[0]
-            check_finite(obs, np.zeros(0), names, "its first reset")
+            check_reset(reset, env.observation_space)
         except ContractError as e:
             raise UsageError(f"{broken} at its first reset: {e}") from None
         info = step[4] if isinstance(step, tuple) and len(step) == 5 else {}
         key = next((k for k in SUCCESS_KEYS if isinstance(info, dict) and k in info), None)
         try:
             check_step(env.observation_space, declared["reward_dim"], step, key)
-            check_finite(step[0], step[1], names, "its first step")
+            check_finite(step[1], names, "its first step")
         except ContractError as e:
             raise UsageError(f"{broken} at its first step: {one_line(e)}") from None
     finally:
