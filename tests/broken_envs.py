@@ -167,6 +167,7 @@ class RenderRaises(ToyWalk):
 
 
 for _name, _entry in (("NeedsPackage-v0", "tests.missing_dependency:Env"),
-                      ("NeedsBox2D-v0", NeedsBox2D), ("RenderRaises-v0", RenderRaises)):
+                      ("NeedsBox2D-v0", NeedsBox2D), ("RenderRaises-v0", RenderRaises),
+                      ("EntryRaisesImportError-v0", "tests.raises_on_import:Env")):
     if _name not in registry:
         register(id=_name, entry_point=_entry, disable_env_checker=True)

@@ -254,6 +254,14 @@ def test_an_import_error_of_the_users_module_is_named_as_such(tmp_path):
         "'tests.raises_on_import' raised ImportError: the module's own bug: a name it imports "
         "from itself was renamed")
     assert not os.listdir(tmp_path)
+    # the same module as a registered id's entry point: not "a dependency not installed"
+    proc = train("--env", "tests.broken_envs:EntryRaisesImportError-v0", "--out",
+                 str(tmp_path / "x"))
+    assert proc.returncode == 2, proc.stderr
+    assert one_line(proc.stderr) == (
+        PROG + "environment 'tests.broken_envs:EntryRaisesImportError-v0' could not be made: "
+        "importing its entry point raised ImportError: the module's own bug: a name it imports "
+        "from itself was renamed")
 
 
 def test_gymnasiums_reward_type_warning_alone_is_silenced_in_a_run(tmp_path):

@@ -129,9 +129,13 @@ def make_checked(env_id):
                              "to import (the module: form imports the module before the id "
                              "is looked up; run from the directory that holds it, or install "
                              "it)") from None
-        if missing is None:
+        if missing is None and isinstance(e, gym.error.DependencyNotInstalled):
             raise UsageError(f"environment {env_id!r} needs an optional dependency that is "
                              f"not installed: {said}") from None
+        if missing is None:  # the env's own module (its entry point) raised ImportError
+            raise UsageError(f"environment {env_id!r} could not be made: importing its entry "
+                             f"point raised {type(e).__name__}: {said or '(no message)'}"
+                             ) from None
         raise UsageError(f"environment {env_id!r} needs the module {missing!r}, which is not "
                          f"installed ({said}); install it with: "
                          f"{_install_command(missing)}") from None
@@ -140,7 +144,7 @@ def make_checked(env_id):
             raise UsageError(_unknown_message(env_id, e)) from None
         raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: "
                          f"{' '.join(str(e).split())}") from None
-    except Exception as e:  # a registered env that fails to build
+    except (Exception, SystemExit) as e:  # a registered env that fails to build
         raise UsageError(f"environment {env_id!r} could not be made: {type(e).__name__}: "
                          f"{' '.join(str(e).split())}") from None
 
