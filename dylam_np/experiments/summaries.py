@@ -37,6 +37,7 @@ import sys
 
 import numpy as np
 
+from ..runs.env_contract import EnvContractError, EnvStepError, broken_env_message
 from ..runs.errors import NonFinitePolicy, UsageError
 from ..runs.options import ArgumentParser, nonblank, positive_int, report
 from ..runs.locking import DirLock
@@ -148,12 +149,29 @@ def facts(run_dir, metrics, window=100, targets=(), evaluate_episodes=0, loss_wi
     if evaluate_episodes:
         from ..runs.evaluate import evaluate, load_policy
         loaded = load_policy(run_dir)  # one agent for both policies, as evaluate's CLI
-        out["evaluation"] = {
-            r["policy"]: {k: r[k] for k in ("episodes", "mean_return", "stderr",
-                                            "success_rate")}
-            for r in (evaluate(run_dir, evaluate_episodes, greedy=g, loaded=loaded)
-                      for g in ((True, False) if loaded[0]["algo"] == "ppo" else (True,)))}
+        try:
+            out["evaluation"] = {
+                r["policy"]: {k: r[k] for k in ("episodes", "mean_return", "stderr",
+                                                "success_rate")}
+                for r in (evaluate(run_dir, evaluate_episodes, greedy=g, loaded=loaded)
+                          for g in ((True, False) if loaded[0]["algo"] == "ppo" else (True,)))}
+        except (EnvContractError, EnvStepError) as e:  # main's one line names the env
+            e.env_id = loaded[0]["env"]
+            raise
     return out
+
+
+def json_safe(value):
+    """``value`` with every NaN or infinite float replaced by None (JSON's null): a run
+    without a success flag has no success rate, and ``json.dumps`` would write NaN, which
+    is not JSON."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 
 
 def summarise(run_dir, points=200, window=100, loss_window=50, targets=(),
@@ -176,9 +194,10 @@ def summarise(run_dir, points=200, window=100, loss_window=50, targets=(),
         if table["step"].size:
             files[name] = _csv_text(summarise_table(table))
     if with_facts or targets or evaluate_episodes:
-        files[FACTS] = json.dumps(facts(run_dir, tables[METRICS], window, targets,
-                                        evaluate_episodes, loss_window, tables[WEIGHTS]),
-                                  indent=2, sort_keys=True) + "\n"
+        files[FACTS] = json.dumps(json_safe(facts(run_dir, tables[METRICS], window, targets,
+                                                  evaluate_episodes, loss_window,
+                                                  tables[WEIGHTS])),
+                                  indent=2, sort_keys=True, allow_nan=False) + "\n"
     return files
 
 
@@ -265,6 +284,10 @@ def main(argv=None):
         return report(p.prog, e)
     except NonFinitePolicy as e:  # --evaluate's episodes, before anything is written
         print(f"{p.prog}: error: --evaluate: {e}; nothing written", file=sys.stderr)
+        return 1
+    except (EnvContractError, EnvStepError) as e:  # the environment broke in --evaluate
+        print(f"{p.prog}: error: --evaluate: {broken_env_message(e.env_id, e)}; nothing "
+              "written", file=sys.stderr)
         return 1
     except OSError as e:
         print(f"{p.prog}: error: writing {args.out!r} failed: {e.strerror or e}",

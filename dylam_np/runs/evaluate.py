@@ -19,7 +19,9 @@ writer.
 Before any episode is played, every file it reads is checked (``config.json``, the
 checkpoint, its seed and the actor's shapes and finite weights, ``--gif``'s directory and
 ``MPLBACKEND``): a damaged or foreign one is one line on stderr and exit code 2, and nothing
-is written. A policy whose output turns NaN mid-episode stops with one line, exit code 1.
+is written. A policy whose output turns NaN mid-episode, or an environment whose reward
+does, stops with one line, exit code 1. An episode still running after ``--max-steps``
+steps (default 10,000, as ``check_env``'s) is cut there and counted in the report line.
 """
 import os
 import sys
@@ -93,21 +95,48 @@ def check_gif_path(path):
     raise UsageError(f"--gif {path!r} {why}")
 
 
+#: The default cap on an evaluated episode's length (``--max-steps``), as check_env's.
+MAX_STEPS = 10_000
+
+
+def check_finite_reward(reward, info, names, env_steps, episode, seed):
+    """``EnvContractError`` naming the component (or ``info["original_reward"]``) unless
+    this step's reward is finite: a NaN would make every mean NaN, silently."""
+    parts = np.atleast_1d(np.asarray(reward, dtype=np.float64))
+    bad = np.flatnonzero(~np.isfinite(parts))
+    where = f"(episode {episode}, seed {seed})"
+    if bad.size:
+        k = int(bad[0])
+        name = f" ({names[k]})" if k < len(names) else ""
+        raise EnvContractError(f"reward[{k}]{name}", f"is {parts[k]}, not a finite number "
+                               f"{where}", env_steps)
+    if "original_reward" in info and not np.isfinite(float(info["original_reward"])):
+        raise EnvContractError('info["original_reward"]', f"is {info['original_reward']}, "
+                               f"not a finite number {where}", env_steps)
+
+
 @one_blas_thread
 def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoint="final",
-             loaded=None):
+             loaded=None, max_steps=MAX_STEPS):
     """Run the greedy (or sampled) policy; returns mean return, its s.e., success rate.
-    ``loaded``: what ``load_policy`` returned (default: load it here)."""
+    ``loaded``: what ``load_policy`` returned (default: load it here). An episode still
+    running after ``max_steps`` steps is cut there (``result["cut"]`` counts them), so an
+    environment that never ends cannot hang it."""
     config, agent = loaded or load_policy(run_dir, checkpoint)
     policy = lambda obs: agent.act(obs, greedy=greedy)  # noqa: E731
     key = config.get("success_key")
     env = make_env_fn(config["env"], success_key=key)()  # every step checked: env_contract
-    returns, successes, components = [], [], []
+    names = list(config.get("reward_names") or ())
+    returns, successes, components, cut = [], [], [], 0
     try:
         for i in range(episodes):
             obs, _ = env.reset(seed=seed + i)
-            total, done, info, parts = 0.0, False, {}, 0.0
+            total, done, info, parts, t = 0.0, False, {}, 0.0, 0
             while not done:
+                if t >= max_steps:
+                    cut += 1
+                    break
+                t += 1
                 try:  # a NaN is checked here, not warned of
                     with np.errstate(over="ignore", invalid="ignore"):
                         action = policy(np.asarray(obs)[None])[0]
@@ -118,6 +147,8 @@ def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoi
                     raise NonFinitePolicy(f"the policy's {what} NaN or infinite in episode "
                                           f"{i + 1} (seed {seed + i})")
                 obs, reward, term, trunc, info = env.step(action)
+                check_finite_reward(reward, info, names, getattr(env, "steps", t), i + 1,
+                                    seed + i)
                 total += (float(info["original_reward"]) if "original_reward" in info
                           else float(np.sum(reward)))
                 parts = parts + np.atleast_1d(np.asarray(reward, dtype=np.float64))
@@ -132,6 +163,8 @@ def evaluate(run_dir, episodes=100, seed=10_000, gif=None, greedy=True, checkpoi
     result = {
         "policy": "greedy" if greedy else "sampled",
         "episodes": episodes,
+        "cut": cut,
+        "max_steps": max_steps,
         "mean_return": float(r.mean()),
         "stderr": float(r.std(ddof=1) / np.sqrt(len(r))) if len(r) > 1 else 0.0,
         "success_key": key,
@@ -220,6 +253,9 @@ def main(argv=None):
     p.add_argument("--policy", choices=("greedy", "sampled", "both"), default="both",
                    help="which policy to evaluate (sampled: discrete actions only)")
     p.add_argument("--gif", metavar="FILE", help="save one episode as an animated GIF")
+    p.add_argument("--max-steps", type=positive_int, default=MAX_STEPS,
+                   help=f"cut an episode still running after this many steps (default "
+                        f"{MAX_STEPS:,}, as check_env's); the cut ones are counted")
     p.add_argument("--checkpoint", choices=("final", "best"), default="final",
                    help="the final checkpoint (default) or best.npz, the policy of the best "
                         "100-episode mean during training")
@@ -240,7 +276,8 @@ def main(argv=None):
             modes = [True]
         # one agent for both policies: the greedy one draws no random numbers
         results = [evaluate(args.run_dir, args.episodes, args.seed, args.gif if k == 0 else None,
-                            greedy, args.checkpoint, loaded) for k, greedy in enumerate(modes)]
+                            greedy, args.checkpoint, loaded, args.max_steps)
+                   for k, greedy in enumerate(modes)]
     except UsageError as e:
         return report(p.prog, e)
     except (EnvContractError, EnvStepError) as e:  # the environment broke mid-episode
@@ -260,6 +297,9 @@ def main(argv=None):
             label = {"landed": "landing rate", "goal": "goal score"}.get(
                 result["success_key"], result["success_key"])
             line += f", {label} {result['success_rate']:.2f}"
+        if result["cut"]:
+            line += (f"; {result['cut']} of them cut at --max-steps {result['max_steps']:,} "
+                     "(still running)")
         print(line)
         print("        each component's mean return: " + ", ".join(
             f"{name} {value:.3g}" for name, value in result["component_means"].items()))
