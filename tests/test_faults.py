@@ -126,7 +126,7 @@ def test_sigterm_writes_a_checkpoint_flushes_and_exits_143_with_one_line(tmp_pat
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == train_cli.EXIT_SIGTERM == 143, err
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("SIGTERM: stopped at step"), err
+    assert len(lines) == 1 and lines[0].startswith("python -m dylam_np.train: SIGTERM: stopped at step"), err
     step = int(load_state(os.path.join(out, "checkpoint.npz"))["global_step"])
     assert f"{step:,}" in lines[0] and f"--resume {out}" in lines[0]
     assert load_csv(os.path.join(out, "weights.csv"))["step"][-1] == step  # flushed

@@ -137,6 +137,8 @@ def test_ctrl_c_checkpoints_the_running_child_and_starts_no_other(tmp_path):
     assert proc.returncode == 130, stdout + stderr
     assert re.search(r"Balanced__1 +interrupted at step", stdout)
     assert re.search(r"DyLam__1 +not started", stdout)
+    assert stderr.strip().splitlines()[-1] == ("python -m dylam_np.sweep: interrupted: rerun "
+                                               "the same command to resume"), stderr
     state, step, total = run_state(os.path.join(out, "Balanced__1"))
     assert state == "interrupted" and 0 < step < total == 50000
     assert not os.path.exists(os.path.join(out, "DyLam__1"))

@@ -334,6 +334,32 @@ def test_a_nan_reward_stops_with_one_line_keeps_the_checkpoint_and_resumes_once_
     assert load_state(os.path.join(out, "checkpoint.npz"))["global_step"] >= 3000
 
 
+def test_a_nan_reward_before_any_periodic_checkpoint_writes_one_at_its_step(tmp_path):
+    """As at a broken contract: the NaN is refused before any update sees it, so the state at
+    that step is sound; --resume continues from it once the environment is fixed."""
+    out = str(tmp_path / "broken")
+    proc = run_cli("--env", "tests.toy_envs:ToyBroken-v0", "--total-steps", "2048",
+                   "--checkpoint-every", "1000000", "--quiet", "--out", out)
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1, proc.stderr
+    nan_step = int(proc.stderr.split(" at step ")[1].split(";")[0].replace(",", ""))
+    kept = int(load_state(os.path.join(out, "checkpoint.npz"))["global_step"])
+    assert kept == nan_step and f"the checkpoint at step {kept:,} is kept" in proc.stderr
+    fixed = subprocess.run([sys.executable, "-m", "dylam_np.train", "--resume", out, "--quiet"],
+                           cwd=ROOT, capture_output=True, text=True, timeout=120,
+                           env=dict(os.environ, TOY_BROKEN_FIXED="1"))
+    assert fixed.returncode == 0, fixed.stderr
+
+
+def test_a_run_in_which_no_episode_ends_warns_in_one_line(tmp_path):
+    proc = run_cli("--env", "tests.eval_envs:NeverEnd-v0", "--total-steps", "600", "--quiet",
+                   "--out", str(tmp_path / "x"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith("python -m dylam_np.train: warning: no episode ended in the "
+                                  ), proc.stderr
+    assert "never returned terminated or truncated" in proc.stderr
+
+
 def test_minibatches_of_fewer_than_two_samples_are_bad_input(tmp_path):
     proc = run_cli("lunar", "--set", "num_minibatches=100000", "--out", str(tmp_path / "x"))
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr

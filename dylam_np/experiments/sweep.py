@@ -331,7 +331,7 @@ def main(argv=None):
              if retries else ""))
     print("\n".join(summary_table(jobs, measure=SWEEPS[args.sweep].measure)))
     if interrupted:
-        print("interrupted: rerun the same command to resume", file=sys.stderr)
+        print(f"{parser.prog}: interrupted: rerun the same command to resume", file=sys.stderr)
         return 130
     if counts.get("failed"):
         failed = [r["name"] for r in results if r["status"] == "failed"]

@@ -21,9 +21,11 @@ or SIGTERM (what ``timeout``, Slurm and ``docker stop`` send) stops it at the en
 current iteration: it writes a checkpoint, flushes the CSVs, prints one line and exits with
 130 or 143 (``--resume DIR`` continues from it). A NaN or infinite reward component or
 loss, or a write that fails (a full disk), stops the run with one line and exit code 1,
-keeping the last good checkpoint. A second process that would write the same directory is
-refused (``locking.py``); a resumed run rebuilds its 100-episode window and best mean from
-its files (``runs.run_dir.history``). The guarantees, and what ``kill -9`` can lose:
+keeping the last good checkpoint (a NaN reward from the environment writes one at the step
+it was refused, as a broken contract does, so ``--resume`` works once the environment is
+fixed). A run in which no episode ended says so in one warning line. A second process
+that would write the same directory is refused (``locking.py``); a resumed run rebuilds
+its 100-episode window and best mean from its files (``runs.run_dir.history``). The guarantees, and what ``kill -9`` can lose:
 docs/experiments.md.
 """
 import math
@@ -53,6 +55,8 @@ from .stopping import EXIT_SIGINT, EXIT_SIGTERM, PARENT_ENV, Stop, watch_parent 
 #: rate far too high, say).
 EXPLODING, EXPLODED = 1e6, 1e10
 SUCCESS_LABELS = {"landed": "landed", "goal": "goal"}
+#: The start of each line this command prints on stderr, as argparse's (options.train_parser).
+PROG = "python -m dylam_np.train"
 
 
 class Progress:
@@ -201,6 +205,7 @@ def _train(config, resume, quiet, stop):
     every = int(config["checkpoint_every"])
     next_ckpt = (agent.global_step // every + 1) * every
     last_print, healthy, io_error = 0.0, False, False
+    start_step, ended = agent.global_step, 0
     try:
         while agent.global_step < total and not stop.requested:
             try:
@@ -212,6 +217,7 @@ def _train(config, resume, quiet, stop):
             for ep in agent.pop_episodes():
                 run.log_episode(ep)
                 progress.recent.append(ep)
+                ended += 1
             for step, w in agent.pop_weights():
                 run.log_weights(step, w)
             revised = agent.weighting.pop_range_updates()
@@ -241,6 +247,16 @@ def _train(config, resume, quiet, stop):
             run.log_weights(step, w)
         e.run_step, healthy = agent.global_step, True
         raise
+    except NonFiniteError as e:
+        if isinstance(e.what, int):  # a NaN reward from the env: it is refused before any
+            # update sees it, so the state is as sound as at a broken contract; a NaN loss
+            # or logits (the networks diverged) keeps the last periodic checkpoint instead
+            for ep in agent.pop_episodes():
+                run.log_episode(ep)
+            for step, w in agent.pop_weights():
+                run.log_weights(step, w)
+            healthy = True
+        raise
     except OSError:  # a full disk or an I/O error: keep the last good checkpoint
         io_error = True
         raise
@@ -254,7 +270,7 @@ def _train(config, resume, quiet, stop):
             run.close()  # cuts off a row a failed write left half-written
             agent.envs.close()
     if stop.requested:
-        print(f"{getattr(stop, 'why', 'stopped')}: stopped at step {agent.global_step:,}, "
+        print(f"{PROG}: {getattr(stop, 'why', 'stopped')}: stopped at step {agent.global_step:,}, "
               f"checkpoint written, CSVs flushed; continue with: python -m dylam_np.train "
               f"--resume {config['out']}", file=sys.stderr)
         return False
@@ -263,6 +279,11 @@ def _train(config, resume, quiet, stop):
             print(f"wrote {path}")
     if not quiet:
         print(summary(config, progress))
+    if not ended and agent.global_step > start_step:  # --quiet or not: the run learnt nothing
+        print(f"{PROG}: warning: no episode ended in the {agent.global_step - start_step:,} "
+              f"steps of this run: {config['env']!r} never returned terminated or truncated "
+              "(give it a time limit, e.g. max_episode_steps when registering it)",
+              file=sys.stderr)
     return True
 
 
@@ -380,7 +401,7 @@ def main(argv=None):
         print(f"{parser.prog}: error: {_io_message(config, e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # a second signal: aborted mid-iteration, checkpoint written
-        print(f"aborted; the checkpoint is written: python -m dylam_np.train --resume "
+        print(f"{parser.prog}: aborted; the checkpoint is written: python -m dylam_np.train --resume "
               f"{config['out']}", file=sys.stderr)
         return stop.exit_code
     finally:
