@@ -239,7 +239,7 @@ def _users(option):
      "--adv-norm joint and --set adv_norm=none both set adv_norm; give one"),
     (TOY + ["--set", "gamma=0.9", "--set", "gamma=0.8"],
      "--set gamma is given twice (again as 'gamma=0.8'); give it once"),
-    (TOY + ["--total-steps", "0"], "argument --total-steps: expected a positive integer up to 2**62, got '0'"),
+    (TOY[:2] + ["--total-steps", "0"], "argument --total-steps: expected a positive integer up to 2**62, got '0'"),
     (TOY + ["--checkpoint-every", "0"],
      "argument --checkpoint-every: expected a positive integer up to 2**62, got '0'"),
     (TOY + ["--num-envs", "-1"], "argument --num-envs: expected a positive integer up to 2**62, got '-1'"),

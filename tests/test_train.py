@@ -202,11 +202,11 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (TOY + ["--weighting", "static", "--weights", "0.5,x"], "comma-separated numbers, got '0.5,x'"),
     (TOY + ["--weighting", "static"], "--weighting static needs --weights"),
     (TOY + ["--ranges=0-1,0:1"], "each range must be lo:hi, got '0-1'"),
-    (TOY + ["--ranges=1:0,-1:0"], "component 0: r_max (0.0) must be greater than r_min (1.0)"),
+    (TOY + ["--ranges=1:0,-1:0"], "error: --ranges: component 0: r_max (0.0) must be greater than r_min (1.0)"),
     (TOY + ["--ranges", "auto", "--weighting", "scalar"],
      "--ranges auto is only used with --weighting " + ", ".join(
          sorted(n for n, m in METHODS.items() if m.auto_ranges))),
-    (TOY + ["--floor", "0.6"], "floor must be in [0, 1/N) = [0, 0.5), got 0.6"),
+    (TOY + ["--floor", "0.6"], "error: --floor: floor must be in [0, 1/N) = [0, 0.5), got 0.6"),
     (TOY + ["--floor", "0.1", "--weighting", "scalar"],
      "--floor is only used with --weighting " + ", ".join(
          sorted(n for n, m in METHODS.items() if "floor" in m.options))),
@@ -215,7 +215,21 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
     (["lunar", "--total-steps", "0"], "expected a positive integer up to 2**62, got '0'"),
     (["lunar", "--total-steps", "-5"], "expected a positive integer up to 2**62, got '-5'"),
     (["lunar", "--num-envs", "0"], "expected a positive integer up to 2**62, got '0'"),
-    (["lunar", "--tau", "1.0"], "tau must be in [0, 1), got 1.0"),
+    (["lunar", "--tau", "1.0"], "error: --tau: tau must be in [0, 1), got 1.0"),
+    (TOY + ["--ranges=nan:1,0:1"], "error: --ranges: r_min must be finite"),
+    (TOY + ["--ranges", "-1:0,", "0:1"], "--ranges '-1:0,' is followed by '0:1' as a word of its "
+                                         "own: quote the value or remove the space"),
+    (TOY + ["--ranges=-1:0", ",0:1"], "--ranges '-1:0' is followed by ',0:1' as a word of its "
+                                      "own: quote the value or remove the space"),
+    (TOY + ["--set", "hidden=8,", "8"], "--set 'hidden=8,' is followed by '8' as a word"),
+    (TOY + ["--ranges=-1:0,0:1", "--ranges=-2:0,0:1"],
+     "--ranges is given twice (again as '--ranges=-2:0,0:1'); give it once"),
+    (TOY + ["--seed", "1", "--seed", "2"], "--seed is given twice (again as '--seed 2'); give it "
+                                           "once"),
+    (TOY + ["--env", "tests.toy_envs:ToyOne-v0"], "--env is given twice"),
+    (TOY + ["--total-steps", "700"], "--total-steps is given twice"),
+    (TOY + ["--tot", "700"], "--total-steps is given twice (again as '--tot 700')"),
+    (["lunar", "--weighting", "dylam", "--weighting", "scalar"], "--weighting is given twice"),
     (["--env", "CartPole-v1"], "returns a scalar reward"),
     ([], "name a preset"),
     (TOY + ["--set", "lr"], "--set expects KEY=VALUE, got 'lr'"),

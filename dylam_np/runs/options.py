@@ -150,14 +150,63 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
 class ArgumentParser(argparse.ArgumentParser):
     """argparse, raising ``UsageError`` instead of printing usage and exiting. The options
     named in ``negative_values`` take a value that may start with a minus sign (``--ranges
-    -1:0,0:1``), which argparse would otherwise read as an option of its own."""
+    -1:0,0:1``), which argparse would otherwise read as an option of its own. An option of
+    one value given twice is refused (argparse would keep the last silently), and so is a
+    value of an option in ``comma_lists`` that an unquoted space split in two (``--ranges
+    -1:0, 0:1``), which argparse would report as a stray positional argument."""
 
     negative_values = ()
+    comma_lists = ()
 
     def parse_known_args(self, args=None, namespace=None):
-        args = list(sys.argv[1:] if args is None else args)
-        return super().parse_known_args(join_negative_values(args, self.negative_values),
-                                        namespace)
+        args = join_negative_values(list(sys.argv[1:] if args is None else args),
+                                    self.negative_values)
+        self._check_words(args)
+        return super().parse_known_args(args, namespace)
+
+    def _long_action(self, name):
+        """The action of the long option ``name``, or of the one option it abbreviates."""
+        actions = self._option_string_actions
+        if name in actions:
+            return actions[name]
+        if not self.allow_abbrev:
+            return None
+        found = {id(a): a for key, a in actions.items() if key.startswith(name)}
+        return next(iter(found.values())) if len(found) == 1 else None
+
+    def _check_words(self, args):
+        """``UsageError`` for an option of one value given twice, or a comma list split by a
+        space (see the class docstring)."""
+        seen, i = set(), 0
+        while i < len(args):
+            word = args[i]
+            if word == "--":
+                return
+            name, eq, value = word.partition("=")
+            action = self._long_action(name) if word.startswith("--") else None
+            takes_value = isinstance(action, (argparse._StoreAction, argparse._AppendAction))
+            if not takes_value or action.nargs is not None:
+                i += 1
+                continue
+            if not eq:
+                if i + 1 >= len(args):
+                    return  # argparse says that it expects a value
+                value = args[i + 1]
+                i += 1
+            i += 1
+            flag = next(o for o in action.option_strings if o.startswith("--"))
+            nxt = args[i] if i < len(args) else None
+            if (action.dest in self.comma_lists and nxt is not None and nxt != "--"
+                    and (value.endswith(",") and not nxt.startswith("-")
+                         or nxt.startswith(","))):
+                raise UsageError(f"{flag} {value!r} is followed by {nxt!r} as a word of its "
+                                 "own: quote the value or remove the space")
+            if isinstance(action, argparse._StoreAction):
+                if action.dest in seen:
+                    again = word if eq else f"{word} {value}"
+                    raise UsageError(f"{flag} is given twice (again as {again!r}); give it "
+                                     "once")
+                seen.add(action.dest)
 
     def error(self, message):
         raise UsageError(message)
@@ -235,6 +284,7 @@ def train_parser():
                        description="Train an agent with static or dynamic reward weights.",
                        epilog=preset_lines(), formatter_class=HelpFormatter)
     p.negative_values = ("--ranges", "--weights")
+    p.comma_lists = ("ranges", "weights", "names", "set", "param")
     p.add_argument("preset", nargs="?", choices=sorted(PRESETS),
                    help="a ready-made experiment, listed below (may be left out with --env "
                         "or --resume)")

@@ -102,6 +102,26 @@ def check_resume_options(args):
 METHOD_FLAGS = ("ranges", "tau", "queue_len", "floor", "weights")
 
 
+#: The first word of a weighting method's ValueError -> the run setting it is about.
+MESSAGE_FLAGS = {"tau": "tau", "floor": "floor", "queue_len": "queue_len", "r_min": "ranges",
+                 "r_max": "ranges", "component": "ranges", "weights": "weights",
+                 "one": "weights"}
+
+
+def flag_of(message, method, params=None):
+    """The one flag a weighting method's ``ValueError`` message is about (``--tau`` for "tau
+    must be in [0, 1), ..."), ``--param`` for one of ``params``, or None where it names none
+    of them."""
+    first = message.split(" ", 1)[0]
+    key = MESSAGE_FLAGS.get(first)
+    if key is not None and key in method.options:
+        return f"--{key.replace('_', '-')}"
+    if params and (first in params or any(first == f"{method.name}'s" and f" {k} " in message
+                                          for k in params)):
+        return "--param"
+    return None
+
+
 def check_method_options(args, method):
     """UsageError naming the first flag given that ``method`` does not read (and which
     methods do), or ``--param`` given to a method without parameters."""
@@ -245,8 +265,14 @@ def resolve_config(args):
             check_static_weights(weights)  # their signs; StaticWeights: that they are finite
         make_weighting(config)  # each method validates its tau, E, ranges, weights, params
     except ValueError as e:
-        flags = [f"--{k.replace('_', '-')}" for k in method.options] + ["--param"] * bool(params)
-        raise UsageError(f"{'/'.join(flags) or '--weighting ' + weighting}: {e}")
+        flag = flag_of(str(e), method, params)
+        if flag == "--ranges" and args.ranges is None:
+            flag = f"the reward_ranges of {env_id!r}"
+        if flag is None:  # a message that names no one flag: every flag it may come from
+            flags = ([f"--{k.replace('_', '-')}" for k in method.options]
+                     + ["--param"] * bool(params))
+            flag = "/".join(flags) or "--weighting " + weighting
+        raise UsageError(f"{e}" if str(e).startswith("--weighting") else f"{flag}: {e}")
     try:
         check_memory(cfg, probe["obs_dim"], probe["n_out"], len(config["train_reward_names"]))
     except ValueError as e:
