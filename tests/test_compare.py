@@ -206,3 +206,34 @@ def test_reps_that_would_not_fit_in_memory_are_one_line(arms, capsys):
     assert compare.main([str(top), "--reps", "1000000000"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "reps 1000000000 needs about" in err and "GiB" in err
+
+
+def _write_env_run(path, env, returns):
+    run = RunWriter(str(path), {"out": str(path), "env": env}, ["a", "b"], ["loss"])
+    for k, r in enumerate(returns):
+        run.log_episode({"step": 10 * (k + 1), "original_return": r, "returns": [0.0, 0.0],
+                         "length": 5, "success": np.nan})
+    run.close()
+
+
+def test_an_arm_whose_runs_are_of_different_environments_is_refused(tmp_path, capsys):
+    _write_env_run(tmp_path / "dylam__1", "tests.toy_envs:ToyVec-v0", np.zeros(120))
+    _write_env_run(tmp_path / "dylam__2", "tests.toy_envs:ToyOne-v0", np.zeros(120))
+    assert compare.main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1, err
+    assert ("arm 'dylam' mixes environments: seed 1 is of 'tests.toy_envs:ToyVec-v0', seed 2 "
+            "of 'tests.toy_envs:ToyOne-v0'") in err, err
+
+
+def test_the_reached_column_is_lunar_landers_or_an_explicit_targets(tmp_path, capsys):
+    for arm in ("dylam", "scalar"):
+        for seed in (1, 2):
+            _write_env_run(tmp_path / f"{arm}__{seed}", "tests.toy_envs:ToyVec-v0",
+                           np.linspace(0, 1, 120))
+    assert compare.main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "reached" not in out and "first step" not in out, out
+    assert compare.main([str(tmp_path), "--target", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert "reached 0.5" in out and "first step later" in out, out

@@ -97,9 +97,25 @@ def run_facts(path, target=None, window=100):
     return episode_facts(metrics, window, (), tuple(sorted(set(SUCCESS_TARGETS) | {t})))
 
 
+def is_lunar(env_id):
+    """Whether ``env_id`` is a Lunar Lander (this project's or MO-Gymnasium's), whose
+    100-episode mean return of 200 is the default ``--target``."""
+    return "lunar" in str(env_id).lower()
+
+
+def run_env(path):
+    """The environment of a run or summary directory (its config.json's ``env``), or None."""
+    try:
+        return read_config(path).get("env")
+    except (OSError, ValueError, UsageError):
+        return None
+
+
 def collect(dirs, target=None, seeds=None):
     """``{arm: {seed: facts}}`` from every ``<arm>__<seed>`` directory under ``dirs`` (only
-    ``seeds``' when given)."""
+    ``seeds``' when given); each run's facts hold its environment under ``"env"``.
+    ``UsageError`` for an arm whose runs are of different environments: pooling them would
+    average unlike returns."""
     arms = {}
     for top in dirs:
         if not os.path.isdir(top):
@@ -112,9 +128,20 @@ def collect(dirs, target=None, seeds=None):
                 continue
             if int(seed) in arms.get(arm, {}):
                 raise UsageError(f"{arm}__{seed} is in two of the directories given")
-            arms.setdefault(arm, {})[int(seed)] = run_facts(os.path.join(top, name), target)
+            facts = dict(run_facts(os.path.join(top, name), target))
+            facts["env"] = run_env(os.path.join(top, name))
+            arms.setdefault(arm, {})[int(seed)] = facts
     if not arms:
         raise UsageError(f"no <arm>__<seed> directories under {', '.join(map(repr, dirs))}")
+    for arm, runs in arms.items():
+        envs = {}
+        for seed, f in runs.items():
+            envs.setdefault(f["env"], seed)
+        if len(envs) > 1:
+            (a, sa), (b, sb) = list(envs.items())[:2]
+            raise UsageError(f"arm {arm!r} mixes environments: seed {sa} is of {a!r}, seed "
+                             f"{sb} of {b!r}; give each environment's runs an arm name of "
+                             "their own")
     kinds = {measure_of(f) for runs in arms.values() for f in runs.values()}
     if len(kinds) > 1:
         raise UsageError("the directories mix Lunar Lander and soccer runs; compare each "
@@ -170,8 +197,9 @@ def seed_lines(arms, reference=None, target=None):
     reference the exact two-sided p-values of the Mann-Whitney U test and of the permutation
     test of the mean difference (``experiments.stats``), which hold for a handful of seeds;
     then the Mann-Whitney test of the first step at ``target``, where a run that never
-    reaches it ranks after every run that does."""
+    reaches it ranks after every run that does (only where ``shows_reach``)."""
     m = MEASURES[measure_of(next(iter(next(iter(arms.values())).values())))]
+    reach = shows_reach(arms, target)
     target = m["target"] if target is None else target
     key, fmt = m["improve"], {"final_return": "{:.1f}", "final_success": "{:.2f}"}[m["improve"]]
     lines = [f"per seed ({key}):"]
@@ -185,8 +213,9 @@ def seed_lines(arms, reference=None, target=None):
         ref = np.array([fact(f, key) for f in arms[reference].values()])
         ref_first = first_steps(arms[reference], m, target)
         lines.append(f"exact two-sided tests of {reference} against each arm: {key} (U: the "
-                     f"pairs of runs where {reference}'s is higher), and the first step at "
-                     f"{target:g} (a run that never reaches it counts as later than any):")
+                     f"pairs of runs where {reference}'s is higher)" + (
+                         f", and the first step at {target:g} (a run that never reaches it "
+                         "counts as later than any):" if reach else ":"))
         for arm, runs in arms.items():
             if arm == reference:
                 continue
@@ -197,8 +226,9 @@ def seed_lines(arms, reference=None, target=None):
             u_first, p_first = stats.mann_whitney_exact(a, b)
             lines.append(f"  {arm:<22}Mann-Whitney U {u:g} of {ref.size * mine.size}, p = "
                          f"{p_u:.3g}; mean difference {fmt.format(d)}, permutation p = "
-                         f"{p_d:.3g}; first step later in {u_first:g} of {ref.size * mine.size} "
-                         f"pairs, p = {p_first:.3g}")
+                         f"{p_d:.3g}" + (f"; first step later in {u_first:g} of "
+                                         f"{ref.size * mine.size} pairs, p = {p_first:.3g}"
+                                         if reach else ""))
     return lines
 
 
@@ -206,14 +236,26 @@ def _steps(x):
     return f"{x / 1000:.0f}k"
 
 
+def shows_reach(arms, target=None):
+    """Whether the table has its "reached" column: with an explicit ``target``, for soccer
+    runs, and for Lunar Lander runs (the default target of 200 is theirs); not for the
+    default target of any other environment's runs."""
+    runs = [f for r in arms.values() for f in r.values()]
+    if target is not None or measure_of(runs[0]) == "soccer":
+        return True
+    return all(f.get("env") is None or is_lunar(f["env"]) for f in runs)
+
+
 def table_lines(arms, reference=None, target=None, reps=2000, seed=0):
-    """The comparison table (see the module docstring), one line per arm."""
+    """The comparison table (see the module docstring), one line per arm; the "reached"
+    column only where ``shows_reach``."""
     m = MEASURES[measure_of(next(iter(next(iter(arms.values())).values())))]
+    reach = shows_reach(arms, target)
     target = m["target"] if target is None else target
     width, name_width = 26, max([15] + [len(a) + 1 for a in arms])
     head = f"{'arm':<{name_width}}{'runs':>5}"
     head += "".join(f"{h:>{width}}" for _, h, _ in m["shown"])
-    head += f"{f'reached {target:g}':>22}"
+    head += f"{f'reached {target:g}':>22}" if reach else ""
     if reference:
         head += f"{f'P({reference} > arm)':>{width}}"
     lines = [f"IQM over runs [95% stratified-bootstrap CI, {reps} replicates; with fewer than "
@@ -238,7 +280,7 @@ def table_lines(arms, reference=None, target=None, reps=2000, seed=0):
                    + (_steps(median) if np.isfinite(median) else "never"))
         line = f"{arm:<{name_width}}{len(facts):>5}"
         line += "".join(f"{c:>{width}}" for c in cells)
-        line += f"{reached:>22}"
+        line += f"{reached:>22}" if reach else ""
         if ref is not None and arm != reference:
             mine = np.array([fact(f, m["improve"]) for f in facts])
             line += f"{_improvement_cell(ref, mine, reps, seed):>{width}}"
