@@ -19,7 +19,8 @@ CPU the numbers came from. If a cell fails, the kernel dies or the file cannot b
 (it is written to a temporary file beside it and renamed into place), the file is left
 untouched, one line says so, and the command exits with status 1 after the other notebooks
 have run. Ctrl-C kills the running kernel, leaves its notebook untouched, and is one line,
-exit status 130. A notebook that could not be written back is refused before any runs.
+exit status 130; so is a Ctrl-C at any other time (while the libraries import, in
+``--check``). A notebook that could not be written back is refused before any runs.
 
 What is written must not depend on the machine beyond float noise: cell timings are not
 recorded, consecutive prints of a cell are merged into one output (the kernel splits them by
@@ -36,17 +37,25 @@ This script is the one place that knows how a notebook is executed; the test sui
 ``run``, ``code_sha256`` and ``machine_paths`` from it. It is not part of the ``dylam_np``
 package, which stays free of Jupyter.
 """
-import argparse
-import hashlib
-import json
-import math
-import os
-import subprocess
+import signal
 import sys
-import tempfile
-import time
-import warnings
-from pathlib import Path
+
+try:  # a Ctrl-C this early is one line too (``_entry``'s, once it is defined)
+    import argparse
+    import hashlib
+    import json
+    import math
+    import os
+    import subprocess
+    import tempfile
+    import time
+    import warnings
+    from pathlib import Path
+except KeyboardInterrupt:
+    if __name__ != "__main__":
+        raise
+    print("python notebooks/execute.py: interrupted: nothing written", file=sys.stderr)
+    sys.exit(130)
 
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOK_DIR = ROOT / "notebooks"
@@ -197,6 +206,10 @@ def run(nb, kernel_spec_manager, timeout_s=600):
         raise
     finally:
         _RUNNING.remove(km)
+        if _INTERRUPTED:  # a kernel killed as it started: nbclient's exit-time clean-up of
+            # it would only print a traceback
+            import atexit
+            atexit.unregister(client._cleanup_kernel)
     if _INTERRUPTED:
         raise KeyboardInterrupt
     coalesce_streams(nb)
@@ -436,5 +449,30 @@ def _run_all(notebooks, args, failed, current, nbclient):
                   flush=True)
 
 
+def _entry():
+    """The command: ``main``, with a Ctrl-C at any time one line and exit status 130 (in
+    ``--check``, and while nbformat, nbclient and their dependencies import, which ``main``'s
+    own handler does not cover). A Ctrl-C amid an import can surface as another exception
+    (an ``ImportError`` of a half-loaded module); once a SIGINT has arrived, it counts as
+    the interrupt."""
+    heard = []
+
+    def on_sigint(signum, frame):
+        heard.append(signum)
+        raise KeyboardInterrupt
+
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not ignored
+        signal.signal(signal.SIGINT, on_sigint)
+    try:
+        return main()
+    except KeyboardInterrupt:
+        pass
+    except Exception:
+        if not heard:
+            raise
+    print(f"{PROG}: interrupted: nothing written", file=sys.stderr)
+    return 130
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(_entry())

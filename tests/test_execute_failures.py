@@ -113,3 +113,25 @@ def test_ctrl_c_in_a_running_cell_is_one_line_and_exit_130(tmp_path, delay):
     lines = program_lines(err)
     assert lines == [f"{PROG}: interrupted: {path} left unchanged"], lines
     assert path.read_bytes() == before and os.listdir(tmp_path) == ["nb.ipynb"]
+
+
+@pytest.mark.parametrize("argv, delay", [(["--check"], 0.3), (["--check"], 1.0),
+                                         (["--check"], 2.0), ([], 0.5)])
+def test_ctrl_c_while_the_libraries_import_or_in_check_is_one_line_and_exit_130(tmp_path, argv,
+                                                                              delay):
+    import signal
+    import time
+    path = notebook(tmp_path, "print(1)")
+    before = path.read_bytes()
+    proc = subprocess.Popen([sys.executable, str(ROOT / "notebooks" / "execute.py"), *argv]
+                            + ([] if argv else [str(path)]),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        time.sleep(delay)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert program_lines(err) == [f"{PROG}: interrupted: nothing written"], err
+    assert path.read_bytes() == before
