@@ -221,6 +221,7 @@ TOY = ["--env", "tests.toy_envs:ToyVec-v0", "--total-steps", "600"]
                                          "own: quote the value or remove the space"),
     (TOY + ["--ranges=-1:0", ",0:1"], "--ranges '-1:0' is followed by ',0:1' as a word of its "
                                       "own: quote the value or remove the space"),
+    (TOY + ["--ranges=0:1,", "-1:0"], "--ranges '0:1,' is followed by '-1:0' as a word"),
     (TOY + ["--set", "hidden=8,", "8"], "--set 'hidden=8,' is followed by '8' as a word"),
     (TOY + ["--ranges=-1:0,0:1", "--ranges=-2:0,0:1"],
      "--ranges is given twice (again as '--ranges=-2:0,0:1'); give it once"),

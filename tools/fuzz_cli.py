@@ -280,6 +280,22 @@ def show(v):
 
 
 HUGE, TEN = "9" * 30, lambda x: ",".join([x] * 10)  # Lunar Lander has 10 components
+
+
+def without(argv, opt):
+    """``argv`` without ``opt`` and its value: a case that gives ``opt`` tests its value, not
+    the refusal of an option given twice."""
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == opt:
+            skip = True
+        elif not a.startswith(opt + "="):
+            out.append(a)
+    return out
+
+
 LUNAR_ = ["lunar", "--total-steps", "512", "--quiet"]
 LUNAR, SOCCER = LUNAR_ + ["--out", "{W}/out"], ["soccer", "--total-steps", "200", "--quiet", "--out", "{W}/out"]
 STATIC = ["--weighting=static", "--weights=" + TEN("0.1")]
@@ -296,7 +312,7 @@ for opt, values in {
         "--adv-norm": ["best", ""], "--ranges": ["x", "", "0:1", TEN("1:0"), TEN("nan:1"), TEN("0:0")],
         "--env": ["", "nope-v0", "nosuchmodule:Nope-v0", "CartPole-v1", "dylam/LunarLanderStrat-v99"]}.items():
     for v in values:
-        C(f"train {opt}={show(v)}", "train", LUNAR + [f"{opt}={v}"], timeout=30)
+        C(f"train {opt}={show(v)}", "train", without(LUNAR, opt) + [f"{opt}={v}"], timeout=30)
 for v in ["x", "", "1,2", TEN("nan"), TEN("-1"), TEN("0")]:  # all zero: nothing to learn from
     C(f"train static --weights={show(v)}", "train", LUNAR + ["--weighting=static", f"--weights={v}"])
 
@@ -338,6 +354,10 @@ for name, argv in {
         "--set num_envs and --num-envs": LUNAR + ["--num-envs=2", "--set", "num_envs=4"],
         "--set adv_norm and --adv-norm": LUNAR + ["--adv-norm=none", "--set", "adv_norm=joint"],
         "the same --set key twice": LUNAR + ["--set", "gamma=0.9", "--set", "gamma=0.8"],
+        "--seed twice": LUNAR + ["--seed", "1", "--seed", "2"],
+        "--ranges twice": LUNAR + ["--ranges=" + TEN("-1:1"), "--ranges=" + TEN("-2:1")],
+        "--ranges split by a space": LUNAR + ["--ranges", TEN("-1:1") + ",", "-1:1"],
+        "--weights split by a space": LUNAR + STATIC[:1] + ["--weights", "0.1,", "0.1"],
         "--set a DDPG field on PPO": LUNAR + ["--set", "actor_lr=3e-4"],
         "--set a PPO field on DDPG": SOCCER + ["--set", "clip_coef=0.1"],
         "--set without =": LUNAR + ["--set", "gamma"], "--set =0.9": LUNAR + ["--set", "=0.9"],
@@ -372,7 +392,7 @@ for name, argv in {
         "--ranges auto": LUNAR + ["--ranges=auto"], "--seed 0": LUNAR + ["--seed=0"],
         "--seed huge": LUNAR + ["--seed=" + HUGE],
         "--checkpoint-every 2**62": LUNAR + ["--checkpoint-every=" + str(2 ** 62)],
-        "--total-steps 1_000": LUNAR + ["--total-steps=1_000"], "lunar-thesis": ["lunar-thesis"] + LUNAR[1:],
+        "--total-steps 1_000": without(LUNAR, "--total-steps") + ["--total-steps=1_000"], "lunar-thesis": ["lunar-thesis"] + LUNAR[1:],
         "--set hidden, dtype": LUNAR + ["--set", "hidden=32,32", "--set", "dtype=float64"],
         "--set max_grad_norm=none": SOCCER + ["--set", "max_grad_norm=none"]}.items():
     C(f"train works: {name}", "train", argv, "works", check=sound())
@@ -449,7 +469,7 @@ for name, argv, setup in (
         ("unknown sweep", ["soccer-moon"] + SW[1:], []), ("empty sweep name", [""] + SW[1:], []),
         *[(f"--only {show(v)}", SW[:1] + [f"--only={v}"] + SW[3:], [])
           for v in ("Nope", "", ",", "DyLam_tau0,Nope")],
-        *[(f"{o} {v[:30]}", SW + [f"{o}={v}"], []) for o, vs in (
+        *[(f"{o} {v[:30]}", without(SW, o) + [f"{o}={v}"], []) for o, vs in (
             ("--seeds", ("0", "-1", "x", "101", "1-100000000", "0-1000", "1-" + HUGE, "-5-100000000",
                          ",".join(map(str, range(1001))))),
             ("--total-steps", ("-1", "0", "x", HUGE)),

@@ -196,14 +196,16 @@ class ArgumentParser(argparse.ArgumentParser):
             i += 1
             flag = next(o for o in action.option_strings if o.startswith("--"))
             nxt = args[i] if i < len(args) else None
-            if (action.dest in self.comma_lists and nxt is not None and nxt != "--"
-                    and (value.endswith(",") and not nxt.startswith("-")
-                         or nxt.startswith(","))):
+            a_value = nxt is not None and (not nxt.startswith("-") or nxt[1:2].isdigit()
+                                           or nxt[1:2] == ".")  # "0:1", "-1:0", not "--x"
+            if (action.dest in self.comma_lists and a_value
+                    and (value.endswith(",") or nxt.startswith(","))):
                 raise UsageError(f"{flag} {value!r} is followed by {nxt!r} as a word of its "
                                  "own: quote the value or remove the space")
             if isinstance(action, argparse._StoreAction):
                 if action.dest in seen:
                     again = word if eq else f"{word} {value}"
+                    again = again if len(again) <= 60 else again[:57] + "..."
                     raise UsageError(f"{flag} is given twice (again as {again!r}); give it "
                                      "once")
                 seen.add(action.dest)
