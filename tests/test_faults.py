@@ -319,7 +319,7 @@ def test_a_failed_checkpoint_write_is_one_line_exit_1_and_keeps_the_last_good_on
         return real(path, **arrays)
 
     monkeypatch.setattr(nn.np, "savez", savez)
-    assert train_cli.main(SMALL + ["--out", out, "--total-steps", "20000"]) == 1
+    assert train_cli.main(["lunar", "--total-steps", "20000"] + SMALL[3:] + ["--out", out]) == 1
     line = one_error_line(capsys.readouterr().err)
     assert "No space left on device" in line and "is kept" in line, line
     saved = load_state(os.path.join(out, "checkpoint.npz"))  # intact and loadable
