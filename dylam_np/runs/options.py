@@ -147,6 +147,12 @@ class HelpFormatter(argparse.RawDescriptionHelpFormatter):
         return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
 
 
+#: argparse's classes of an option of one value and of a repeatable one (``action="store"``
+#: and ``"append"``), as ``add_argument`` makes them.
+STORE, APPEND = (type(argparse.ArgumentParser(add_help=False).add_argument("--x", action=a))
+                 for a in ("store", "append"))
+
+
 class ArgumentParser(argparse.ArgumentParser):
     """argparse, raising ``UsageError`` instead of printing usage and exiting. The options
     named in ``negative_values`` take a value that may start with a minus sign (``--ranges
@@ -184,7 +190,7 @@ class ArgumentParser(argparse.ArgumentParser):
                 return
             name, eq, value = word.partition("=")
             action = self._long_action(name) if word.startswith("--") else None
-            takes_value = isinstance(action, (argparse._StoreAction, argparse._AppendAction))
+            takes_value = isinstance(action, (STORE, APPEND))
             if not takes_value or action.nargs is not None:
                 i += 1
                 continue
@@ -202,7 +208,7 @@ class ArgumentParser(argparse.ArgumentParser):
                     and (value.endswith(",") or nxt.startswith(","))):
                 raise UsageError(f"{flag} {value!r} is followed by {nxt!r} as a word of its "
                                  "own: quote the value or remove the space")
-            if isinstance(action, argparse._StoreAction):
+            if isinstance(action, STORE):
                 if action.dest in seen:
                     again = word if eq else f"{word} {value}"
                     again = again if len(again) <= 60 else again[:57] + "..."

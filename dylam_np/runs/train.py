@@ -21,11 +21,10 @@ or SIGTERM (what ``timeout``, Slurm and ``docker stop`` send) stops it at the en
 current iteration: it writes a checkpoint, flushes the CSVs, prints one line and exits with
 130 or 143 (``--resume DIR`` continues from it). A NaN or infinite reward component or
 loss, or a write that fails (a full disk), stops the run with one line and exit code 1,
-keeping the last good checkpoint (a NaN reward from the environment writes one at the step
-it was refused, as a broken contract does, so ``--resume`` works once the environment is
-fixed). A run in which no episode ended says so in one warning line. A second process
-that would write the same directory is refused (``locking.py``); a resumed run rebuilds
-its 100-episode window and best mean from its files (``runs.run_dir.history``). The guarantees, and what ``kill -9`` can lose:
+keeping the last good checkpoint (a NaN reward, as a broken contract, writes one at its
+step). A run in which no episode ended warns in one line. A second process that would
+write the same directory is refused (``locking.py``); a resumed run rebuilds its
+100-episode window and best mean from its files (``runs.run_dir.history``). The guarantees, and what ``kill -9`` can lose:
 docs/experiments.md.
 """
 import math
@@ -55,8 +54,7 @@ from .stopping import EXIT_SIGINT, EXIT_SIGTERM, PARENT_ENV, Stop, watch_parent 
 #: rate far too high, say).
 EXPLODING, EXPLODED = 1e6, 1e10
 SUCCESS_LABELS = {"landed": "landed", "goal": "goal"}
-#: The start of each line this command prints on stderr, as argparse's (options.train_parser).
-PROG = "python -m dylam_np.train"
+PROG = "python -m dylam_np.train"  # what each line on stderr starts with, as argparse's
 
 
 class Progress:
@@ -204,8 +202,7 @@ def _train(config, resume, quiet, stop):
     total = int(config["total_steps"])
     every = int(config["checkpoint_every"])
     next_ckpt = (agent.global_step // every + 1) * every
-    last_print, healthy, io_error = 0.0, False, False
-    start_step, ended = agent.global_step, 0
+    last_print, healthy, io_error, start_step, ended = 0.0, False, False, agent.global_step, 0
     try:
         while agent.global_step < total and not stop.requested:
             try:
@@ -240,22 +237,15 @@ def _train(config, resume, quiet, stop):
     except KeyboardInterrupt:  # a second Ctrl-C: the state between two updates is sound
         healthy = True
         raise
-    except (EnvContractError, EnvStepError) as e:  # so is it when the env breaks mid-step
-        for ep in agent.pop_episodes():
+    except (EnvContractError, EnvStepError, NonFiniteError) as e:
+        # so is it when the env breaks mid-step, or returns a NaN reward (refused before any
+        # update sees it); a NaN loss or logits keeps the last periodic checkpoint instead
+        healthy = not isinstance(e, NonFiniteError) or isinstance(e.what, int)
+        for ep in agent.pop_episodes() if healthy else ():
             run.log_episode(ep)
-        for step, w in agent.pop_weights():
+        for step, w in agent.pop_weights() if healthy else ():
             run.log_weights(step, w)
-        e.run_step, healthy = agent.global_step, True
-        raise
-    except NonFiniteError as e:
-        if isinstance(e.what, int):  # a NaN reward from the env: it is refused before any
-            # update sees it, so the state is as sound as at a broken contract; a NaN loss
-            # or logits (the networks diverged) keeps the last periodic checkpoint instead
-            for ep in agent.pop_episodes():
-                run.log_episode(ep)
-            for step, w in agent.pop_weights():
-                run.log_weights(step, w)
-            healthy = True
+        e.run_step = agent.global_step
         raise
     except OSError:  # a full disk or an I/O error: keep the last good checkpoint
         io_error = True
@@ -274,16 +264,13 @@ def _train(config, resume, quiet, stop):
               f"checkpoint written, CSVs flushed; continue with: python -m dylam_np.train "
               f"--resume {config['out']}", file=sys.stderr)
         return False
-    for path in plot_run(config["out"]):
-        if not quiet:
-            print(f"wrote {path}")
+    written = plot_run(config["out"])
     if not quiet:
-        print(summary(config, progress))
+        print("\n".join([f"wrote {path}" for path in written] + [summary(config, progress)]))
     if not ended and agent.global_step > start_step:  # --quiet or not: the run learnt nothing
-        print(f"{PROG}: warning: no episode ended in the {agent.global_step - start_step:,} "
-              f"steps of this run: {config['env']!r} never returned terminated or truncated "
-              "(give it a time limit, e.g. max_episode_steps when registering it)",
-              file=sys.stderr)
+        print(f"{PROG}: warning: no episode ended in the {agent.global_step - start_step:,} steps"
+              f" of this run: {config['env']!r} never returned terminated or truncated (give it"
+              " a time limit, e.g. max_episode_steps when registering it)", file=sys.stderr)
     return True
 
 
