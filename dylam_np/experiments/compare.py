@@ -16,7 +16,8 @@ prints (docs/experiments.md, "The protocol"):
   stratified-bootstrap interval (``experiments.stats.iqm``, ``experiments.stats.stratified_bootstrap_ci``,
   rliable's definitions);
 * how many runs reach ``--target`` (a 100-episode mean return, or goal score) and the
-  median first step (a run that never does counts as later than any);
+  median first step (a run that never does counts as later than any); for another
+  environment's runs only with an explicit ``--target``, 200 being Lunar Lander's;
 * the probability that a run of ``--reference`` ends higher (return, or goal score) than a
   run of the arm (``experiments.stats.probability_of_improvement``), with its interval, or
   "full separation" where every run of one ends above every run of the other;
@@ -27,6 +28,7 @@ prints (docs/experiments.md, "The protocol"):
 
 The numbers are exact, from every episode (a summary's ``facts.json`` holds them); the
 bootstrap is seeded (``--seed``), so the same files print the same table. Writes nothing.
+An arm whose runs are of different environments is refused (exit 2, one line).
 """
 import json
 import os
