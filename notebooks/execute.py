@@ -206,10 +206,6 @@ def run(nb, kernel_spec_manager, timeout_s=600):
         raise
     finally:
         _RUNNING.remove(km)
-        if _INTERRUPTED:  # a kernel killed as it started: nbclient's exit-time clean-up of
-            # it would only print a traceback
-            import atexit
-            atexit.unregister(client._cleanup_kernel)
     if _INTERRUPTED:
         raise KeyboardInterrupt
     coalesce_streams(nb)
