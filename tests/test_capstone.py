@@ -364,3 +364,68 @@ def test_adam_in_another_order_is_told_the_librarys_order():
     with pytest.raises(ExerciseError, match="within rounding of the expected values") as e:
         check_ppo_update(other)
     assert "(g * g) * (1 - beta2), not (1 - beta2) * g * g" in str(e.value), str(e.value)
+
+
+# ---------------------------------------------------------------- stage 3: the epochs, the schedule
+from dylam_np.course.exercises import REFERENCES, check_lr_annealing, check_ppo_learn  # noqa: E402
+from dylam_np.course.exercises.capstone_learn import ANNEAL_SLIPS, LEARN_SLIPS  # noqa: E402
+
+
+def test_the_epochs_and_the_schedule_pass_bit_for_bit():
+    assert check_ppo_learn(SOLUTIONS["check_ppo_learn"]) == "check_ppo_learn: passed on 3 random cases"
+    assert check_ppo_learn(REFERENCES["check_ppo_learn"]) == "check_ppo_learn: passed on 3 random cases"
+    assert check_lr_annealing(SOLUTIONS["check_lr_annealing"]) == "check_lr_annealing: passed on 7 random cases"
+    assert check_lr_annealing(REFERENCES["check_lr_annealing"]) == "check_lr_annealing: passed on 7 random cases"
+
+
+SHUFFLE = "        order = agent.batch_rng.permutation(m)  # a new order every epoch, from the agent's RNG\n"
+SPLIT = "        for rows in np.array_split(order, cfg.num_minibatches):\n"
+LEARN_PLANTED = {
+    "one_permutation": [(SHUFFLE, ""), ("    for epoch in", "    order = agent.batch_rng.permutation(m)\n"
+                                                         "    for epoch in")],
+    "no_shuffle": [(SHUFFLE, "        order = np.arange(m)\n")],
+    "other_rng": [(SHUFFLE, "        order = np.random.default_rng(epoch).permutation(m)\n")],
+    "kept_tiny": [("            if len(rows) < 2:", "            if len(rows) < 1:")],
+    "ceil_size": [(SPLIT, "        size = -(-m // cfg.num_minibatches)\n"
+                          "        for rows in [order[a:a + size] for a in range(0, m, size)]:\n")],
+    "floor_size": [(SPLIT, "        size = m // cfg.num_minibatches\n        for rows in "
+                           "[order[a * size:(a + 1) * size] for a in range(cfg.num_minibatches)]:\n")],
+    "epochs_plus_one": [("range(cfg.update_epochs)", "range(cfg.update_epochs + 1)")],
+    "epochs_minus_one": [("range(cfg.update_epochs)", "range(cfg.update_epochs - 1)")],
+    "lr_per_minibatch": [("            count += 1\n", "            count += 1\n"
+                                                     "            agent.optimizer.lr *= 0.99\n")],
+    "summed": [("{name: s / count for", "{name: s for")],
+    "last_only": [("{name: s / count for name, s in zip(names, sums)}",
+                   "{name: float(x) for name, x in zip(names, out)}")],
+}
+
+
+@pytest.mark.parametrize("slip", sorted(LEARN_PLANTED))
+def test_each_planted_epochs_slip_fails_naming_it(slip):
+    with pytest.raises(ExerciseError) as err:
+        check_ppo_learn(variant(*LEARN_PLANTED[slip], name="learn"))
+    assert LEARN_SLIPS[slip] in str(err.value), str(err.value)
+
+
+ANNEAL = "        agent.optimizer.lr = cfg.learning_rate * max(1.0 - done, 0.0)"
+ANNEAL_PLANTED = {
+    "off": [(ANNEAL, "        pass")],
+    "ignores_config": [("    if cfg.anneal_lr:\n", "    if True:\n")],
+    "rising": [(ANNEAL, "        agent.optimizer.lr = cfg.learning_rate * min(done, 1.0)")],
+    "no_floor": [(ANNEAL, "        agent.optimizer.lr = cfg.learning_rate * (1.0 - done)")],
+    "compounded": [(ANNEAL, "        agent.optimizer.lr = agent.optimizer.lr * max(1.0 - done, 0.0)")],
+    "after_rollout": [("agent.global_step / agent.total_steps",
+                       "(agent.global_step + cfg.num_envs * cfg.num_steps) / agent.total_steps")],
+}
+
+
+@pytest.mark.parametrize("slip", sorted(ANNEAL_PLANTED))
+def test_each_planted_schedule_slip_fails_naming_it(slip):
+    with pytest.raises(ExerciseError) as err:
+        check_lr_annealing(variant(*ANNEAL_PLANTED[slip], name="anneal_lr"))
+    assert ANNEAL_SLIPS[slip] in str(err.value), str(err.value)
+
+
+def test_the_epochs_may_not_call_the_library_learn():
+    with pytest.raises(ExerciseError, match="stage 3 asks you to write what PPO.learn does"):
+        check_ppo_learn(lambda agent, data, lam, update: agent.learn(data, lam))

@@ -17,17 +17,19 @@ is and where it is explained. In a notebook::
 
 One module per chapter (``ch1.py`` ... ``ch7.py``; Chapter 4's DDPG losses in ``ch4_ddpg.py``,
 the known slips of its DyLam exercises in ``ch4_slips.py``; the capstone, one DyLam-PPO
-iteration and one PPO minibatch update, each checked bit for bit, in ``capstone.py`` and ``capstone_update.py``).
+iteration, one PPO minibatch update, and the update epochs with the learning-rate schedule, each
+checked bit for bit, in ``capstone.py``, ``capstone_update.py`` and ``capstone_learn.py``).
 Each docstring says what the student writes. Plainly written solutions are in
 ``course/solutions/``; ``REFERENCES`` maps each checker to the library code, wrapped to the
 student's signature, that it compares with.
 """
 import re as _re
 
-from . import capstone, capstone_update, ch1, ch2, ch3, ch4, ch4_ddpg, ch4_slips, ch5, ch6, ch7
+from . import capstone, capstone_learn, capstone_update, ch1, ch2, ch3, ch4, ch4_ddpg, ch4_slips, ch5, ch6, ch7
 from .checking import REFERENCES, ExerciseError  # noqa: F401
 from .capstone import check_dylam_ppo_iteration  # noqa: F401
 from .capstone_update import check_ppo_update  # noqa: F401
+from .capstone_learn import check_lr_annealing, check_ppo_learn  # noqa: F401
 from .ch1 import (check_first_both_mastered, check_simplex_grid,  # noqa: F401
                   check_skill_gradient_norms, check_zeta_history)
 from .ch2 import (check_categorical_log_prob_grad, check_clipped_surrogate, check_gae,  # noqa: F401

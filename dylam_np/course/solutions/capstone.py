@@ -1,5 +1,6 @@
 """The capstone, solved as a student would write it: one iteration of DyLam-PPO (Algorithm 4)
-from the library's building blocks (the networks, ``sample_actions``, ``agent.learn``)."""
+from the library's building blocks (the networks, ``sample_actions``, ``agent.learn``), the
+minibatch update (stage 2), and the update epochs and learning-rate schedule (stage 3)."""
 import numpy as np
 
 from ...core.distributions import sample_actions
@@ -137,4 +138,34 @@ def ppo_update(agent, mb, lam):
     return policy_loss, value_loss, entropy.mean(), loss, grad_norm
 
 
-SOLUTIONS = {"check_dylam_ppo_iteration": dylam_ppo_iteration, "check_ppo_update": ppo_update}
+def learn(agent, data, lam, update):
+    """Stage 3: the update epochs, each over a fresh permutation cut into the minibatches."""
+    cfg = agent.config
+    m = len(data["actions"])
+    sums = [0.0] * 5
+    count = 0
+    for epoch in range(cfg.update_epochs):
+        order = agent.batch_rng.permutation(m)  # a new order every epoch, from the agent's RNG
+        for rows in np.array_split(order, cfg.num_minibatches):
+            if len(rows) < 2:  # one row: its advantage cannot be normalised
+                continue
+            mb = {k: v[rows] for k, v in data.items()}
+            out = update(agent, mb, lam)
+            sums = [s + float(x) for s, x in zip(sums, out)]
+            count += 1
+    if count == 0:
+        return {}
+    names = ("policy_loss", "value_loss", "entropy", "loss", "grad_norm")
+    return {name: s / count for name, s in zip(names, sums)}
+
+
+def anneal_lr(agent):
+    """Stage 3: the learning rate falls linearly to 0 over the run, set before each rollout."""
+    cfg = agent.config
+    if cfg.anneal_lr:
+        done = agent.global_step / agent.total_steps
+        agent.optimizer.lr = cfg.learning_rate * max(1.0 - done, 0.0)
+
+
+SOLUTIONS = {"check_dylam_ppo_iteration": dylam_ppo_iteration, "check_ppo_update": ppo_update,
+             "check_ppo_learn": learn, "check_lr_annealing": anneal_lr}
