@@ -429,3 +429,22 @@ def test_each_planted_schedule_slip_fails_naming_it(slip):
 def test_the_epochs_may_not_call_the_library_learn():
     with pytest.raises(ExerciseError, match="stage 3 asks you to write what PPO.learn does"):
         check_ppo_learn(lambda agent, data, lam, update: agent.learn(data, lam))
+
+
+def test_a_planted_bug_in_the_epochs_or_schedule_reference_fails_the_solution(monkeypatch):
+    """The stage 3 checkers compare with REFERENCES: a reference that returns shifted means, or
+    sets a shifted rate, fails the written-out solution (so the comparison is not vacuous)."""
+    learn, anneal = REFERENCES["check_ppo_learn"], REFERENCES["check_lr_annealing"]
+
+    def shifted_learn(*args):
+        return {k: v + 1e-3 for k, v in learn(*args).items()}
+
+    def shifted_anneal(agent):
+        anneal(agent)
+        agent.optimizer.lr += 1e-3
+    monkeypatch.setitem(REFERENCES, "check_ppo_learn", shifted_learn)
+    with pytest.raises(ExerciseError, match="the mean policy_loss returned is"):
+        check_ppo_learn(SOLUTIONS["check_ppo_learn"])
+    monkeypatch.setitem(REFERENCES, "check_lr_annealing", shifted_anneal)
+    with pytest.raises(ExerciseError, match="agent.optimizer.lr is"):
+        check_lr_annealing(SOLUTIONS["check_lr_annealing"])

@@ -61,10 +61,12 @@ def off_by_1e3(reference):
     return shifted
 
 
-@pytest.mark.parametrize("name", [n for n in NAMES if n != "check_dylam_ppo_iteration"])
+@pytest.mark.parametrize("name", [n for n in NAMES if n not in (
+    "check_dylam_ppo_iteration", "check_ppo_learn", "check_lr_annealing")])
 def test_each_checker_compares_with_its_reference(name, monkeypatch):
-    """(The capstone's outputs are episodes and arrays compared bit for bit, not shifted by
-    0.001: ``tests/test_capstone.py`` plants its own reference bug.)"""
+    """(The capstone's iteration, epochs and schedule produce episodes, arrays, a dict of means
+    and a learning rate set on the agent, compared bit for bit, not outputs shifted by 0.001:
+    ``tests/test_capstone.py`` plants its own reference bugs.)"""
     monkeypatch.setitem(ex.REFERENCES, name, off_by_1e3(ex.REFERENCES[name]))
     assert "abs error 0.001" in failure(name, sol.SOLUTIONS[name])
 
@@ -768,6 +770,26 @@ def capstone_update_without_bias_correction(agent, mb, lam):
     return out
 
 
+def capstone_learn_without_reshuffle(agent, data, lam, update):
+    """The capstone's stage 3 with one permutation, drawn once, for all epochs."""
+    cfg, m = agent.config, len(data["actions"])
+    order = agent.batch_rng.permutation(m)
+    outs = []
+    for _ in range(cfg.update_epochs):
+        for rows in np.array_split(order, cfg.num_minibatches):
+            if len(rows) >= 2:
+                outs.append(update(agent, {k: v[rows] for k, v in data.items()}, lam))
+    names = ("policy_loss", "value_loss", "entropy", "loss", "grad_norm")
+    return {n: sum(float(o[i]) for o in outs) / len(outs) for i, n in enumerate(names)}
+
+
+def capstone_anneal_without_floor(agent):
+    """The capstone's stage 3 schedule without its floor at 0."""
+    cfg = agent.config
+    if cfg.anneal_lr:
+        agent.optimizer.lr = cfg.learning_rate * (1.0 - agent.global_step / agent.total_steps)
+
+
 CH4_BUGS = [  # (checker, bug, substrings its message must hold)
     ("check_dylam_in_the_loop", DyLamOneMinusTau,
      ["case 1 of 3 (the notebook's loop: skills (1, 3, 6), E=10, tau=0.9), iteration 1: "
@@ -809,6 +831,10 @@ CH4_BUGS = [  # (checker, bug, substrings its message must hold)
       "a single-head (summed) value target"]),
     ("check_ppo_update", capstone_update_without_bias_correction,  # more in tests/test_capstone.py
      ["case 1 of 2", "minibatch 1: the parameters after the step differ", "bias correction"]),
+    ("check_ppo_learn", capstone_learn_without_reshuffle,  # more in tests/test_capstone.py
+     ["case 1 of 3", "one permutation for all epochs"]),
+    ("check_lr_annealing", capstone_anneal_without_floor,  # more in tests/test_capstone.py
+     ["case 6 of 7", "past total_steps it stays at 0"]),
 ]
 BUGS = BUGS + CH4_BUGS  # a new list: the parametrised test above keeps the one it was given
 

@@ -276,7 +276,7 @@ def check_lr_annealing(fn, seed=0):
         where = (f"{check} failed on case {c} of {len(steps)} (anneal_lr {'on' if on else 'off'}, "
                  f"global_step {step} of total_steps {agent.total_steps})")
         cfg.anneal_lr, agent.global_step, agent.optimizer.lr = on, step, lr
-        reference_anneal(agent)
+        REFERENCES[check](agent)
         want = agent.optimizer.lr
         agent.optimizer.lr = lr
         try:
@@ -301,3 +301,76 @@ def check_lr_annealing(fn, seed=0):
         raise ExerciseError(f"{where}: agent.optimizer.lr is {number(got)}, expected "
                             f"{number(want)}{hint}")
     return f"{check}: passed on {len(steps)} random cases"
+
+
+# ---------------------------------------------------------------- the capstone's closing run
+LANDER = "dylam/LunarLanderStrat-v0"
+
+
+def make_lunar_agent(total_steps, seed=0):
+    """PPO + DyLam on LunarLanderStrat with Table 3's settings (4 envs x 128 steps, 4 epochs of
+    4 minibatches, the rate annealed over ``total_steps``), DyLam with E = 10, tau = 0.995 and
+    the thesis's ranges, float64 networks so that the stages' solutions match bit for bit."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401  (registers the dylam/ environments)
+    from envs.vector import make_vector_env
+
+    from ...core.ppo import PPO, PPOConfig
+    from ...weighting.dylam import DyLam
+    lander = gym.make(LANDER).unwrapped
+    config = PPOConfig(dtype="float64")
+    dylam = DyLam(*lander.reward_ranges.T, queue_len=10, tau=0.995)
+    return PPO(make_vector_env(lambda: gym.make(LANDER), config.num_envs, lander.reward_dim),
+               dylam, config, seed=seed, total_steps=total_steps)
+
+
+def train_with(iteration, update, learn, anneal, total_steps, seed=0):
+    """Train ``make_lunar_agent(total_steps, seed)`` for ``total_steps`` steps with the stages'
+    functions: before each iteration ``anneal(agent)``; then ``iteration(agent, sums)``, whose
+    ``agent.learn(data, lam, weigh)`` runs ``learn(agent, data, lam, update)``. Returns the
+    agent, the episodes ``(global step, env, returns[N])``, the ``(global step, lambda)`` of
+    each iteration, and each episode's Lunar Lander score (Gymnasium's own reward, summed)."""
+    agent = make_lunar_agent(total_steps, seed)
+    agent.learn = lambda data, lam, weigh=None: learn(agent, data, lam, update)
+    sums = np.zeros((agent.config.num_envs, agent.n_components))
+    episodes, lams = [], []
+    originals = _watch_original_returns(agent)
+    step = one_blas_thread(lambda: iteration(agent, sums))  # one BLAS thread, as PPO.iterate
+    while agent.global_step < total_steps:
+        anneal(agent)
+        sums, ended, lam = step()[:3]
+        episodes += list(ended)
+        lams.append((agent.global_step, np.array(lam, dtype=float)))
+    del agent.learn, agent.envs.step
+    return agent, episodes, lams, originals
+
+
+def _watch_original_returns(agent):
+    """Make ``agent.envs.step`` also add up Gymnasium's own reward (``info["original_reward"]``,
+    Lunar Lander's score) of each episode; returns the list it appends each ended episode's score
+    to, in the order the episodes end (step order, env order within a step)."""
+    envs, step = agent.envs, agent.envs.step
+    score, live = np.zeros(agent.config.num_envs), ~np.asarray(agent.next_done).copy()
+    out = []
+
+    def watched(actions):
+        obs, reward, term, trunc, info = step(actions)
+        valid = live.copy()  # a step after an end is the autoreset: no transition, no score
+        score[:] += np.where(valid, np.asarray(info["original_reward"], dtype=float), 0.0)
+        done = np.asarray(term) | np.asarray(trunc)
+        for k in np.nonzero(done & valid)[0]:
+            out.append(float(score[k]))
+            score[k] = 0.0
+        live[:] = ~done
+        return obs, reward, term, trunc, info
+    envs.step = watched
+    return out
+
+
+def library_run(total_steps, seed=0):
+    """The same agent trained by ``PPO.iterate`` for the same steps."""
+    agent = make_lunar_agent(total_steps, seed)
+    while agent.global_step < total_steps:
+        agent.iterate()
+    return agent
