@@ -1316,6 +1316,11 @@ def weight_shift_last_row_minus_first(lam):
     return lam[-1] - lam[0]
 
 
+def weight_shift_rounded(lam):
+    n = len(lam)
+    return lam[round(0.8 * n):].mean(axis=0) - lam[:max(1, round(0.2 * n))].mean(axis=0)
+
+
 def weight_shift_by_halves(lam):
     n = len(lam)
     return lam[n // 2:].mean(axis=0) - lam[:n // 2].mean(axis=0)
@@ -1987,6 +1992,9 @@ NAMED_SLIPS = [  # (checker, a wrong answer, substrings its message must hold)
     ("check_weight_shift", weight_shift_last_row_minus_first,
      ["case 1 of 5", "change[0] is wrong", "the last row minus the first", "*means*"]),
     ("check_weight_shift", weight_shift_by_halves, ["case 1 of 5", "halves instead of fifths"]),
+    # round() agrees with int() on every case but T = 7, where it equals the last row minus
+    # the first: it is named as what it is
+    ("check_weight_shift", weight_shift_rounded, ["case 3 of 5", "round() instead of int()"]),
     ("check_weighted_advantage", rhat_std_ddof_1,
      ["case 1 of 6 (B=8, N=3)", "rhat[0] is wrong", "ddof", "ddof = 0", "ddof = 1"]),
     ("check_weighted_advantage", rhat_normalised_before_weighting,

@@ -225,7 +225,12 @@ def _weight_shift_slips(lam):
     """The weight shift's known slips: each ``(change, what)``."""
     n = len(lam)
     early, late = lam[:int(0.2 * n)].mean(axis=0), lam[int(0.8 * n):].mean(axis=0)
-    return [(lam[-1] - lam[0],
+    # first: where round() and int() cut the rows differently, a round() answer can equal
+    # the last row minus the first (T = 7), and would be named as that
+    return [(lam[round(0.8 * n):].mean(axis=0) - lam[:max(1, round(0.2 * n))].mean(axis=0),
+             "the fifths cut with round() instead of int(): the first fifth is rows 0 to "
+             "int(0.2 n) - 1, the last rows int(0.8 n) to n - 1"),
+            (lam[-1] - lam[0],
              "the last row minus the first: the change is between the *means* of the first and "
              "the last fifth of the rows, since the weights jitter from one update to the next "
              "and the first row is the uniform 1/N of a queue not yet full"),
