@@ -42,6 +42,8 @@ PLANTED = {
                          "    a = (advantages - advantages.mean()) / (advantages.std() + 1e-8)\n"
                          "    return a @ lam")],
     "not_normalised": [("    return (rhat - rhat.mean()) / (rhat.std() + 1e-8)", "    return rhat")],
+    "ddof": [("    return (rhat - rhat.mean()) / (rhat.std() + 1e-8)",
+              "    return (rhat - rhat.mean()) / (rhat.std(ddof=1) + 1e-8)")],
     "early_update": [("    lam = np.array(agent.weighting.update(), dtype=np.float64)  # after the rollout's episodes\n", ""),
                      ("    obs, done = agent.next_obs, agent.next_done\n",
                       "    obs, done = agent.next_obs, agent.next_done\n"

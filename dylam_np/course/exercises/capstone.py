@@ -34,6 +34,8 @@ SLIPS = {
     "summed_target": "a single-head (summed) value target: each of the N heads V_i learns its "
                      "own component's return G_i = A_i + V_i, not the sum over components",
     "normalise_first": NORMALISED_BEFORE_WEIGHTING,
+    "ddof": "Rhat's standard deviation with ddof=1 (PyTorch's std): PPO normalises with the "
+            "population standard deviation, numpy's default ddof=0",
     "not_normalised": "Rhat not normalised: after weighting, Rhat = sum_i lam_i A_i is "
                       "normalised over the minibatch, (Rhat - mean) / (std + 1e-8) "
                       "(docs/errata.md entry 7)",
@@ -383,8 +385,12 @@ def _compare(where, ref, mine, expected, got, calls, slipped, sums0):
     want = weighted_advantage(mb, lam, cfg.adv_norm)
     rhat = weigh(mb.copy(), lam.copy())
     if _differ(want, rhat) is not None:
-        slips = [("normalise_first", normalise(mb) @ lam), ("not_normalised", mb @ lam)]
-        hint = next((_slip(s) for s, out in slips if same(rhat, out)), "")
+        r = mb @ lam
+        slips = [("normalise_first", normalise(mb) @ lam), ("not_normalised", r),
+                 ("ddof", (r - r.mean()) / (r.std(ddof=1) + 1e-8))]
+        hint = next((_slip(s) for s, out in slips
+                     if np.shape(rhat) == np.shape(out) and np.allclose(rhat, out, rtol=1e-12,
+                                                                        atol=0)), "")
         raise ExerciseError(f"{where}: the weighted advantage Rhat differs "
                             f"({_say(_differ(want, rhat))}){hint}")
     for name, a, b in (("actor", ref.actor, mine.actor), ("critic", ref.critic, mine.critic)):
