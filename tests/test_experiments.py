@@ -118,19 +118,23 @@ def test_the_tuned_static_arms_are_the_best_of_their_searches_on_the_tuning_seed
     assert ("static_tuned", arms.TUNED_STATIC) in [(e.name, e.weights) for e in sweeps.SWEEPS["lunar-compare"]]
     # plain PPO's search on Gymnasium's reward, by the same rule: its winner is RL Zoo's
     # settings, whose report-seed runs are lunar-compare's scalar_zoo (and dylam_zoo) arms
-    finals = {}
-    for e in sweeps.SWEEPS["lunar-ppo-search"]:
-        finals[e.name] = []
-        for seed in arms.TUNING_SEEDS:
-            with open(os.path.join(root, "lunar_ppo_search", f"{e.name}__{seed}",
-                                   "facts.json")) as f:
-                finals[e.name].append(json.load(f)["final_return"])
-        assert e.sets == arms.ppo_candidates()[int(e.name[3:])]
-    best = max(finals, key=lambda n: iqm(np.array(finals[n])))
-    assert best == arms.TUNED_PPO_NAME == arms.best_static(finals)
-    assert arms.TUNED_PPO == arms.PPO_ZOO
     compare = {e.name: e for e in sweeps.SWEEPS["lunar-compare"]}
-    assert compare["scalar_zoo"].sets == compare["dylam_zoo"].sets == arms.TUNED_PPO
+    for search, group, chosen, arm in (
+            ("lunar-ppo-search", "lunar_ppo_search", arms.TUNED_PPO_NAME, "scalar_zoo"),
+            ("lunar-ppo-search-sum", "lunar_ppo_search_sum", arms.TUNED_PPO_SUM_NAME,
+             "scalar_sum_zoo")):
+        finals = {}
+        for e in sweeps.SWEEPS[search]:
+            finals[e.name] = []
+            for seed in arms.TUNING_SEEDS:
+                with open(os.path.join(root, group, f"{e.name}__{seed}", "facts.json")) as f:
+                    finals[e.name].append(json.load(f)["final_return"])
+            assert e.sets == arms.ppo_candidates()[int(e.name[3:])]
+        best = max(finals, key=lambda n: iqm(np.array(finals[n])))
+        assert best == chosen == arms.best_static(finals), search
+        # the winner's report-seed runs are the lunar-compare arm with its settings
+        assert compare[arm].sets == arms.ppo_candidates()[int(chosen[3:])]
+    assert arms.TUNED_PPO == arms.PPO_ZOO == compare["dylam_zoo"].sets
     goal = {name: np.mean([load_csv(os.path.join(root, "soccer_grid", f"{name}__{s}",
                                                  "metrics.csv"))["goal"][-1] for s in (1, 2)])
             for name in arms.TABLE_1}

@@ -603,6 +603,7 @@ def compare_facts(group=COMPARE):
 
 STATIC_SEARCH = os.path.join(DATA, "lunar_static_search")
 PPO_SEARCH = os.path.join(DATA, "lunar_ppo_search")
+PPO_SEARCH_SUM = os.path.join(DATA, "lunar_ppo_search_sum")
 VSS_COMPARE = os.path.join(DATA, "vss_compare")
 VSS_RANGES = os.path.join(DATA, "vss_ranges")
 MO_LUNAR_COMPARE = os.path.join(DATA, "mo_lunar_compare")
@@ -815,6 +816,10 @@ def results_blocks():
             "static_search": static_search_block(),
             **_optional("ppo_search", ppo_search_block, PPO_SEARCH),
             **_optional("ppo_search_text", lambda: [ppo_search_line()], PPO_SEARCH),
+            **_optional("ppo_search_sum", lambda: ppo_search_block(PPO_SEARCH_SUM),
+                        PPO_SEARCH_SUM),
+            **_optional("ppo_search_sum_text", lambda: [ppo_search_line(PPO_SEARCH_SUM)],
+                        PPO_SEARCH_SUM),
             **_optional("vss_compare", vss_compare_block, VSS_COMPARE),
             **_optional("vss_ranges", vss_ranges_block, VSS_RANGES),
             **_optional("vss3v3_compare", vss3v3_block, VSS3V3_COMPARE),

@@ -168,6 +168,12 @@ report-seed runs are the ``scalar_zoo`` arm of ``lunar-compare`` (and DyLam on t
 ``dylam_zoo``), which ran before the search; the search chose on the tuning seeds only."""
 
 
+TUNED_PPO_SUM_NAME = "ppo0"
+"""The same search on the sum of the ten components (``lunar-ppo-search-sum``,
+docs/data/lunar_ppo_search_sum), by the same rule: RL Zoo's settings again, though no
+candidate lands there. Its report-seed runs are ``scalar_sum_zoo``, made before the search."""
+
+
 def mean_weights(run_dirs):
     """DyLam's weights averaged over each run's ``weights.csv`` rows, then over the runs,
     rounded to 4 decimals: the static control for "moving the weights". ``(N,)``."""
