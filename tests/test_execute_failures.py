@@ -123,9 +123,16 @@ def test_ctrl_c_while_the_libraries_import_or_in_check_is_one_line_and_exit_130(
     import time
     path = notebook(tmp_path, "print(1)")
     before = path.read_bytes()
-    proc = subprocess.Popen([sys.executable, str(ROOT / "notebooks" / "execute.py"), *argv]
-                            + ([] if argv else [str(path)]),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    names = [str(path)]
+    if argv == ["--check"]:  # enough notebooks to read that the check is still running at
+        # the signal on any machine (each takes a millisecond or two to read and validate)
+        many = tmp_path / "many"
+        many.mkdir()
+        for i in range(8000):
+            (many / f"nb{i}.ipynb").write_bytes(before)
+        names = sorted(str(p) for p in many.iterdir())
+    proc = subprocess.Popen([sys.executable, str(ROOT / "notebooks" / "execute.py"), *argv,
+                             *names], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         time.sleep(delay)
         proc.send_signal(signal.SIGINT)
@@ -133,5 +140,10 @@ def test_ctrl_c_while_the_libraries_import_or_in_check_is_one_line_and_exit_130(
     finally:
         proc.kill()
     assert proc.returncode == 130, err
-    assert program_lines(err) == [f"{PROG}: interrupted: nothing written"], err
+    # while the libraries import nothing is running yet; a machine fast enough to have
+    # started the kernel by then names the notebook it leaves as it was
+    allowed = [[f"{PROG}: interrupted: nothing written"]]
+    if not argv:
+        allowed.append([f"{PROG}: interrupted: {path} left unchanged"])
+    assert program_lines(err) in allowed, err
     assert path.read_bytes() == before
