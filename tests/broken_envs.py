@@ -52,6 +52,9 @@ BROKEN_STEPS = {
     "TermNoneLater-v0": dict(what="term_none", after=700),
     "SysExitFirst-v0": dict(what="sysexit", after=1),
     "SysExit-v0": dict(what="sysexit", after=700),
+    "GenExitFirst-v0": dict(what="genexit", after=1),  # a BaseException, not an Exception
+    "GenExit-v0": dict(what="genexit", after=700),
+    "HugeRewards-v0": dict(what="huge", after=2),  # each step finite, the return not
     "ResetNoInfo-v0": dict(what="reset_info", after=1),  # reset returns (obs, None)
     "ResetNoInfoLater-v0": dict(what="reset_info", after=700),
     "ResetObsOnly-v0": dict(what="reset_obs", after=1),  # reset returns obs alone
@@ -98,6 +101,10 @@ class BrokenStep(ToyWalk):
             raise RuntimeError("the simulator lost its state (a bug of the user's env)")
         if self.what == "sysexit":
             raise SystemExit(3)
+        if self.what == "genexit":
+            raise GeneratorExit("gen")
+        if self.what == "huge":
+            return obs, np.array([1e308, reward[1]]), terminated, truncated, info
         if self.what == "nan":
             reward = np.array([reward[0], np.nan])
         elif self.what == "obs_nan":

@@ -293,3 +293,12 @@ def test_a_render_that_raises_is_one_line_for_the_gif():
     with pytest.raises(UsageError, match="cannot render frames .*RuntimeError: the renderer "
                                          "lost its window"):
         check_renders("RenderRaises-v0", 0)
+
+
+def test_rewards_whose_episode_return_overflows_fail_the_check_in_one_line():
+    # each reward is finite, their sum is not: no nan percentiles, no inf:inf ranges suggested
+    proc = check_env("tests.broken_envs:HugeRewards-v0", "--episodes", "3")
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1, proc.stderr
+    assert ("return of component 'progress' in episode 0 overflows to inf at step 2, though "
+            "each reward is finite") in proc.stderr
+    assert "suggested" not in proc.stdout and "RuntimeWarning" not in proc.stderr

@@ -175,6 +175,7 @@ DECLARED_FIELD = {"RangesRows-v0": "reward_ranges: has shape (3, 2)",
                   "TermString-v0": "at its first step: terminated: must be a bool (or the "
                                    "integer 0 or 1), got str 'no'",
                   "SysExitFirst-v0": "failed its first reset and step: SystemExit: 3",
+                  "GenExitFirst-v0": "failed its first reset and step: GeneratorExit: gen",
                   "ResetNoInfo-v0": "at its first reset: reset: its info must be a dict",
                   "ResetObsOnly-v0": "at its first reset: reset: must return (obs, info), got "
                                      "an array of shape (3,)"}
@@ -208,6 +209,7 @@ MIDRUN = {"LongerReward-v0": "reward: must be a 1-D vector of 2 numbers",
           "TermNoneLater-v0": "terminated: must be a bool (or the integer 0 or 1), got "
                               "NoneType None",
           "SysExit-v0": "its step raised SystemExit: 3",
+          "GenExit-v0": "its step raised GeneratorExit: gen",
           "NaNObsLater-v0": "observation: entry 0 (flat index) is nan"}  # not "diverged"
 
 

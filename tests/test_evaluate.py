@@ -102,3 +102,32 @@ def test_a_gif_of_an_env_that_does_not_render_is_refused_before_any_episode(tmp_
     assert err.startswith("python -m dylam_np.evaluate: error: --gif: environment 'tests.toy_envs:ToyVec-v0' "
                           "cannot render frames with render_mode='rgb_array' (TypeError: ")
     assert err.count("\n") == 1 and sorted(os.listdir(tmp_path)) == ["toy"]
+
+
+def test_a_gif_of_an_env_that_renders_floats_is_refused():
+    # an array that is not uint8 would make a GIF of garbage: refused before any episode
+    import gymnasium as gym
+    from dylam_np.runs.errors import UsageError
+
+    class FloatFrames(gym.Env):
+        metadata = {"render_modes": ["rgb_array"]}
+        observation_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+        action_space = gym.spaces.Discrete(2)
+
+        def __init__(self, render_mode=None):
+            self.render_mode = render_mode
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return np.zeros(1, np.float32), {}
+
+        def render(self):
+            return np.full((4, 4, 3), np.nan)
+
+    gym.register("tests/FloatFrames-v0", entry_point=FloatFrames)
+    try:
+        with pytest.raises(UsageError, match="rendered an array of float64, not an RGB image of "
+                                             "uint8"):
+            evaluate.check_renders("tests/FloatFrames-v0", 0)
+    finally:
+        gym.registry.pop("tests/FloatFrames-v0")

@@ -178,7 +178,14 @@ def random_returns(env_id, n, episodes, seed, max_steps, key=None, policy=None, 
                         f"environment {env_id!r} returned a non-finite reward at episode {i}, "
                         f"step {t} (the environment's step {env.steps:,}): component "
                         f"{names[c]!r} is {r[c]}")
-                total += r
+                with np.errstate(over="ignore"):  # checked just below
+                    total = total + r
+                if not np.isfinite(total).all():  # each reward finite, their sum not
+                    c = int(np.flatnonzero(~np.isfinite(total))[0])
+                    raise NonFiniteReturn(
+                        f"environment {env_id!r}'s return of component {names[c]!r} in episode "
+                        f"{i} overflows to {total[c]} at step {t}, though each reward is finite "
+                        "(rewards too large to add up)")
                 t += 1
                 done = term or trunc
                 if not done and t >= max_steps:

@@ -38,7 +38,7 @@ NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 #: The exceptions of an environment's own ``step``/``reset`` that are reported as its failure
 #: (a ``SystemExit`` too: an env that calls ``sys.exit`` fails its step, it does not end the
 #: command); a ``KeyboardInterrupt`` is Ctrl-C and passes through.
-ENV_FAILURES = (Exception, SystemExit)
+ENV_FAILURES = (Exception, SystemExit, GeneratorExit)  # every BaseException but Ctrl-C's
 
 
 def one_line(text):

@@ -195,6 +195,10 @@ def check_renders(env_id, seed):
                          f"render_mode='rgb_array' ({type(e).__name__}: "
                          f"{' '.join(str(e).split())[:200]})") from None
     shape = getattr(frame, "shape", None)
+    if shape is not None and getattr(frame, "dtype", None) != np.uint8:
+        raise UsageError(f"--gif: environment {env_id!r} rendered an array of "
+                         f"{getattr(frame, 'dtype', type(frame).__name__)}, not an RGB image "
+                         "of uint8 (as render_mode='rgb_array' returns)")
     if shape is None or len(shape) != 3 or shape[-1] not in (3, 4):
         raise UsageError(f"--gif: environment {env_id!r} rendered "
                          f"{type(frame).__name__ if shape is None else f'an array of shape {shape}'}"
